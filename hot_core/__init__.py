@@ -1,0 +1,22 @@
+"""HOT core: tool structure search, simulation, refinement and arm execution.
+
+Never imports rclpy; the ROS 2 nodes in hot_ros are thin adapters over this package.
+"""
+from pathlib import Path
+
+__version__ = "0.1.0"
+
+PACKAGE_ROOT = Path(__file__).resolve().parent
+
+
+def config_dir() -> Path:
+    """Where config/*.yaml lives: beside the package in a checkout, or in share/ when installed."""
+    here = PACKAGE_ROOT.parent / "config"
+    if here.is_dir():
+        return here
+    import sys
+    for prefix in (sys.prefix, *sys.path):
+        cand = Path(prefix) / "share" / "hot_ros" / "config"
+        if cand.is_dir():
+            return cand
+    raise FileNotFoundError("cannot find HOT's config/ directory")

@@ -1,0 +1,1 @@
+"""Benchmarks for `hot bench`; one module each, with register(subparsers)."""

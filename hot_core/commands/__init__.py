@@ -1,0 +1,1 @@
+"""One module per `hot` subcommand; each defines register(subparsers)."""

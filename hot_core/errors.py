@@ -1,0 +1,7 @@
+"""Errors a user can act on: each names the file and the key that is wrong."""
+
+
+class ConfigError(ValueError):
+    def __init__(self, path, key, message):
+        self.path, self.key = str(path), key
+        super().__init__(f"{path}: {key}: {message}")
