@@ -99,6 +99,31 @@ def _axis_of(normal, where) -> tuple[int, int]:
     return axis, int(np.sign(n[axis]))
 
 
+def attach_face(geometry: ToolGeometry, body: int, tol: float = 1e-9) -> tuple[int, int]:
+    """(axis, sign) of the face by which a head primitive hangs on its parent.
+
+    Found from where the two boxes touch (the parent as its bounding box), since
+    attach_normal has been filled with either orientation by different callers;
+    attach_normal only breaks a tie or stands in when the boxes do not touch.
+    """
+    b = geometry.bodies[body]
+    p = geometry.bodies[b.parent]
+    blo, bhi, plo, phi = b.lo, b.hi, p.lo, p.hi
+    best, best_area = None, 0.0
+    for a in range(3):
+        t = [x for x in range(3) if x != a]
+        area = float(np.prod(np.clip(np.minimum(bhi[t], phi[t]) - np.maximum(blo[t], plo[t]), 0, None)))
+        if area <= 0:
+            continue
+        for sign, gap in ((-1, blo[a] - phi[a]), (1, plo[a] - bhi[a])):
+            if abs(gap) <= tol and area > best_area:
+                best, best_area = (a, sign), area
+    if best is not None:
+        return best
+    axis, sign = _axis_of(b.attach_normal, f"body {body}")
+    return axis, sign
+
+
 def build_cages(geometry: ToolGeometry) -> tuple[Cage, ...]:
     """One Cage per head primitive, in the order of geometry.heads."""
     bodies = geometry.bodies
@@ -111,17 +136,18 @@ def build_cages(geometry: ToolGeometry) -> tuple[Cage, ...]:
         children.setdefault(b.parent, []).append(i)
     _topological(geometry)  # rejects cycles early
     leaves_in_groups = {leaf for g in geometry.groups for leaf in g.leaves}
-    cages = []
+    faces = {}
     for i, b in enumerate(bodies[1:], start=1):
         half = np.asarray(b.half_extents, dtype=float)
         if half.shape != (3,) or np.any(half <= 0):
             raise ShapeError(f"body {i}: half_extents must be three positive numbers")
-        axis, sign = _axis_of(b.attach_normal, f"body {i}")
+        faces[i] = attach_face(geometry, i)
+    cages = []
+    for i, b in enumerate(bodies[1:], start=1):
+        half = np.asarray(b.half_extents, dtype=float)
+        axis, sign = faces[i]
         rest = np.asarray(b.center, dtype=float) + SIGNS * half
-        planar = set()
-        for c in children.get(i, []):
-            ca, cs = _axis_of(bodies[c].attach_normal, f"body {c}")
-            planar.add((ca, -cs))
+        planar = {(faces[c][0], -faces[c][1]) for c in children.get(i, [])}
         if i in leaves_in_groups:
             planar.add((axis, -sign))  # the marker sits on the face opposite the attach face
         planar.discard((axis, sign))
