@@ -7,3 +7,94 @@ grammar:
   leaf_depth_delta: 0
   rotation_modes: [roll, pitch, yaw]
   rollout: {policy: depth_biased, addlink_prob: [0.9, 0.8, 0.65, 0.45, 0.3, 0.2], reuse_penalty: [0.2, 0.3, 0.5, 0.8, 1.0, 1.0]}
+
+# ---- simulation (hot_core/sim, hot_core/tasks/torque_bolt.py) ----
+# Conversions: reference lengths are model units of 1 cm -> x 0.01 m.
+# Reference: gravity 0, dt 1e-3, penalty contact. Here: gravity on, MuJoCo soft
+# constraints, the tool held (gravity-compensated) by a stiff drive.
+sim:
+  timestep: 0.002             # certification step (s); optimization runs at the same step
+  integrator: implicitfast    # implicit in the drive's damping, which keeps the stiff drive stable
+  gravity: [0.0, 0.0, -9.81]
+  cone: elliptic
+  impratio: 1.0
+  contact_solref: [0.004, 1.0]   # time constant 2 dt: the stiffest MuJoCo accepts at dt 2 ms
+  contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
+  tool_friction: [0.8, 0.005, 0.0001]   # PLA on steel, dry (reference mu 2.5 is a penalty-model value)
+  timeout_s: 60.0
+  max_speed: 500.0            # any joint faster than this (m/s or rad/s): the run diverged
+scene:
+  ground_z: -0.10              # reference ground at -10
+  bodies:
+    - name: wall
+      pos: [0.25, 0.0, -0.035]  # reference (25, 0, -3.5)
+      geoms:
+        - {name: wall, type: box, size: [0.003, 0.01, 0.065], rgba: [0.6, 0.6, 0.6, 1], contype: 1, conaffinity: 2}
+    - name: bolt
+      pos: [0.23, 0.0, 0.0]     # reference bolt joint at world (23, 0, 0), axis +X
+      joint:
+        name: bolt
+        type: hinge
+        axis: [1, 0, 0]
+        # Reference damping 12 is a model-unit number; the prototype needed about
+        # 1.2e-3 N m s/rad for a light PLA wrench to turn a steel bolt head at all.
+        damping: 1.2e-3
+        # The threaded shank's reflected inertia and thread friction: a seated bolt does
+        # not spin freely when a jaw knocks it (a bare 6 mm steel head is only 1e-8 kg m^2).
+        armature: 1.0e-5
+        frictionloss: 5.0e-4
+      geoms:
+        # head 0.6 cm cube -> 6 mm; steel 7850 kg/m^3
+        - {name: bolt_head, type: box, size: [0.003, 0.003, 0.003], density: 7850, rgba: [0.8, 0.7, 0.2, 1], contype: 1, conaffinity: 2}
+        # rod 2.4 x 0.4 x 0.4 cm centred 1 cm along +x (it runs into the wall; never collides with it)
+        - {name: bolt_rod, type: box, pos: [0.01, 0.0, 0.0], size: [0.012, 0.002, 0.002], density: 7850, rgba: [0.5, 0.5, 0.5, 1], contype: 1, conaffinity: 2}
+        # rotation indicator: no collision, no mass
+        - {name: bolt_flag, type: box, pos: [-0.0031, 0.0, 0.0022], size: [0.0002, 0.0006, 0.0008], rgba: [0.9, 0.1, 0.1, 1], contype: 0, conaffinity: 0, mass: 0.0}
+mount:
+  root_pos: [0.148965, 0.0, 0.0]            # reference root (14.8965, 0, 0)
+  root_quat: [1.0, 0.0, 0.0, 0.0]
+  handle_quat: [0.70710678, 0.0, 0.0, 0.70710678]   # +90 deg about Z: handle along X, head end toward +X
+# The drive models a held tool: the arm's reflected inertia (armature) and a stiff
+# position servo. Reference gains P 2000 / D 200 are model-unit numbers; these are
+# chosen so the servo has natural frequency about 40 rad/s and damping ratio 1.
+drive:
+  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}       # kg, N/m, N s/m, N
+  hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}       # kg m^2, N m/rad, N m s/rad, N m
+action:
+  horizon_s: 1.2               # reference 1200 steps x 1e-3 s
+  knots: 12                    # piecewise-linear set-points at t_k = k T / knots, knot 0 = initial pose
+  # bounds of the set-point offsets from the initial pose: reference scales x 5, y 5, z 5 (cm), roll 3 rad
+  bounds: [0.05, 0.05, 0.05, 3.0]
+functions: [torque]            # marker groups the task reads
+milestones:
+  # (name, knot window end); the gates are in hot_core/tasks/torque_bolt.py, thresholds here
+  - {name: align, end_knot: 3}
+  - {name: engage, end_knot: 6}
+  - {name: turn, end_knot: 12}
+thresholds:
+  pre_engage_offset: 0.013     # reference: pre-engage target 1.3 out along the bolt axis
+  align_distance: 0.002        # reference 0.2
+  engage_distance: 0.002       # reference 0.2
+  turn_angle_deg: 110.0        # success needs >= 110 deg
+  target_angle_deg: 120.0
+  final_pose_error: 0.003      # reference 0.3
+  max_penetration: 0.001       # at every check instant (1 mm)
+  severe_penetration: 0.003    # deeper than half the head anywhere: infeasible (geometry audit)
+  align_progress_scale: 0.10   # progress 1 - d / 10 cm
+  engage_progress_scale: 0.013
+loss:
+  # four kinds of terms (paper eq. 1): outcome, geometry, interaction, regularization
+  outcome: 100.0        # bolt angle error to 120 deg, normalized by the target
+  geometry: 20.0        # marker pose error to the stage's target, radial / 2 mm, axial / 13 mm
+  interaction: 2.0      # drive effort |set-point - position| (m, rad scaled): stops jamming the jaw
+  regularization: 0.05  # knot-to-knot change over the bounds
+  sync: 0.25            # handle roll following the bolt
+  penetration: 2000.0   # per metre of tool-bolt penetration beyond 0.5 mm
+  radial_scale: 0.002
+  axial_scale: 0.013
+optimizer:
+  default: cma
+  budget_s: 6.0               # core-seconds per evaluation before giving up
+  stage_budget_s: [0.6, 2.0, 3.4]
+  cma: {popsize: 16, sigma: 0.3, max_generations: [20, 40, 60]}
+  trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [10, 25, 30], accept_ratio: 1.0e-4, growth_ratio: 0.75}

@@ -1,0 +1,132 @@
+"""One evaluation of one structure: build the task model, check feasibility,
+optimize the action (stage 1), certify the result at the certification time
+step, and report. This is what the structure search calls in worker processes:
+it builds everything locally and takes only small, picklable arguments."""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from hot_core.geometry import ToolGeometry
+
+
+@dataclass
+class Evaluation:
+    task: str
+    valid: bool
+    feasible: bool
+    success: bool
+    milestones: int
+    milestones_total: int
+    progress: float
+    loss: float
+    core_seconds: float
+    action: dict | None = None
+    trajectory: dict | None = None
+    reason: str = ""
+    optimizer: str = ""
+    seed: int = 0
+    details: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["loss"] = None if not np.isfinite(self.loss) else float(self.loss)
+        return d
+
+
+def _geometry(task: str, design) -> ToolGeometry:
+    if isinstance(design, ToolGeometry):
+        return design
+    if hasattr(design, "geometry"):
+        return design.geometry()
+    if isinstance(design, str) and design == "reference":
+        from hot_core.sim.reference_tools import reference_geometry
+        return reference_geometry(task)
+    raise TypeError(f"design must be a ToolGeometry, a Design or 'reference', got {type(design).__name__}")
+
+
+def _setup(task: str, geometry: ToolGeometry, timestep=None, overrides=None):
+    from hot_core.sim.rollout import Simulator
+    from hot_core.sim.scene import build_model
+    from hot_core.tasks import task_class
+    built = build_model(task, geometry, timestep=timestep, overrides=overrides)
+    cfg_action = built_cfg(task, overrides)
+    a = cfg_action["action"]
+    sim = Simulator(built, float(a["horizon_s"]), int(a["knots"]), a["bounds"], nthread=0,
+                    max_speed=float(cfg_action["sim"].get("max_speed", 500.0)), timeout_s=float(cfg_action["sim"].get("timeout_s", 60.0)))
+    tk = task_class(task)(cfg_action, built, sim, geometry)
+    return built, sim, tk
+
+
+def built_cfg(task, overrides=None):
+    from hot_core.sim.scene import load_task_config
+    cfg = load_task_config(task)
+    for sec, vals in (overrides or {}).items():
+        cfg.setdefault(sec, {}).update(vals)
+    return cfg
+
+
+def action_doc(sim, action: np.ndarray) -> dict:
+    return {"parameterization": "piecewise_linear_setpoints_v1",
+            "dof": ["x", "y", "z", "rot"], "knots": int(sim.K), "horizon_s": float(sim.nstep * sim.dt),
+            "timestep_s": float(sim.dt), "knot_times_s": [float(k * sim.dt) for k in sim.knot_steps[1:]],
+            "values": np.round(np.asarray(action), 9).tolist()}
+
+
+def replay(task: str, design, action_values, timestep=None, overrides=None):
+    """Re-simulate a stored action (no optimization): (Outcome, Trace, Simulator, Task)."""
+    geometry = _geometry(task, design)
+    built, sim, tk = _setup(task, geometry, timestep, overrides)
+    a = np.asarray(action_values["values"] if isinstance(action_values, dict) else action_values, dtype=float)
+    if a.shape != (sim.K, 4):
+        raise ValueError(f"action must have shape ({sim.K}, 4) for {task}, got {a.shape}")
+    tr = sim.rollout_action(a[None])
+    return tk.outcome(tr), tr, sim, tk
+
+
+def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, seed: int = 0,
+             budget_s: float | None = None, overrides: dict | None = None) -> Evaluation:
+    """Optimize and certify one structure. Never raises for a bad simulation: a diverging or
+    timed-out run is returned with valid=False, an impossible start with feasible=False."""
+    from hot_core.optimize.stage1 import optimize
+    from hot_core.sim.rollout import SimulationInvalid
+    t0 = time.process_time()
+    geometry = _geometry(task_name, design_or_geometry)
+    cfg = built_cfg(task_name, overrides)
+    method = optimizer or cfg["optimizer"].get("default", "cma")
+    np.random.seed(seed)
+
+    def done(**kw):
+        base = dict(task=task_name, valid=True, feasible=True, success=False, milestones=0,
+                    milestones_total=len(cfg["milestones"]), progress=0.0, loss=float("inf"),
+                    core_seconds=0.0, optimizer=method, seed=seed)
+        base.update(kw)
+        base["core_seconds"] = round(time.process_time() - t0, 4)
+        return Evaluation(**base)
+
+    try:
+        built, sim, tk = _setup(task_name, geometry, overrides=overrides)
+    except ValueError as exc:
+        return done(valid=False, feasible=False, reason=f"model: {exc}")
+    why = tk.feasibility()
+    if why:
+        return done(feasible=False, reason=why)
+    try:
+        res = optimize(tk, sim, method=method, seed=seed, budget_s=budget_s)
+        tr = sim.rollout_action(res.action[None])
+    except SimulationInvalid as exc:
+        return done(valid=False, reason=str(exc))
+    if not tr.valid[0]:
+        return done(valid=False, reason="simulation diverged (non-finite or runaway state) on the final action",
+                    action=action_doc(sim, res.action))
+    out = tk.outcome(tr)
+    loss = float(sum(r.loss for r in res.stages)) if res.stages else float("inf")
+    every = max(1, int(round(0.01 / sim.dt)))   # 100 Hz path: enough for the arm's time parameterization
+    return done(feasible=out.feasible, success=out.success, milestones=out.milestones if out.feasible else 0,
+                progress=out.progress, loss=loss, action=action_doc(sim, res.action),
+                trajectory=sim.handle_path(tr, 0, every), reason=out.reason,
+                details={"stages": [asdict(r) for r in res.stages], "outcome": out.details,
+                         "rollouts": sim.rollouts, "sim_steps": sim.steps,
+                         "invalid_rollouts": res.invalid_rollouts})

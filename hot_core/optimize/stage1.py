@@ -1,0 +1,201 @@
+"""Stage 1: optimize the action of one fixed structure, stage by stage.
+
+Stage s owns knots [k0, k1] (see hot_core.sim.rollout for the parameterization).
+Knots before it are frozen, knots after it hold knot k1, so each stage's rollouts
+start from the saved state at the end of the previous stage and stop at the
+stage's gate time: a stage costs only its own window of simulation. A stage stops
+as soon as a candidate passes its gate; if none does within its budget, the best
+candidate is kept, later motion stays frozen and the optimization ends (the
+reference's stop-motion rule), because a later milestone cannot count anyway.
+
+Two optimizers over the same stage problem:
+- "cma": CMA-ES (package cma) on the stage's knots scaled to [-1, 1], each
+  generation one batched mujoco.rollout.
+- "trust_region": a trust-region descent whose gradient comes from one batch of
+  forward finite differences (n + 1 rollouts), then a batched line search over
+  4 step lengths; the radius is the RMS change per knot in scaled units.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import cma
+import numpy as np
+
+from hot_core.sim.rollout import SimulationInvalid, Simulator
+from hot_core.tasks.base import Task
+
+BIG = 1e12
+
+
+@dataclass
+class StageReport:
+    name: str
+    passed: bool
+    loss: float
+    rollouts: int
+    invalid: int
+    seconds: float
+
+
+@dataclass
+class Stage1Result:
+    action: np.ndarray
+    stages: list = field(default_factory=list)
+    passed: int = 0
+    invalid_rollouts: int = 0
+
+
+class _Problem:
+    """One stage as a function of its scaled knot block z (B, n)."""
+
+    def __init__(self, task: Task, sim: Simulator, x: np.ndarray, s: int):
+        st = task.stages[s]
+        self.task, self.sim, self.s = task, sim, s
+        self.x = x.copy()
+        self.a, self.bk = st.k0 - 1, st.k1          # 0-based slice of the (K, 4) action
+        self.step0 = int(sim.knot_steps[st.k0 - 1])
+        self.step1 = int(sim.knot_steps[st.k1])
+        self.init = sim.state_at(x, self.step0)
+        self.shape = (self.bk - self.a, 4)
+        self.n = self.shape[0] * 4
+        self.invalid = 0
+        self.rollouts = 0
+
+    def z0(self) -> np.ndarray:
+        return (self.x[self.a:self.bk] / self.sim.bounds).reshape(-1)
+
+    def expand(self, z: np.ndarray) -> np.ndarray:
+        z = np.clip(np.atleast_2d(z), -1.0, 1.0)
+        X = np.repeat(self.x[None], z.shape[0], axis=0)
+        X[:, self.a:self.bk] = z.reshape(-1, *self.shape) * self.sim.bounds
+        X[:, self.bk:] = X[:, self.bk - 1:self.bk]
+        return X
+
+    def __call__(self, z: np.ndarray):
+        X = self.expand(z)
+        tr = self.sim.rollout_action(X, self.step0, self.step1, self.init)
+        loss = self.task.stage_loss(self.s, tr, X, self.step0)
+        gate = self.task.stage_gate(self.s, tr, self.step0)
+        bad = ~tr.valid | ~np.isfinite(loss)
+        self.invalid += int(bad.sum())
+        self.rollouts += len(X)
+        loss = np.where(bad, BIG, loss)
+        return loss, gate & ~bad, X
+
+
+def _cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: int):
+    z0 = prob.z0()
+    opts = {"seed": int(seed) + 1, "popsize": int(cfg.get("popsize", 16)), "bounds": [-1.0, 1.0],
+            "verbose": -9, "maxiter": max_gen, "tolfun": 1e-12, "tolx": 1e-8}
+    es = cma.CMAEvolutionStrategy(z0, float(cfg.get("sigma", 0.3)), opts)
+    best = (np.inf, z0, False)
+    t0 = time.process_time()
+    # the incumbent itself first: a held pose may already pass
+    l0, g0, _ = prob(z0[None])
+    best = (float(l0[0]), z0, bool(g0[0]))
+    if best[2]:
+        return best
+    while not es.stop() and time.process_time() - t0 < budget_s:
+        Z = np.array(es.ask())
+        loss, gate, _ = prob(Z)
+        es.tell(list(Z), list(np.minimum(loss, BIG)))
+        if gate.any():
+            i = int(np.flatnonzero(gate)[np.argmin(loss[gate])])
+            return float(loss[i]), Z[i], True
+        i = int(np.argmin(loss))
+        if loss[i] < best[0]:
+            best = (float(loss[i]), Z[i], False)
+    return best
+
+
+def _rms_step(g: np.ndarray, radius: float, nk: int) -> np.ndarray:
+    norm = np.linalg.norm(g) / np.sqrt(max(nk, 1))
+    return -g * (radius / norm) if norm > 0 else np.zeros_like(g)
+
+
+def _tr_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_it: int):
+    rng = np.random.default_rng(seed)
+    h = float(cfg.get("fd_step", 0.01))
+    r = float(cfg.get("radius", 0.05))
+    rmax, rmin = float(cfg.get("radius_max", 0.3)), float(cfg.get("radius_min", 1e-3))
+    z = prob.z0()
+    l0, g0, _ = prob(z[None])
+    fz = float(l0[0])
+    if g0[0]:
+        return fz, z, True
+    n = z.size
+    nk = prob.shape[0]
+    t0 = time.process_time()
+    stall = 0
+    for it in range(max_it):
+        if time.process_time() - t0 > budget_s:
+            break
+        # forward differences away from the bound (a clipped probe would read as zero slope)
+        sign = np.where(z + h > 1.0, -1.0, 1.0)
+        P = z[None] + np.diag(sign * h)
+        lp, gp, _ = prob(P)
+        if gp.any():
+            i = int(np.flatnonzero(gp)[np.argmin(lp[gp])])
+            return float(lp[i]), P[i], True
+        g = np.where(lp < BIG, (lp - fz) / (sign * h), 0.0)
+        dirs = [g]
+        # a random probe direction helps to leave flat regions where contact is absent
+        dirs.append(g + rng.normal(0, 1, n) * (np.linalg.norm(g) / np.sqrt(n) + 1e-9))
+        trials = []
+        for d in dirs:
+            for f in (0.25, 0.5, 1.0, 2.0):
+                trials.append(np.clip(z + _rms_step(d, r * f, nk), -1, 1))
+        T = np.array(trials)
+        lt, gt, _ = prob(T)
+        if gt.any():
+            i = int(np.flatnonzero(gt)[np.argmin(lt[gt])])
+            return float(lt[i]), T[i], True
+        i = int(np.argmin(lt))
+        if lt[i] < fz:
+            pred = -float(g @ (T[i] - z))
+            rho = (fz - lt[i]) / pred if pred > 0 else 1.0
+            fz, z = float(lt[i]), T[i]
+            f = (0.25, 0.5, 1.0, 2.0)[i % 4]
+            r = float(np.clip(r * f * (2.0 if rho >= cfg.get("growth_ratio", 0.75) else 1.0), rmin, rmax))
+            stall = 0
+        else:
+            r = max(r * 0.25, rmin)
+            stall += 1
+            if stall >= 3:
+                break
+    return fz, z, False
+
+
+def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, budget_s: float | None = None,
+             x0: np.ndarray | None = None) -> Stage1Result:
+    ocfg = task.cfg["optimizer"]
+    if method not in ("cma", "trust_region"):
+        raise ValueError(f"optimizer must be 'cma' or 'trust_region', got {method!r}")
+    mcfg = ocfg.get(method, {})
+    total = float(budget_s if budget_s is not None else ocfg.get("budget_s", 10.0))
+    shares = np.asarray(ocfg.get("stage_budget_s", [1.0] * len(task.stages)), dtype=float)
+    shares = shares / shares.sum() * total
+    gens = mcfg.get("max_generations" if method == "cma" else "max_iterations", [50] * len(task.stages))
+    x = np.zeros((sim.K, 4)) if x0 is None else np.array(x0, dtype=float)
+    res = Stage1Result(action=x)
+    carry = 0.0
+    for s, st in enumerate(task.stages):
+        t0 = time.process_time()
+        prob = _Problem(task, sim, x, s)
+        budget = shares[s] + carry
+        if method == "cma":
+            loss, z, ok = _cma_stage(prob, mcfg, seed + 101 * s, budget, int(gens[s]))
+        else:
+            loss, z, ok = _tr_stage(prob, mcfg, seed + 101 * s, budget, int(gens[s]))
+        x = prob.expand(z)[0]
+        spent = time.process_time() - t0
+        carry = max(budget - spent, 0.0)    # a stage that passes early leaves time to the next
+        res.stages.append(StageReport(st.name, ok, loss, prob.rollouts, prob.invalid, spent))
+        res.invalid_rollouts += prob.invalid
+        res.action = x
+        if not ok:
+            break
+        res.passed += 1
+    return res

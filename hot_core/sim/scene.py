@@ -1,0 +1,344 @@
+"""Task scene + tool -> MuJoCo model, built with mujoco.MjSpec.
+
+The tool is one rigid body (the handle and every head are geoms of it), carried
+by a chain of 3 slides and 1 hinge in the task's root frame. The hinge axis is
+the structure's rotation mode (roll x, pitch y, yaw z), as the reference mounts
+its handle. Each joint has a position actuator whose set-point is the action.
+The handle never collides (the reference removes its contacts); heads do.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import mujoco
+import numpy as np
+import yaml
+
+from hot_core import config_dir
+from hot_core.errors import ConfigError
+from hot_core.geometry import ToolGeometry
+
+ROTATION_AXES = {"roll": (1.0, 0.0, 0.0), "pitch": (0.0, 1.0, 0.0), "yaw": (0.0, 0.0, 1.0)}
+TOOL_DOF = ("x", "y", "z", "rot")
+# collision bits: scene geoms that the tool may touch carry bit 2 in conaffinity
+TOOL_CONTYPE, TOOL_CONAFFINITY = 2, 0
+
+
+def task_path(task: str):
+    return config_dir() / "tasks" / f"{task}.yaml"
+
+
+@lru_cache(maxsize=16)
+def _load(task: str) -> dict:
+    path = task_path(task)
+    if not path.is_file():
+        raise FileNotFoundError(f"unknown task {task!r}: no {path.name} in config/tasks")
+    with open(path) as fh:
+        cfg = yaml.safe_load(fh)
+    for key in ("sim", "scene", "mount", "drive", "action", "milestones", "thresholds", "loss", "optimizer"):
+        if key not in cfg:
+            raise ConfigError(path, key, "missing section (needed by the simulator)")
+    return cfg
+
+
+def load_task_config(task: str) -> dict:
+    import copy
+    return copy.deepcopy(_load(task))
+
+
+def need(cfg: dict, key: str, task: str):
+    """cfg[key] with an error that names the task file and the key."""
+    if key not in cfg:
+        raise ConfigError(task_path(task), key, "missing")
+    return cfg[key]
+
+
+def material_density() -> float:
+    with open(config_dir() / "assets.yaml") as fh:
+        return float(yaml.safe_load(fh)["material_density_kg_m3"])
+
+
+@dataclass
+class BuiltModel:
+    model: mujoco.MjModel
+    task: str
+    tool_body: int           # body id of the rigid tool
+    tool_qpos: np.ndarray    # qpos addresses of x, y, z, rot
+    tool_qvel: np.ndarray
+    markers: dict            # group label -> site id
+    marker_sensor: dict      # group label -> sensordata address (3 values)
+    contact_sensor: dict     # scene body name -> sensordata address (found, dist)
+    handle_quat_sensor: int  # sensordata address of the tool frame quaternion (4)
+    handle_pos_sensor: int   # sensordata address of the handle centre (3)
+    scene_qpos: dict         # scene joint name -> qpos address
+    scene_qvel: dict
+    scene_bodies: dict       # scene body name -> body id
+    head_geoms: list         # geom ids of the tool heads
+    rot_axis: np.ndarray
+
+
+def _quat(v) -> np.ndarray:
+    q = np.asarray(v, dtype=float)
+    return q / np.linalg.norm(q)
+
+
+def _mat_to_quat(R: np.ndarray) -> np.ndarray:
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).reshape(9))
+    return q
+
+
+def _add_scene_geom(body, g: dict, task: str, defaults: dict):
+    kind = g.get("type", "box")
+    types = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
+             "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER, "plane": mujoco.mjtGeom.mjGEOM_PLANE,
+             "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}
+    if kind not in types:
+        raise ConfigError(task_path(task), f"scene.geoms.{g.get('name')}.type", f"unknown geom type {kind!r}")
+    geom = body.add_geom()
+    geom.name = g.get("name", "")
+    geom.type = types[kind]
+    size = list(g["size"]) + [0.0] * (3 - len(g["size"]))
+    geom.size = size
+    if "pos" in g:
+        geom.pos = g["pos"]
+    if "quat" in g:
+        geom.quat = _quat(g["quat"])
+    if "rgba" in g:
+        geom.rgba = g["rgba"]
+    geom.contype = int(g.get("contype", 1))
+    geom.conaffinity = int(g.get("conaffinity", 3))
+    if "friction" in g:
+        geom.friction = g["friction"]
+    if "mass" in g:
+        geom.mass = float(g["mass"])
+    elif "density" in g:
+        geom.density = float(g["density"])
+    if "priority" in g:
+        geom.priority = int(g["priority"])
+    geom.solref = defaults["solref"]
+    geom.solimp = defaults["solimp"]
+    if "condim" in g:
+        geom.condim = int(g["condim"])
+    return geom
+
+
+def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
+               overrides: dict | None = None) -> tuple[mujoco.MjSpec, dict]:
+    cfg = load_task_config(task)
+    if overrides:
+        for sec, vals in overrides.items():
+            cfg.setdefault(sec, {}).update(vals)
+    sim, scene, mount, drive = cfg["sim"], cfg["scene"], cfg["mount"], cfg["drive"]
+    if geometry.rotation_mode not in ROTATION_AXES:
+        raise ValueError(f"rotation_mode must be one of {sorted(ROTATION_AXES)}, got {geometry.rotation_mode!r}")
+
+    spec = mujoco.MjSpec()
+    spec.modelname = task
+    opt = spec.option
+    opt.timestep = float(timestep or need(sim, "timestep", task))
+    integrators = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+                   "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT, "rk4": mujoco.mjtIntegrator.mjINT_RK4}
+    opt.integrator = integrators[sim.get("integrator", "implicitfast")]
+    opt.gravity = sim.get("gravity", [0.0, 0.0, -9.81])
+    if sim.get("cone", "pyramidal") == "elliptic":
+        opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    opt.impratio = float(sim.get("impratio", 1.0))
+    if "noslip_iterations" in sim:
+        opt.noslip_iterations = int(sim["noslip_iterations"])
+    # a diverging step must surface as NaN, not be silently reset to the initial state
+    opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+    if "density" in sim:
+        opt.density = float(sim["density"])
+    if "viscosity" in sim:
+        opt.viscosity = float(sim["viscosity"])
+    defaults = {"solref": list(need(sim, "contact_solref", task)), "solimp": list(need(sim, "contact_solimp", task))}
+    if sim.get("disable_refsafe"):
+        opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_REFSAFE)
+
+    wb = spec.worldbody
+    light = wb.add_light()
+    light.pos = [0.1, 0.0, 0.6]
+    light.dir = [0.0, 0.0, -1.0]
+    ground = wb.add_geom()
+    ground.name = "ground"
+    ground.type = mujoco.mjtGeom.mjGEOM_PLANE
+    ground.size = [2.0, 2.0, 0.01]
+    ground.pos = [0.0, 0.0, float(need(scene, "ground_z", task))]
+    ground.rgba = [0.85, 0.85, 0.8, 1.0]
+    ground.contype, ground.conaffinity = 1, 3
+    ground.solref, ground.solimp = defaults["solref"], defaults["solimp"]
+    if "ground_friction" in scene:
+        ground.friction = scene["ground_friction"]
+
+    info = {"scene_joints": [], "scene_bodies": []}
+    for b in scene.get("bodies", []):
+        if "name" not in b:
+            raise ConfigError(task_path(task), "scene.bodies[].name", "every scene body needs a name")
+        body = wb.add_body()
+        body.name = b["name"]
+        body.pos = b.get("pos", [0.0, 0.0, 0.0])
+        if "quat" in b:
+            body.quat = _quat(b["quat"])
+        j = b.get("joint")
+        if j:
+            jt = j.get("type", "hinge")
+            if jt == "free":
+                jn = body.add_freejoint()
+                jn.name = j.get("name", b["name"])
+                if "damping" in j:
+                    jn.damping = [float(j["damping"]), 0.0, 0.0]
+            else:
+                jn = body.add_joint()
+                jn.name = j.get("name", b["name"])
+                jn.type = {"hinge": mujoco.mjtJoint.mjJNT_HINGE, "slide": mujoco.mjtJoint.mjJNT_SLIDE}[jt]
+                jn.axis = j.get("axis", [0.0, 0.0, 1.0])
+                jn.damping = [float(j.get("damping", 0.0)), 0.0, 0.0]
+                jn.armature = float(j.get("armature", 0.0))
+                jn.frictionloss = float(j.get("frictionloss", 0.0))
+                if "range" in j:
+                    jn.limited = mujoco.mjtLimited.mjLIMITED_TRUE
+                    jn.range = j["range"]
+                    jn.solref_limit = j.get("solref_limit", defaults["solref"])
+                if "stiffness" in j:
+                    jn.stiffness = [float(j["stiffness"]), 0.0, 0.0]
+                if "springref" in j:
+                    jn.springref = float(j["springref"])
+            info["scene_joints"].append(jn.name)
+        for g in b.get("geoms", []):
+            _add_scene_geom(body, g, task, defaults)
+        info["scene_bodies"].append(b["name"])
+        for s in b.get("sites", []):
+            site = body.add_site()
+            site.name = s["name"]
+            site.pos = s.get("pos", [0.0, 0.0, 0.0])
+            site.size = [0.001, 0.001, 0.001]
+    for g in scene.get("static_geoms", []):
+        _add_scene_geom(wb, g, task, defaults)
+
+    # ---- the tool ----
+    root = wb.add_body()
+    root.name = "tool_root"
+    root.pos = need(mount, "root_pos", task)
+    root.quat = _quat(mount.get("root_quat", [1.0, 0.0, 0.0, 0.0]))
+    root.gravcomp = 1.0
+    axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), ROTATION_AXES[geometry.rotation_mode]]
+    for name, ax in zip(TOOL_DOF, axes):
+        jn = root.add_joint()
+        jn.name = f"tool_{name}"
+        kind = "hinge" if name == "rot" else "slide"
+        jn.type = mujoco.mjtJoint.mjJNT_HINGE if kind == "hinge" else mujoco.mjtJoint.mjJNT_SLIDE
+        jn.axis = ax
+        d = need(drive, kind, task)
+        jn.armature = float(d["armature"])
+        act = spec.add_actuator()
+        act.name = f"drive_{name}"
+        act.target = jn.name
+        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        act.set_to_position(kp=float(d["kp"]), kv=float(d["kv"]))
+        if "force_limit" in d:
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [-float(d["force_limit"]), float(d["force_limit"])]
+    tool = root.add_body()
+    tool.name = "tool"
+    tool.quat = _quat(need(mount, "handle_quat", task))
+    tool.gravcomp = 1.0
+    rho = material_density()
+    hg = tool.add_geom()
+    hg.name = "handle"
+    hg.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+    h = geometry.bodies[0]
+    hg.size = [geometry.handle_radius, float(h.half_extents[1]), 0.0]
+    hg.pos = h.center
+    hg.quat = [0.70710678, 0.70710678, 0.0, 0.0]   # cylinder axis (local z) onto the handle's Y
+    hg.density = rho
+    hg.contype, hg.conaffinity = 0, 0
+    hg.rgba = [0.3, 0.3, 0.35, 1.0]
+    fr = sim.get("tool_friction", [0.8, 0.005, 0.0001])
+    for i, b in enumerate(geometry.heads, start=1):
+        g = tool.add_geom()
+        g.name = f"head_{i}"
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.size = np.asarray(b.half_extents, dtype=float)
+        g.pos = np.asarray(b.center, dtype=float)
+        g.density = rho
+        g.contype, g.conaffinity = TOOL_CONTYPE, TOOL_CONAFFINITY
+        g.friction = fr
+        g.solref, g.solimp = defaults["solref"], defaults["solimp"]
+        g.rgba = [0.2, 0.5, 0.9, 1.0] if b.group is None else [0.95, 0.45, 0.15, 1.0]
+    for grp in geometry.groups:
+        s = tool.add_site()
+        s.name = f"marker_{grp.label}"
+        s.pos = np.asarray(grp.marker, dtype=float)
+        s.size = [0.0015, 0.0015, 0.0015]
+        s.rgba = [1.0, 0.0, 0.0, 1.0]
+    hs = tool.add_site()
+    hs.name = "handle_centre"
+    hs.size = [0.001, 0.001, 0.001]
+
+    # sensors read by the loss inside batched rollouts (rollout returns state and sensordata only)
+    for grp in geometry.groups:
+        se = spec.add_sensor()
+        se.name = f"marker_pos_{grp.label}"
+        se.type = mujoco.mjtSensor.mjSENS_FRAMEPOS
+        se.objtype = mujoco.mjtObj.mjOBJ_SITE
+        se.objname = f"marker_{grp.label}"
+    se = spec.add_sensor()
+    se.name = "handle_quat"
+    se.type = mujoco.mjtSensor.mjSENS_FRAMEQUAT
+    se.objtype = mujoco.mjtObj.mjOBJ_BODY
+    se.objname = "tool"
+    se = spec.add_sensor()
+    se.name = "handle_pos"
+    se.type = mujoco.mjtSensor.mjSENS_FRAMEPOS
+    se.objtype = mujoco.mjtObj.mjOBJ_SITE
+    se.objname = "handle_centre"
+    # deepest tool contact with each touchable scene body: (found, signed distance)
+    info["contact_bodies"] = list(cfg.get("contact_bodies", [b["name"] for b in scene.get("bodies", [])]))
+    for name in info["contact_bodies"] + ["world"]:
+        se = spec.add_sensor()
+        se.name = f"contact_{name}"
+        se.type = mujoco.mjtSensor.mjSENS_CONTACT
+        se.objtype = mujoco.mjtObj.mjOBJ_BODY
+        se.objname = "tool"
+        se.reftype = mujoco.mjtObj.mjOBJ_BODY
+        se.refname = name
+        se.intprm = [1 | 8, 1, 1]   # data = found | dist, reduce = mindist, num = 1
+    info["cfg"] = cfg
+    return spec, info
+
+
+def build_model(task: str, geometry: ToolGeometry, timestep: float | None = None,
+                overrides: dict | None = None) -> BuiltModel:
+    spec, info = build_spec(task, geometry, timestep, overrides)
+    m = spec.compile()
+    return index_model(m, task, geometry, info)
+
+
+def index_model(m: mujoco.MjModel, task: str, geometry: ToolGeometry, info: dict) -> BuiltModel:
+    def sadr(name):
+        return int(m.sensor_adr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SENSOR, name)])
+    jids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, f"tool_{n}") for n in TOOL_DOF]
+    scene_qpos = {}
+    scene_qvel = {}
+    for jn in info["scene_joints"]:
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, jn)
+        scene_qpos[jn] = int(m.jnt_qposadr[j])
+        scene_qvel[jn] = int(m.jnt_dofadr[j])
+    tool_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool")
+    heads = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, f"head_{i}") for i in range(1, len(geometry.bodies))]
+    return BuiltModel(
+        model=m, task=task, tool_body=tool_body,
+        tool_qpos=np.array([m.jnt_qposadr[j] for j in jids]),
+        tool_qvel=np.array([m.jnt_dofadr[j] for j in jids]),
+        markers={g.label: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"marker_{g.label}") for g in geometry.groups},
+        marker_sensor={g.label: sadr(f"marker_pos_{g.label}") for g in geometry.groups},
+        contact_sensor={n: sadr(f"contact_{n}") for n in info["contact_bodies"] + ["world"]},
+        handle_quat_sensor=sadr("handle_quat"),
+        handle_pos_sensor=sadr("handle_pos"),
+        scene_qpos=scene_qpos, scene_qvel=scene_qvel,
+        scene_bodies={n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in info["scene_bodies"]},
+        head_geoms=heads,
+        rot_axis=np.array(ROTATION_AXES[geometry.rotation_mode]),
+    )

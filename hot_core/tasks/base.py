@@ -1,0 +1,117 @@
+"""What every task module provides to the optimizer and the evaluator.
+
+A task owns an ordered list of stages. Stage s owns knots [k0, k1] of the action
+(hot_core.sim.rollout) and ends with a gate: its milestone, checked at the
+stage's last knot time. The optimizer calls `stage_loss` and `stage_gate` on
+batched rollouts that start at the previous stage's end; the evaluator calls
+`outcome` on the full certified rollout.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hot_core.errors import ConfigError
+from hot_core.sim.rollout import Simulator, Trace
+from hot_core.sim.scene import BuiltModel, task_path
+
+
+@dataclass
+class Stage:
+    name: str
+    k0: int      # first knot owned (1-based; knot 0 is the initial pose)
+    k1: int      # last knot owned; the gate is checked at its time
+
+
+@dataclass
+class Outcome:
+    milestones: int                 # reached, in order
+    progress: float                 # in [0, 1] within the first unmet milestone
+    success: bool
+    feasible: bool = True
+    reason: str = ""
+    details: dict = field(default_factory=dict)
+
+
+class Task:
+    name = ""
+    functions: tuple = ()
+
+    def __init__(self, cfg: dict, built: BuiltModel, sim: Simulator, geometry):
+        self.cfg, self.b, self.sim, self.geometry = cfg, built, sim, geometry
+        self.th = cfg["thresholds"]
+        self.w = cfg["loss"]
+        for f in self.functions:
+            if f not in built.marker_sensor:
+                raise ValueError(f"tool has no functional group {f!r} (task {self.name} needs {list(self.functions)})")
+        self.stages = []
+        prev = 0
+        for i, ms in enumerate(cfg["milestones"]):
+            if "name" not in ms or "end_knot" not in ms:
+                raise ConfigError(task_path(self.name), f"milestones[{i}]", "needs name and end_knot")
+            k1 = int(ms["end_knot"])
+            if not prev < k1 <= sim.K:
+                raise ConfigError(task_path(self.name), f"milestones[{i}].end_knot", f"must be in ({prev}, {sim.K}]")
+            self.stages.append(Stage(ms["name"], prev + 1, k1))
+            prev = k1
+        self.milestones_total = len(self.stages)
+
+    def thr(self, key: str) -> float:
+        if key not in self.th:
+            raise ConfigError(task_path(self.name), f"thresholds.{key}", "missing")
+        return float(self.th[key])
+
+    def wt(self, key: str) -> float:
+        if key not in self.w:
+            raise ConfigError(task_path(self.name), f"loss.{key}", "missing")
+        return float(self.w[key])
+
+    # ---- helpers over a Trace ----
+    def marker(self, tr: Trace, label: str) -> np.ndarray:
+        a = self.b.marker_sensor[label]
+        return tr.sensor[:, :, a:a + 3]
+
+    def penetration(self, tr: Trace, body: str) -> np.ndarray:
+        """(B, N) deepest tool penetration into a scene body (metres, >= 0)."""
+        a = self.b.contact_sensor[body]
+        found, dist = tr.sensor[:, :, a], tr.sensor[:, :, a + 1]
+        return np.where(found > 0, np.maximum(-dist, 0.0), 0.0)
+
+    def scene_q(self, tr: Trace, joint: str) -> np.ndarray:
+        return tr.qpos[:, :, self.b.scene_qpos[joint]]
+
+    def effort(self, tr: Trace) -> np.ndarray:
+        """(B,) mean squared drive error over the bounds: large when the tool is jammed."""
+        q = tr.qpos[:, :, self.b.tool_qpos]
+        e = (tr.ctrl - q) / self.sim.bounds
+        return np.mean(e ** 2, axis=(1, 2))
+
+    def smoothness(self, action: np.ndarray) -> np.ndarray:
+        full = np.concatenate([np.zeros((action.shape[0], 1, 4)), action], axis=1)
+        return np.mean((np.diff(full, axis=1) / self.sim.bounds) ** 2, axis=(1, 2))
+
+    def local(self, step: int, step0: int) -> int:
+        """Index into a trace that starts at step0 of the sample recorded after global step `step`."""
+        return step - step0 - 1
+
+    def knot_index(self, k: int, step0: int) -> int:
+        return self.local(int(self.sim.knot_steps[k]), step0)
+
+    # ---- to implement ----
+    def stage_loss(self, s: int, tr: Trace, action: np.ndarray, step0: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def stage_gate(self, s: int, tr: Trace, step0: int) -> np.ndarray:
+        raise NotImplementedError
+
+    def outcome(self, tr: Trace) -> Outcome:
+        raise NotImplementedError
+
+    def feasibility(self) -> str:
+        """Empty if the tool may start here; else why not (checked before any simulation)."""
+        pen = self.sim.initial_penetration()
+        if pen:
+            name, depth = max(pen, key=lambda p: p[1])
+            return f"initial penetration: tool overlaps {name} by {depth * 1000:.2f} mm at the start pose"
+        return ""
