@@ -42,6 +42,14 @@ class ShapeError(ValueError):
     """A shape document or geometry that the cage model cannot use."""
 
 
+def cross(a, b):
+    """np.cross for (..., 3) arrays without its axis bookkeeping, which dominates on tiny inputs."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return np.stack([a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1],
+                     a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2],
+                     a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]], axis=-1)
+
+
 def face_corners(axis: int, sign: int) -> np.ndarray:
     """The 4 corner indices of a face as a 2x2 grid [i][j] over the ascending tangent axes."""
     t1, t2 = [a for a in range(3) if a != axis]
@@ -63,7 +71,7 @@ def _face_points(corners: np.ndarray, axis: int, sign: int) -> np.ndarray:
 
 def _quad_normal(q: np.ndarray) -> np.ndarray:
     # Cross of the diagonals: well defined for any planar quad, sign fixed by the caller.
-    n = np.cross(q[1, 1] - q[0, 0], q[0, 1] - q[1, 0])
+    n = cross(q[1, 1] - q[0, 0], q[0, 1] - q[1, 0])
     return n / np.linalg.norm(n)
 
 
@@ -89,22 +97,11 @@ class Cage:
         return float(np.prod(side))
 
 
-def _axis_of(normal, where) -> tuple[int, int]:
-    if normal is None:
-        raise ShapeError(f"{where}: a head primitive needs attach_normal")
-    n = np.asarray(normal, dtype=float)
-    axis = int(np.argmax(np.abs(n)))
-    if not np.isclose(abs(n[axis]), 1.0) or np.count_nonzero(np.abs(n) > 1e-9) != 1:
-        raise ShapeError(f"{where}: attach_normal {n.tolist()} is not an axis direction")
-    return axis, int(np.sign(n[axis]))
-
-
 def attach_face(geometry: ToolGeometry, body: int, tol: float = 1e-9) -> tuple[int, int]:
     """(axis, sign) of the face by which a head primitive hangs on its parent.
 
-    Found from where the two boxes touch (the parent as its bounding box), since
-    attach_normal has been filled with either orientation by different callers;
-    attach_normal only breaks a tie or stands in when the boxes do not touch.
+    Found from where the two boxes touch (the parent as its bounding box) rather
+    than from attach_normal, which callers have filled with either orientation.
     """
     b = geometry.bodies[body]
     p = geometry.bodies[b.parent]
@@ -118,10 +115,9 @@ def attach_face(geometry: ToolGeometry, body: int, tol: float = 1e-9) -> tuple[i
         for sign, gap in ((-1, blo[a] - phi[a]), (1, plo[a] - bhi[a])):
             if abs(gap) <= tol and area > best_area:
                 best, best_area = (a, sign), area
-    if best is not None:
-        return best
-    axis, sign = _axis_of(b.attach_normal, f"body {body}")
-    return axis, sign
+    if best is None:
+        raise ShapeError(f"body {body} ({b.asset}) does not touch its parent body {b.parent} face to face")
+    return best
 
 
 def build_cages(geometry: ToolGeometry) -> tuple[Cage, ...]:
@@ -190,9 +186,9 @@ def _fit_plane(fixed: np.ndarray, moving: np.ndarray) -> tuple[np.ndarray, np.nd
         e = fixed[1] - fixed[0]
         e /= np.linalg.norm(e)
         # the plane must contain the fixed edge, so only its tilt about e is free
-        a = np.cross(e, [1.0, 0, 0] if abs(e[0]) < 0.9 else [0, 1.0, 0])
+        a = cross(e, [1.0, 0, 0] if abs(e[0]) < 0.9 else [0, 1.0, 0])
         a /= np.linalg.norm(a)
-        b = np.cross(e, a)
+        b = cross(e, a)
         w = (moving - c) @ np.stack([a, b], axis=1)
         d = np.linalg.svd(w)[2][0] if np.linalg.norm(w) > 0 else np.array([1.0, 0.0])
         n = -d[1] * a + d[0] * b
@@ -210,7 +206,7 @@ def planarity_residual(points: np.ndarray) -> float:
     worst = 0.0
     for k in range(4):
         others = np.delete(points, k, axis=0)
-        n = np.cross(others[1] - others[0], others[2] - others[0])
+        n = cross(others[1] - others[0], others[2] - others[0])
         nn = np.linalg.norm(n)
         if nn < 1e-300:
             return float("inf")
@@ -340,8 +336,8 @@ class ToolShape:
         du /= np.linalg.norm(du)
         e1 = np.zeros(3)
         e1[t1] = 1.0
-        frame_rest = np.stack([e1, np.cross(out_rest, e1), out_rest], axis=1)
-        frame_def = np.stack([du, np.cross(n_def, du), n_def], axis=1)
+        frame_rest = np.stack([e1, cross(out_rest, e1), out_rest], axis=1)
+        frame_def = np.stack([du, cross(n_def, du), n_def], axis=1)
         return RigidCarry(rotation=frame_def @ frame_rest.T, origin_rest=ctr,
                           origin=_bilinear(q_def, u, v))
 
@@ -476,16 +472,15 @@ def convex_mesh(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     verts = pts[used]
     tris = remap[hull.simplices]
     centre = verts.mean(axis=0)
-    for t in range(len(tris)):
-        a, b, c = verts[tris[t]]
-        if np.cross(b - a, c - a) @ (a - centre) < 0:
-            tris[t] = tris[t][[0, 2, 1]]
+    a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
+    inward = np.einsum("ij,ij->i", cross(b - a, c - a), a - centre) < 0
+    tris[inward] = tris[inward][:, [0, 2, 1]]
     return verts, tris
 
 
 def mesh_volume(verts: np.ndarray, tris: np.ndarray) -> float:
     a, b, c = verts[tris[:, 0]], verts[tris[:, 1]], verts[tris[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
+    return float(np.einsum("ij,ij->i", a, cross(b, c)).sum() / 6.0)
 
 
 def trilinear_jacobians(corners: np.ndarray) -> np.ndarray:

@@ -17,7 +17,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from hot_core.shape.cage import (EDGES, SIGNS, ShapeError, ToolShape, convex_mesh, face_corners,
+from hot_core.shape.cage import (EDGES, SIGNS, cross, ShapeError, ToolShape, convex_mesh, face_corners,
                                  mesh_volume, trilinear_jacobians)
 from hot_core.shape.config import ValiditySettings, load_shape_settings
 
@@ -56,16 +56,19 @@ class ConvexPart:
 
 def _unique_dirs(d: np.ndarray) -> np.ndarray:
     d = d / np.linalg.norm(d, axis=1, keepdims=True)
-    keep: list[np.ndarray] = []
-    for v in d:
-        if not any(abs(v @ k) > 1 - 1e-9 for k in keep):
-            keep.append(v)
-    return np.array(keep)
+    same = np.abs(d @ d.T) > 1 - 1e-9     # parallel or antiparallel: one SAT axis
+    taken = np.zeros(len(d), dtype=bool)
+    keep = []
+    for i in range(len(d)):
+        if not taken[i]:
+            keep.append(i)
+            taken |= same[i]
+    return d[keep]
 
 
 def hull_part(points: np.ndarray) -> ConvexPart:
     v, f = convex_mesh(points)
-    n = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    n = cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
     e = np.concatenate([v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 1]], v[f[:, 0]] - v[f[:, 2]]])
     return ConvexPart(v, _unique_dirs(n), _unique_dirs(e))
 
@@ -77,9 +80,9 @@ def box_part(corners: np.ndarray, rotation: np.ndarray = np.eye(3)) -> ConvexPar
 
 def sat_overlap(a: ConvexPart, b: ConvexPart) -> float:
     """Smallest overlap of the two projections over all candidate axes (< 0: separated)."""
-    cross = np.cross(a.edges[:, None, :], b.edges[None, :, :]).reshape(-1, 3)
-    norms = np.linalg.norm(cross, axis=1)
-    axes = np.concatenate([a.normals, b.normals, cross[norms > 1e-9] / norms[norms > 1e-9, None]])
+    cr = cross(a.edges[:, None, :], b.edges[None, :, :]).reshape(-1, 3)
+    norms = np.linalg.norm(cr, axis=1)
+    axes = np.concatenate([a.normals, b.normals, cr[norms > 1e-9] / norms[norms > 1e-9, None]])
     pa, pb = a.vertices @ axes.T, b.vertices @ axes.T
     overlap = np.minimum(pa.max(axis=0) - pb.min(axis=0), pb.max(axis=0) - pa.min(axis=0))
     return float(overlap.min())
@@ -193,7 +196,7 @@ def check_shape(shape: ToolShape, scene_boxes: Sequence[SceneBox] = (),
                 return bad
             continue
         edge = min(np.linalg.norm(p[i] - p[j]) for i, j in EDGES) / L
-        area = min(0.5 * np.linalg.norm(np.cross(q[1, 1] - q[0, 0], q[0, 1] - q[1, 0]))
+        area = min(0.5 * np.linalg.norm(cross(q[1, 1] - q[0, 0], q[0, 1] - q[1, 0]))
                    for q in (p[face_corners(a, sg)] for a in range(3) for sg in (-1, 1))) / L ** 2
         try:
             hv, hf = convex_mesh(p)
