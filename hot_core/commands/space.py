@@ -1,0 +1,37 @@
+"""`hot space TASK`: count the task's design space exactly."""
+import json
+import sys
+
+
+def register(sub):
+    p = sub.add_parser("space", help="count a task's design space (terminals, partial states, nodes, edges)")
+    p.add_argument("task", help="task name (config/tasks/<task>.yaml) or a task YAML path")
+    p.add_argument("--max-head-links", type=int, default=None, help="override the grammar's head-link limit")
+    p.add_argument("--estimate", type=int, default=0, metavar="SAMPLES",
+                   help="estimate the counts from SAMPLES random construction paths instead of sweeping")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from hot_core.grammar import grammar_for
+    from hot_core.space import count_space
+
+    overrides = {"max_head_links": args.max_head_links} if args.max_head_links else {}
+    g = grammar_for(args.task, **overrides)
+    if args.estimate:
+        from hot_core.space_estimate import estimate_space
+        out = estimate_space(g, samples=args.estimate, seed=args.seed)
+    else:
+        def progress(layer, n, nxt, terms):
+            if not args.json:
+                print(f"  layer {layer:2d}: {n:>10,} states -> {nxt:>10,} next, {terms:>9,} terminals (one mode)",
+                      file=sys.stderr, flush=True)
+        out = count_space(g, progress).summary()
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for k, v in out.items():
+            print(f"{k:>20}: {v:,}" if isinstance(v, int) else f"{k:>20}: {v}")
+    return 0

@@ -1,0 +1,351 @@
+"""The design space: a lazily expanded canonical DAG over construction states.
+
+Two ways in:
+- `count_space(grammar)`: an exact, layer-synchronous sweep of the whole DAG
+  (every distinct canonical partial state and terminal), with productive
+  pruning and one representative root path per terminal, so terminals can be
+  indexed and sampled uniformly. Layers are indexed by the number of actions
+  taken, which every path to a state shares, so only two layers of keys are
+  alive at once; older layers keep only compact numpy arrays.
+- `Space`: the lazy DAG that search walks: nodes are created on first touch in
+  a transposition table keyed by the canonical key, children are filtered to
+  productive ones, and terminals are sampled uniformly from the enumeration.
+
+The rotation mode is the first action and never changes geometry or legality
+(it is a label in the state), so the sweep runs one mode and the totals are
+1 + modes x nodes, modes + modes x edges, modes x terminals.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+from array import array
+import resource
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from hot_core.grammar import Grammar, grammar_for
+
+END = 0
+
+
+def encode_action(action, n_cands: int = 1024) -> int:
+    """Actions as ints for compact storage: 0 = End, else 1 + (port * n_cands + cand) * 2 + starts."""
+    if action[0] == "end":
+        return END
+    _, port, cand, starts = action
+    return 1 + (port * n_cands + cand) * 2 + int(starts)
+
+
+def decode_action(code: int, n_cands: int = 1024):
+    if code == END:
+        return ("end",)
+    code -= 1
+    starts = bool(code & 1)
+    port, cand = divmod(code >> 1, n_cands)
+    return ("add", port, cand, starts)
+
+
+@dataclass
+class SpaceCount:
+    task: str
+    terminals: int
+    partial_states: int
+    nodes: int
+    edges: int
+    dead_nodes: int
+    seconds: float
+    peak_rss_mb: float
+    per_mode: dict
+    layers: list            # per layer: dict(nodes=..., edges=...)
+    # Representative paths: terminal i (of one mode) is reached by the action
+    # chain term_parent/term_action -> layer parents ... -> mode node.
+    layer_parent: list       # per layer: int32 index of the first parent in the previous layer
+    layer_action: list       # per layer: int32 action code from that parent
+    term_layer: np.ndarray   # per terminal: layer of its first parent
+    term_parent: np.ndarray
+    term_action: np.ndarray
+
+    def summary(self) -> dict:
+        return {"task": self.task, "terminals": self.terminals, "partial_states": self.partial_states,
+                "nodes": self.nodes, "edges": self.edges, "dead_nodes": self.dead_nodes,
+                "merged_transitions": self.edges - (self.nodes - 1),
+                "seconds": round(self.seconds, 2), "peak_rss_mb": round(self.peak_rss_mb, 1),
+                "per_mode": self.per_mode}
+
+    def terminal_path(self, index: int) -> list:
+        """Action codes from the mode node to terminal `index` (of one mode)."""
+        codes = [int(self.term_action[index])]
+        layer, idx = int(self.term_layer[index]), int(self.term_parent[index])
+        while layer > 0:
+            codes.append(int(self.layer_action[layer][idx]))
+            idx = int(self.layer_parent[layer][idx])
+            layer -= 1
+        return codes[::-1]
+
+
+def _rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def count_space(g: Grammar, progress=None) -> SpaceCount:
+    """Exact sweep of one rotation mode's DAG; see the module docstring."""
+    t0 = time.perf_counter()
+    mode = g.tg.rotation_modes[0]
+    layer_states = [g.initial_state(mode)]
+    term_index: dict = {}
+    term_layer, term_parent, term_action = [], [], []
+    layer_parent = [np.zeros(1, np.int32)]
+    layer_action = [np.zeros(1, np.int32)]
+    # CSR children per layer; child ids >= 0 index the next layer, < 0 are -1 - terminal id.
+    csr_offsets, csr_children = [], []
+    depth = 0
+    while layer_states:
+        nxt: dict = {}
+        # array('i') keeps millions of small ints at 4 bytes each instead of a Python object each.
+        parents, actions = array("i"), array("i")
+        offsets = np.zeros(len(layer_states) + 1, np.int64)
+        children = array("i")
+        append = children.append
+        for i, state in enumerate(layer_states):
+            for action, child in g.transitions(state):
+                if child[0] == "T":
+                    tid = term_index.get(child)
+                    if tid is None:
+                        tid = term_index[child] = len(term_layer)
+                        term_layer.append(depth)
+                        term_parent.append(i)
+                        term_action.append(encode_action(action))
+                    append(-1 - tid)
+                else:
+                    cid = nxt.get(child)
+                    if cid is None:
+                        cid = nxt[child] = len(parents)
+                        parents.append(i)
+                        actions.append(encode_action(action))
+                    append(cid)
+            offsets[i + 1] = len(children)
+        csr_offsets.append(offsets)
+        csr_children.append(np.frombuffer(children, np.int32).copy())
+        del children
+        if progress:
+            progress(depth, len(layer_states), len(nxt), len(term_index))
+        layer_states = list(nxt)
+        del nxt
+        if layer_states:
+            layer_parent.append(np.frombuffer(parents, np.int32).copy())
+            layer_action.append(np.frombuffer(actions, np.int32).copy())
+        depth += 1
+    # Productive pruning, deepest layer first: a node lives iff a child lives.
+    alive_next = None
+    nodes = edges = dead = 0
+    layers = []
+    for d in range(len(csr_offsets) - 1, -1, -1):
+        off, ch = csr_offsets[d], csr_children[d]
+        if alive_next is None:
+            child_alive = ch < 0
+        else:
+            child_alive = (ch < 0) | alive_next[np.maximum(ch, 0)]
+        counts = np.add.reduceat(child_alive.astype(np.int64), off[:-1]) if len(ch) else np.zeros(len(off) - 1, np.int64)
+        counts[off[:-1] == off[1:]] = 0  # reduceat quirk on empty rows
+        alive = counts > 0
+        # Only edges out of live nodes into live children count.
+        live_edges = int(np.sum(np.where(np.repeat(alive, np.diff(off)), child_alive, False)))
+        nodes += int(alive.sum())
+        dead += int((~alive).sum())
+        edges += live_edges
+        layers.append({"layer": d, "nodes": int(alive.sum()), "edges": live_edges})
+        alive_next = alive
+    layers.reverse()
+    n_modes = len(g.tg.rotation_modes)
+    n_terms = len(term_layer)
+    per_mode = {"terminals": n_terms, "nodes": nodes + n_terms, "edges": edges}
+    return SpaceCount(
+        task=g.tg.task, terminals=n_modes * n_terms, partial_states=n_modes * nodes,
+        nodes=1 + n_modes * (nodes + n_terms), edges=n_modes + n_modes * edges, dead_nodes=n_modes * dead,
+        seconds=time.perf_counter() - t0, peak_rss_mb=_rss_mb(), per_mode=per_mode, layers=layers,
+        layer_parent=layer_parent, layer_action=layer_action,
+        term_layer=np.array(term_layer, np.int16), term_parent=np.array(term_parent, np.int32),
+        term_action=np.array(term_action, np.int32))
+
+
+# ----------------------------------------------------------------------------
+# The lazy DAG.
+
+
+@dataclass(frozen=True)
+class Action:
+    kind: str                 # "rotation", "add" or "end"
+    raw: tuple                # the grammar's action tuple (or ("rotation", mode))
+    starts_group: bool = False
+    reuses_face: bool = False
+
+
+@dataclass(frozen=True)
+class Edge:
+    action: Action
+    child: "Node"
+
+
+class Node:
+    __slots__ = ("state", "key", "terminal", "depth", "n_links", "n_groups", "parent", "via", "_edges", "_stable")
+
+    def __init__(self, state, parent=None, via=None):
+        self.state = state
+        self.key = state
+        self.terminal = state is not None and state[0] == "T"
+        self.parent, self.via = parent, via        # first discovery: a representative root path
+        if state is None:                          # the root, before the rotation choice
+            self.depth = self.n_links = self.n_groups = 0
+        elif self.terminal:
+            self.depth, self.n_links, self.n_groups = 0, len(state[2]), len(state[3])
+        else:
+            self.depth, self.n_links, self.n_groups = len(state[3]) - 1, state[1], len(state[4])
+        self._edges = None
+        self._stable = None
+
+    def __repr__(self):
+        kind = "terminal" if self.terminal else "root" if self.state is None else "partial"
+        return f"<Node {kind} links={self.n_links} depth={self.depth}>"
+
+
+class Space:
+    """The canonical DAG of one task grammar, expanded on demand."""
+
+    def __init__(self, grammar: Grammar):
+        self.grammar = grammar
+        self.task = grammar.tg.task
+        self.root = Node(None)
+        self._nodes: dict = {}
+        self._productive: dict = {}
+        self._count: SpaceCount | None = None
+
+    @classmethod
+    def for_task(cls, task: str, **overrides) -> "Space":
+        return cls(grammar_for(task, **overrides))
+
+    # -- structure ------------------------------------------------------------------
+
+    def node(self, state, parent=None, via=None) -> Node:
+        n = self._nodes.get(state)
+        if n is None:
+            n = self._nodes[state] = Node(state, parent, via)
+        return n
+
+    def children(self, node: Node) -> tuple[Edge, ...]:
+        if node._edges is None:
+            g = self.grammar
+            if node.state is None:
+                node._edges = tuple(Edge(Action("rotation", ("rotation", m)), self.node(g.initial_state(m), node, ("rotation", m)))
+                                    for m in g.tg.rotation_modes)
+            else:
+                edges = []
+                for action, child in g.transitions(node.state):
+                    if not self.productive(child):
+                        continue
+                    if action[0] == "add":
+                        act = Action("add", action, starts_group=action[3], reuses_face=g.reuses_face(node.state, action))
+                    else:
+                        act = Action("end", action)
+                    edges.append(Edge(act, self.node(child, node, action)))
+                node._edges = tuple(edges)
+        return node._edges
+
+    def productive(self, state) -> bool:
+        """Can this state still reach a terminal? Depth-first, memoized."""
+        if state[0] == "T":
+            return True
+        got = self._productive.get(state)
+        if got is None:
+            got = False
+            # End first: it finishes fastest when a completion exists.
+            kids = sorted(self.grammar.transitions(state), key=lambda ac: ac[0][0] != "end")
+            for _, child in kids:
+                if self.productive(child):
+                    got = True
+                    break
+            self._productive[state] = got
+        return got
+
+    def path_to(self, node: Node) -> list[Node]:
+        """A representative root path (root first): the path by which the node was first reached."""
+        out = [node]
+        while out[-1].parent is not None:
+            out.append(out[-1].parent)
+        return out[::-1]
+
+    def actions_to(self, node: Node) -> list:
+        return [n.via for n in self.path_to(node)[1:]]
+
+    def stable_id(self, node: Node) -> str:
+        if node._stable is None:
+            node._stable = "root" if node.state is None else self.grammar.stable_key(node.state)
+        return node._stable
+
+    # -- terminals -------------------------------------------------------------------
+
+    def count(self, progress=None) -> SpaceCount:
+        if self._count is None:
+            self._count = count_space(self.grammar, progress)
+        return self._count
+
+    def terminal_count(self) -> int:
+        return self.count().terminals
+
+    def terminal_at(self, index: int) -> Node:
+        """Terminal `index` in a fixed enumeration order (mode-major); walks its representative path."""
+        c = self.count()
+        per_mode = c.per_mode["terminals"]
+        if not 0 <= index < c.terminals:
+            raise IndexError(f"terminal index {index} outside 0..{c.terminals - 1}")
+        mode_i, local = divmod(index, per_mode)
+        node = self.children(self.root)[mode_i].child
+        for code in c.terminal_path(local):
+            want = decode_action(code)
+            for edge in self.children(node):
+                if edge.action.raw == want:
+                    node = edge.child
+                    break
+            else:  # pragma: no cover - the enumeration and the lazy DAG share one grammar
+                raise RuntimeError(f"enumerated path of terminal {index} left the DAG")
+        return node
+
+    def sample_terminal(self, rng: np.random.Generator) -> Node:
+        """A terminal class drawn uniformly (callers exclude seen ones by drawing again)."""
+        return self.terminal_at(int(rng.integers(self.terminal_count())))
+
+    def walk(self, node: Node, choose) -> Node:
+        """Follow `choose(node, edges) -> edge` down to a terminal."""
+        while not node.terminal:
+            edges = self.children(node)
+            node = choose(node, edges).child
+        return node
+
+    # -- designs ------------------------------------------------------------------------
+
+    def structure(self, node: Node) -> dict:
+        actions = self.actions_to(node)
+        mode = actions[0][1]
+        return self.grammar.structure(mode, actions[1:])
+
+    def design(self, node: Node, **provenance):
+        from hot_core.design import Design
+        return Design(task=self.task, structure=self.structure(node),
+                      provenance={"space_id": self.stable_id(node), **provenance})
+
+    def node_for_structure(self, structure: dict) -> Node:
+        mode, actions, _ = self.grammar.actions_from_structure(structure)
+        node = next(e.child for e in self.children(self.root) if e.action.raw[1] == mode)
+        for action in actions:
+            node = next(e.child for e in self.children(node) if e.action.raw == action)
+        return node
+
+
+def space_fingerprint(g: Grammar) -> str:
+    """Identifies a grammar + library for caches."""
+    text = repr((g.tg.assets, g.tg.max_head_links, g.tg.functions, g.tg.leaf_depth_delta,
+                 g.tg.rotation_modes, Path(g.lib.path).read_text()))
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
