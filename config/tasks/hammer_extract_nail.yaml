@@ -7,3 +7,106 @@ grammar:
   leaf_depth_delta: 0
   rotation_modes: [roll, pitch, yaw]
   rollout: {policy: factorized}
+
+# ---- simulation (hot_core/sim, hot_core/tasks/hammer_extract_nail.py) ----
+# Conversions: reference lengths are model units of 1 cm -> x 0.01 m. The
+# reference resists nails with damping 225 and a 5e6 limit stiffness in model
+# units; here the resistance is physical: a friction force the drive cannot
+# overcome by pressing (so the nail goes down only by impact) plus damping.
+sim:
+  timestep: 0.002
+  integrator: implicitfast
+  gravity: [0.0, 0.0, -9.81]
+  cone: elliptic
+  impratio: 1.0
+  contact_solref: [0.004, 1.0]
+  contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
+  tool_friction: [0.8, 0.005, 0.0001]
+  timeout_s: 120.0
+  max_speed: 500.0
+scene:
+  ground_z: -0.10
+  static_geoms:
+    # board 16 x 36 x 2 at (18.5, 0, -9): top face at z = -0.08
+    - {name: board, type: box, pos: [0.185, 0.0, -0.09], size: [0.08, 0.18, 0.01], rgba: [0.7, 0.55, 0.35, 1], contype: 1, conaffinity: 3}
+  bodies:
+    - name: nail_down
+      pos: [0.185, 0.03, -0.048]       # reference joint (18.5, 3, -4.8), axis -Z
+      joint:
+        name: nail_down
+        type: slide
+        axis: [0, 0, -1]
+        range: [0.0, 0.025]            # reference limit [0, 2.5]
+        # the drive presses with at most 40 N, so 60 N of friction makes this a nail that only an impact drives
+        frictionloss: 60.0
+        damping: 40.0                  # N s/m: further loss while it moves
+        armature: 0.01
+      geoms:
+        # steel shaft 0.4 x 0.4 x 6 and cap 1.8 x 1.8 x 0.4 at +3.2; nails never collide with the board
+        - {name: nail_down_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
+        - {name: nail_down_cap, type: box, pos: [0.0, 0.0, 0.032], size: [0.009, 0.009, 0.002], density: 7850, rgba: [0.8, 0.3, 0.3, 1], contype: 0, conaffinity: 2}
+    - name: nail_up
+      pos: [0.185, -0.12, -0.051]      # reference joint (18.5, -12, -5.1), axis +Z
+      joint:
+        name: nail_up
+        type: slide
+        axis: [0, 0, 1]
+        range: [0.0, 0.025]
+        frictionloss: 15.0             # N: pulling with the drive (40 N max) extracts it; a brush does not
+        damping: 40.0
+        armature: 0.01
+      geoms:
+        - {name: nail_up_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
+        - {name: nail_up_cap, type: box, pos: [0.0, 0.0, 0.032], size: [0.009, 0.009, 0.002], density: 7850, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
+contact_bodies: [nail_down, nail_up]
+mount:
+  root_pos: [0.123, 0.0, 0.0]               # reference root (12.3, 0, 0)
+  root_quat: [0.0, 1.0, 0.0, 0.0]           # flipped 180 deg about X: root-frame y and z are mirrored
+  handle_quat: [0.70710678, 0.0, 0.0, 0.70710678]   # handle along X, head end toward +X
+drive:
+  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}
+  hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}
+action:
+  horizon_s: 6.0                # reference 6000 steps x 1e-3 s
+  knots: 24
+  # reference scales x 30, y 15, z 30 (cm), roll 2.0625 rad; x and z trimmed to the
+  # reachable workspace above the board (10 cm), y keeps room for the 15 cm transfer
+  bounds: [0.10, 0.18, 0.10, 2.0625]
+functions: [hammer, extract]
+milestones:
+  - {name: hammer_contact, end_knot: 5}
+  - {name: nail_down, end_knot: 8}
+  - {name: transfer, end_knot: 13}
+  - {name: engage, end_knot: 18}
+  - {name: extract, end_knot: 24}
+thresholds:
+  cap_top_down: [0.185, 0.03, -0.014]       # top face centre of the down-nail cap
+  engage_point: [0.185, -0.12, -0.025]      # under the up-nail cap, on its shaft
+  pre_engage_offset: [0.0, 0.02, 0.0]       # transfer target: 2 cm beside the shaft on the tool's side
+  contact_distance: 0.012                   # the hammer marker this close to the cap top while touching it
+  down_depth: 0.0159                        # reference 1.6 - 0.01 goal tolerance
+  down_target: 0.020                        # reference target down depth 2.0
+  transfer_distance: 0.003                  # reference 0.3
+  engage_distance: 0.006                    # reference 0.5 + 0.1 gate tolerance
+  premature_lift: 0.0009                    # reference 0.09
+  up_lift: 0.0179                           # reference 1.8 - 0.01
+  up_target: 0.018
+  approach_scale: 0.05                      # progress 1 - d / 5 cm
+  transfer_scale: 0.15
+  max_penetration: 0.001
+  severe_penetration: 0.004
+loss:
+  outcome: 200.0        # reference goal 200
+  geometry: 5.0         # reference tool_pose 5
+  interaction: 0.5      # drive effort (kept low: impacts need it)
+  regularization: 0.1   # reference control 0.1
+  impact: 2.0           # reference impact 2: downward hammer speed near the cap, target 0.8 m/s... scaled
+  impact_speed: 0.8     # m/s (reference target 8 model units/s)
+  penetration: 2000.0
+  pose_scale: 0.01
+optimizer:
+  default: cma
+  budget_s: 20.0
+  stage_budget_s: [2.0, 5.0, 4.0, 4.0, 5.0]
+  cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
+  trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}

@@ -7,3 +7,85 @@ grammar:
   leaf_depth_delta: 0
   rotation_modes: [roll, pitch, yaw]
   rollout: {policy: depth_biased, addlink_prob: [0.9, 0.8, 0.65, 0.45, 0.3], reuse_penalty: [0.2, 0.3, 0.5, 0.8, 1.0]}
+
+# ---- simulation (hot_core/sim, hot_core/tasks/sweep_balls.py) ----
+# Conversions: reference lengths are model units of 1 cm -> x 0.01 m. Reference
+# gravity 0 and planar ('free2d') balls; here gravity on and free balls that
+# roll on the table with rolling friction.
+sim:
+  timestep: 0.002
+  integrator: implicitfast
+  gravity: [0.0, 0.0, -9.81]
+  cone: elliptic
+  impratio: 1.0
+  contact_solref: [0.004, 1.0]
+  contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
+  tool_friction: [0.5, 0.005, 0.0001]
+  timeout_s: 60.0
+  max_speed: 500.0
+scene:
+  ground_z: -0.05              # reference ground at -5
+  ground_friction: [0.6, 0.005, 0.0002]   # rolling friction 0.2 mm: the balls come to rest in about a second
+  static_geoms:
+    # dustpan: back wall (reference 6 x 0.2 x 2 at (-0.7, 0, -3.9), turned to span y)
+    - {name: pan_back, type: box, pos: [-0.007, 0.0, -0.039], size: [0.001, 0.03, 0.01], rgba: [0.4, 0.6, 0.4, 1], contype: 1, conaffinity: 3}
+    # bottom plate (reference 4 x 6 x 0.2 at (1.3, 0, -5.0)): its top is 1 mm above the table
+    - {name: pan_bottom, type: box, pos: [0.013, 0.0, -0.05], size: [0.02, 0.03, 0.001], rgba: [0.4, 0.6, 0.4, 1], contype: 1, conaffinity: 3, friction: [0.6, 0.005, 0.0002]}
+    # sides (reference 4 x 0.2 x 2 at (1.3, +-3.1, -3.9))
+    - {name: pan_left, type: box, pos: [0.013, 0.031, -0.039], size: [0.02, 0.001, 0.01], rgba: [0.4, 0.6, 0.4, 1], contype: 1, conaffinity: 3}
+    - {name: pan_right, type: box, pos: [0.013, -0.031, -0.039], size: [0.02, 0.001, 0.01], rgba: [0.4, 0.6, 0.4, 1], contype: 1, conaffinity: 3}
+  bodies:
+    # balls: radius 0.6 -> 6 mm, reference (10, 0.5, -4.3) and (15, -0.5, -4.3); placed resting
+    # on the table (z = ground + r). Hollow-free ABS plastic, 1050 kg/m^3 (about 1 g each).
+    - name: ball1
+      pos: [0.10, 0.005, -0.044]
+      joint: {name: ball1, type: free, damping: 1.0e-6}
+      geoms:
+        - {name: ball1, type: sphere, size: [0.006], density: 1050, condim: 6, friction: [0.6, 0.005, 0.0002], rgba: [0.9, 0.2, 0.2, 1], contype: 1, conaffinity: 3}
+    - name: ball2
+      pos: [0.15, -0.005, -0.044]
+      joint: {name: ball2, type: free, damping: 1.0e-6}
+      geoms:
+        - {name: ball2, type: sphere, size: [0.006], density: 1050, condim: 6, friction: [0.6, 0.005, 0.0002], rgba: [0.2, 0.2, 0.9, 1], contype: 1, conaffinity: 3}
+contact_bodies: [ball1, ball2]
+mount:
+  root_pos: [0.1691646, 0.0, 0.0302]        # reference root (16.91646, 0, 3.02)
+  root_quat: [1.0, 0.0, 0.0, 0.0]
+  handle_quat: [0.70710678, 0.70710678, 0.0, 0.0]   # +90 deg about X: handle vertical, head end down
+drive:
+  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}
+  hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}
+action:
+  horizon_s: 1.8               # reference 1800 steps x 1e-3 s
+  knots: 12
+  bounds: [0.24, 0.04, 0.04, 0.7853982]     # reference scales x 24, y 4, z 4 (cm), rotation pi/4
+functions: [sweep]
+milestones:
+  - {name: sweep, end_knot: 6}
+  - {name: contain, end_knot: 9}
+  - {name: hold, end_knot: 12}
+thresholds:
+  ball_radius: 0.006
+  mouth_x: 0.033               # container open toward +X; reference depth measured inward from x = 3.3
+  depth_min: 0.007             # radius 0.6 + margin 0.1
+  depth_max: 0.033             # 4 - 0.7
+  lateral_max: 0.023           # half-width 3.0 - 0.7
+  top_z: -0.029                # a ball above the walls' top is not contained
+  rest_speed: 0.05             # m/s: a held ball is (nearly) at rest
+  max_penetration: 0.001
+  severe_penetration: 0.004
+loss:
+  outcome: 7000.0        # reference ball_goal 7000: depth outside the band / 4 cm, lateral beyond 1 cm
+  geometry: 100.0        # marker low and behind the balls (reference sweep_ball_contact)
+  interaction: 2.0       # drive effort
+  regularization: 0.1    # reference control 0.1
+  swing: 5.0             # reference: rotation beyond 5 deg normalized by 25 deg
+  penetration: 2000.0
+  depth_scale: 0.04
+  lateral_slack: 0.01
+optimizer:
+  default: cma
+  budget_s: 6.0
+  stage_budget_s: [3.0, 1.5, 1.5]
+  cma: {popsize: 16, sigma: 0.3, max_generations: [40, 30, 30]}
+  trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [25, 15, 15], growth_ratio: 0.75}

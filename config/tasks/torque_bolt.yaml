@@ -82,6 +82,7 @@ thresholds:
   severe_penetration: 0.003    # deeper than half the head anywhere: infeasible (geometry audit)
   align_progress_scale: 0.10   # progress 1 - d / 10 cm
   engage_progress_scale: 0.013
+  guess_overshoot: 1.1         # the turn stage's first guess rolls to 1.1 x the target angle
 loss:
   # four kinds of terms (paper eq. 1): outcome, geometry, interaction, regularization
   outcome: 100.0        # bolt angle error to 120 deg, normalized by the target
@@ -96,5 +97,5 @@ optimizer:
   default: cma
   budget_s: 6.0               # core-seconds per evaluation before giving up
   stage_budget_s: [0.6, 2.0, 3.4]
-  cma: {popsize: 16, sigma: 0.3, max_generations: [20, 40, 60]}
+  cma: {popsize: 16, sigma: [0.3, 0.1, 0.15], max_generations: [20, 40, 60], patience: [8, 8, 15]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [10, 25, 30], accept_ratio: 1.0e-4, growth_ratio: 0.75}

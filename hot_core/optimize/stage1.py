@@ -85,11 +85,17 @@ class _Problem:
         return loss, gate & ~bad, X
 
 
+def _per_stage(v, s: int, default):
+    if v is None:
+        return default
+    return v[min(s, len(v) - 1)] if isinstance(v, (list, tuple)) else v
+
+
 def _cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: int):
-    z0 = prob.z0()
+    z0 = _ik_start(prob)
     opts = {"seed": int(seed) + 1, "popsize": int(cfg.get("popsize", 16)), "bounds": [-1.0, 1.0],
             "verbose": -9, "maxiter": max_gen, "tolfun": 1e-12, "tolx": 1e-8}
-    es = cma.CMAEvolutionStrategy(z0, float(cfg.get("sigma", 0.3)), opts)
+    es = cma.CMAEvolutionStrategy(z0, float(_per_stage(cfg.get("sigma"), prob.s, 0.3)), opts)
     best = (np.inf, z0, False)
     t0 = time.process_time()
     # the incumbent itself first: a held pose may already pass
@@ -97,6 +103,8 @@ def _cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: i
     best = (float(l0[0]), z0, bool(g0[0]))
     if best[2]:
         return best
+    patience = int(_per_stage(cfg.get("patience"), prob.s, 15))
+    history = []
     while not es.stop() and time.process_time() - t0 < budget_s:
         Z = np.array(es.ask())
         loss, gate, _ = prob(Z)
@@ -107,7 +115,59 @@ def _cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: i
         i = int(np.argmin(loss))
         if loss[i] < best[0]:
             best = (float(loss[i]), Z[i], False)
+        history.append(best[0])
+        # a stage whose best loss has not moved by 1% for `patience` generations will not pass
+        if len(history) > patience and history[-1] > 0.99 * history[-1 - patience]:
+            break
     return best
+
+
+def ik_setpoint(sim: Simulator, q_start: np.ndarray, label: str, target: np.ndarray, iters: int = 30) -> np.ndarray | None:
+    """Drive set-point offsets (4,) that put a marker on a target point, ignoring contact
+    (damped Gauss-Newton from q_start, within the action bounds); None if unreachable."""
+    import mujoco
+    m, b = sim.m, sim.b
+    d = mujoco.MjData(m)
+    site = b.markers[label]
+    q = np.array(q_start, dtype=float)
+    jac = np.zeros((3, m.nv))
+    for _ in range(iters):
+        d.qpos[:] = sim.state0[1:1 + m.nq]
+        d.qpos[b.tool_qpos] = sim.q0 + q
+        mujoco.mj_kinematics(m, d)
+        err = target - d.site_xpos[site]
+        if np.linalg.norm(err) < 1e-5:
+            break
+        mujoco.mj_comPos(m, d)
+        mujoco.mj_jacSite(m, d, jac, None, site)
+        J = jac[:, b.tool_qvel]
+        # weigh the rotation less so translation does most of the work and the roll stays near its start
+        W = np.diag([1.0, 1.0, 1.0, 0.02 ** 2])
+        H = J @ W @ J.T + 1e-8 * np.eye(3)
+        dq = W @ J.T @ np.linalg.solve(H, err)
+        q = np.clip(q + dq, -sim.bounds, sim.bounds)
+    return q if np.linalg.norm(err) < 1e-3 else None
+
+
+def _ik_start(prob: _Problem) -> np.ndarray:
+    """The stage's starting mean: a ramp from the held pose to the kinematic solution of the
+    stage's marker target, when the task names one; else the held pose."""
+    z = prob.z0()
+    guess = prob.task.stage_guess(prob.s, prob.x, prob.a, prob.bk)
+    if guess is not None:
+        return np.clip((guess / prob.sim.bounds).reshape(-1), -1, 1)
+    tgt = prob.task.stage_target(prob.s)
+    if tgt is None:
+        return z
+    label, point = tgt
+    q_start = prob.x[prob.a - 1] if prob.a > 0 else np.zeros(4)
+    q = ik_setpoint(prob.sim, q_start, label, np.asarray(point, dtype=float))
+    if q is None:
+        return z
+    n = prob.shape[0]
+    w = np.minimum(np.arange(1, n + 1) / max(n - 1, 1), 1.0)[:, None]
+    blk = q_start[None] * (1 - w) + q[None] * w
+    return (blk / prob.sim.bounds).reshape(-1)
 
 
 def _rms_step(g: np.ndarray, radius: float, nk: int) -> np.ndarray:
@@ -120,7 +180,7 @@ def _tr_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_it: int
     h = float(cfg.get("fd_step", 0.01))
     r = float(cfg.get("radius", 0.05))
     rmax, rmin = float(cfg.get("radius_max", 0.3)), float(cfg.get("radius_min", 1e-3))
-    z = prob.z0()
+    z = _ik_start(prob)
     l0, g0, _ = prob(z[None])
     fz = float(l0[0])
     if g0[0]:

@@ -98,6 +98,14 @@ class Task:
     def knot_index(self, k: int, step0: int) -> int:
         return self.local(int(self.sim.knot_steps[k]), step0)
 
+    def stage_target(self, s: int):
+        """(marker label, world point) the stage wants the marker at by its end, or None."""
+        return None
+
+    def stage_guess(self, s: int, x: np.ndarray, a: int, b: int):
+        """An initial (b - a, 4) block of knots for stage s (x: the current action), or None."""
+        return None
+
     # ---- to implement ----
     def stage_loss(self, s: int, tr: Trace, action: np.ndarray, step0: int) -> np.ndarray:
         raise NotImplementedError

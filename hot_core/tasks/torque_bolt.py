@@ -21,6 +21,19 @@ class TorqueBolt(Task):
         self.target = np.radians(self.thr("target_angle_deg"))
         self.turn_ok = np.radians(self.thr("turn_angle_deg"))
 
+    def stage_target(self, s):
+        return ("torque", self.pre) if s == 0 else ("torque", self.centre) if s == 1 else None
+
+    def stage_guess(self, s, x, a, b):
+        if s != 2 or self.geometry.rotation_mode != "roll":
+            return None
+        # a roll about the bolt axis, ramped to a little past the target; translations held
+        n = b - a
+        blk = np.repeat(x[a - 1:a], n, axis=0)
+        overshoot = self.thr("guess_overshoot")
+        blk[:, 3] = x[a - 1, 3] + np.linspace(1.0 / n, 1.0, n) * (self.target * overshoot)
+        return blk
+
     def _split(self, p: np.ndarray, target: np.ndarray):
         d = p - target
         axial = d @ self.axis

@@ -1,0 +1,121 @@
+"""Hammer&ExtractNail: strike the down-nail's cap with the hammer group
+(hammer_contact), drive it down by impact (nail_down), carry the extract group
+beside the second nail (transfer), hook under its cap (engage) and pull it out
+(extract). Numbers are in config/tasks/hammer_extract_nail.yaml."""
+from __future__ import annotations
+
+import numpy as np
+
+from hot_core.tasks.base import Outcome, Task
+
+
+class HammerExtractNail(Task):
+    name = "hammer_extract_nail"
+    functions = ("hammer", "extract")
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.cap = np.asarray(self.th["cap_top_down"], dtype=float)
+        self.engage = np.asarray(self.th["engage_point"], dtype=float)
+        self.pre = self.engage + np.asarray(self.th["pre_engage_offset"], dtype=float)
+
+    def stage_target(self, s):
+        return {0: ("hammer", self.cap + np.array([0.0, 0.0, 0.004])), 2: ("extract", self.pre),
+                3: ("extract", self.engage)}.get(s)
+
+    def _pen(self, tr):
+        return np.maximum(self.penetration(tr, "nail_down"), self.penetration(tr, "nail_up"))
+
+    def _touch(self, tr):
+        a = self.b.contact_sensor["nail_down"]
+        return tr.sensor[:, :, a] > 0
+
+    def _contact_ok(self, tr):
+        """(B, N) hammer touching the cap top with its marker near it and shallow penetration."""
+        h = self.marker(tr, "hammer")
+        near = np.linalg.norm(h - self.cap, axis=-1) <= self.thr("contact_distance")
+        return self._touch(tr) & near & (self.penetration(tr, "nail_down") <= self.thr("max_penetration"))
+
+    def stage_loss(self, s, tr, action, step0):
+        j = self.knot_index(self.stages[s].k1, step0)
+        h, e = self.marker(tr, "hammer"), self.marker(tr, "extract")
+        down, up = self.scene_q(tr, "nail_down"), self.scene_q(tr, "nail_up")
+        ps = self.wt("pose_scale")
+        pen = self._pen(tr)
+        pen_cost = np.mean(np.maximum(pen - 0.5 * self.thr("max_penetration"), 0.0), axis=1) * self.wt("penetration")
+        reg = self.wt("regularization") * self.smoothness(action)
+        eff = self.wt("interaction") * self.effort(tr)
+        premature = np.maximum(up[:, j] - self.thr("premature_lift"), 0.0) / 0.01
+        if s == 0:
+            above = self.cap + np.array([0.0, 0.0, 0.004])
+            d = np.linalg.norm(h - above, axis=-1) / ps
+            geo = d[:, j] ** 2 + np.min(d, axis=1) ** 2
+            return self.wt("geometry") * geo + eff + reg + pen_cost
+        if s == 1:
+            out = ((self.thr("down_target") - down[:, j]) / 0.01) ** 2
+            lat = np.linalg.norm((h - self.cap)[..., :2], axis=-1) / ps
+            vz = -np.diff(h[..., 2], axis=1) / self.sim.dt
+            close = np.linalg.norm(h[:, 1:] - self.cap, axis=-1) < 0.02
+            impact = np.maximum(self.wt("impact_speed") - np.max(np.where(close, vz, 0.0), axis=1), 0.0) / self.wt("impact_speed")
+            return (self.wt("outcome") * out + self.wt("geometry") * np.mean(lat ** 2, axis=1)
+                    + self.wt("impact") * impact ** 2 + 0.2 * eff + reg + pen_cost)
+        keep = (np.maximum(self.thr("down_depth") - down[:, j], 0.0) / 0.01) ** 2
+        if s == 2:
+            d = np.linalg.norm(e - self.pre, axis=-1) / ps
+            geo = d[:, j] ** 2 + 0.5 * np.min(d, axis=1) ** 2
+            return self.wt("geometry") * geo + self.wt("outcome") * (keep + premature ** 2) + eff + reg + pen_cost
+        if s == 3:
+            d = np.linalg.norm(e - self.engage, axis=-1) / ps
+            # slide in along the line from the transfer pose, so the claw closes around the shaft
+            u = (self.engage - self.pre) / np.linalg.norm(self.engage - self.pre)
+            rel = e - self.engage
+            off = np.linalg.norm(rel - (rel @ u)[..., None] * u, axis=-1) / ps
+            return (self.wt("geometry") * (d[:, j] ** 2 + np.mean(off ** 2, axis=1))
+                    + self.wt("outcome") * (keep + premature ** 2) + eff + reg + pen_cost)
+        out = ((self.thr("up_target") + 0.002 - up[:, j]) / 0.01) ** 2
+        follow = np.linalg.norm(e - (self.engage + np.array([0.0, 0.0, 1.0]) * up[..., None]), axis=-1) / ps
+        return (self.wt("outcome") * (out + keep) + self.wt("geometry") * np.mean(follow ** 2, axis=1)
+                + eff + reg + pen_cost)
+
+    def _gate(self, tr, step0, s):
+        j = self.knot_index(self.stages[s].k1, step0)
+        pen_ok = self._pen(tr)[:, j] <= self.thr("max_penetration")
+        down, up = self.scene_q(tr, "nail_down"), self.scene_q(tr, "nail_up")
+        e = self.marker(tr, "extract")
+        if s == 0:
+            ok = self._contact_ok(tr)[:, :j + 1].any(axis=1)
+            d = np.min(np.linalg.norm(self.marker(tr, "hammer")[:, :j + 1] - self.cap, axis=-1), axis=1)
+            return ok, 1 - d / self.thr("approach_scale")
+        if s == 1:
+            return (down[:, j] >= self.thr("down_depth")) & pen_ok, down[:, j] / self.thr("down_depth")
+        held = down[:, j] >= self.thr("down_depth")
+        if s == 2:
+            d = np.linalg.norm(e[:, j] - self.pre, axis=-1)
+            return ((d <= self.thr("transfer_distance")) & held & (up[:, j] <= self.thr("premature_lift")),
+                    1 - d / self.thr("transfer_scale"))
+        if s == 3:
+            d = np.linalg.norm(e[:, j] - self.engage, axis=-1)
+            ok = (d <= self.thr("engage_distance")) & held & pen_ok & (up[:, j] <= self.thr("premature_lift"))
+            return ok, 1 - d / self.thr("engage_distance")
+        return (up[:, j] >= self.thr("up_lift")) & held & pen_ok, up[:, j] / self.thr("up_target")
+
+    def stage_gate(self, s, tr, step0):
+        return self._gate(tr, step0, s)[0] & tr.valid
+
+    def outcome(self, tr):
+        severe = float(self._pen(tr)[0].max())
+        reached, progress, det = 0, 1.0, {"max_penetration_m": severe}
+        for s in range(len(self.stages)):
+            ok, val = self._gate(tr, 0, s)
+            det[self.stages[s].name] = float(val[0])
+            if ok[0]:
+                reached += 1
+                continue
+            progress = float(val[0])
+            break
+        det["down_final_m"] = float(self.scene_q(tr, "nail_down")[0, -1])
+        det["up_final_m"] = float(self.scene_q(tr, "nail_up")[0, -1])
+        feasible = severe <= self.thr("severe_penetration")
+        success = reached == len(self.stages) and feasible
+        return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible,
+                       "" if feasible else f"severe overlap: tool {severe * 1000:.1f} mm inside a nail", det)

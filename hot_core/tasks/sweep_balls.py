@@ -1,0 +1,110 @@
+"""SweepBalls: push two balls along -X into a dustpan (sweep), have both inside
+it (contain), and still inside and at rest at the end (hold). Numbers are in
+config/tasks/sweep_balls.yaml."""
+from __future__ import annotations
+
+import numpy as np
+
+from hot_core.tasks.base import Outcome, Task
+
+BALLS = ("ball1", "ball2")
+
+
+class SweepBalls(Task):
+    name = "sweep_balls"
+    functions = ("sweep",)
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.x0 = {b: float(self.sim.state0[1 + self.b.scene_qpos[b]]) for b in BALLS}
+        self.x_goal = self.thr("mouth_x") - self.thr("depth_min")
+
+    def ball(self, tr, name):
+        a = self.b.scene_qpos[name]
+        return tr.qpos[:, :, a:a + 3]
+
+    def ball_vel(self, tr, name):
+        a = self.b.scene_qvel[name]
+        return tr.qvel[:, :, a:a + 3]
+
+    def _depth(self, p):
+        return self.thr("mouth_x") - p[..., 0]
+
+    def _safe(self, p):
+        d = self._depth(p)
+        return ((d >= self.thr("depth_min")) & (d <= self.thr("depth_max")) & (np.abs(p[..., 1]) <= self.thr("lateral_max"))
+                & (p[..., 2] <= self.thr("top_z")))
+
+    def _pen(self, tr):
+        return np.maximum.reduce([self.penetration(tr, b) for b in BALLS])
+
+    def _goal_cost(self, p):
+        d = self._depth(p)
+        lo, hi = self.thr("depth_min") + 0.002, self.thr("depth_max") - 0.002
+        band = (np.maximum(lo - d, 0.0) + np.maximum(d - hi, 0.0)) / self.wt("depth_scale")
+        lat = np.maximum(np.abs(p[..., 1]) - self.wt("lateral_slack"), 0.0) / self.wt("lateral_slack")
+        return band ** 2 + 0.1 * lat ** 2
+
+    def stage_loss(self, s, tr, action, step0):
+        j = self.knot_index(self.stages[s].k1, step0)
+        m = self.marker(tr, "sweep")
+        r = self.thr("ball_radius")
+        ground = float(self.cfg["scene"]["ground_z"])
+        out = np.zeros(tr.qpos.shape[0])
+        geo = np.zeros_like(out)
+        for b in BALLS:
+            p = self.ball(tr, b)
+            out += self._goal_cost(p[:, j]) + 0.25 * np.mean(self._goal_cost(p), axis=1)
+            if s == 0:
+                # stay behind the ball (on its +X side) and low, so the push goes along -X
+                behind = np.maximum(m[..., 0] - (p[..., 0] + r + 0.01), 0.0) / 0.02
+                lat = np.maximum(np.abs(m[..., 1] - p[..., 1]) - 0.01, 0.0) / 0.01
+                active = (self._depth(p) < self.thr("depth_min")).astype(float)
+                geo += np.mean(active * (behind ** 2 + lat ** 2), axis=1)
+            if s == 2:
+                out += np.sum(self.ball_vel(tr, b)[:, j] ** 2, axis=-1) / self.thr("rest_speed") ** 2 * 1e-3
+        height = np.maximum(m[..., 2] - (ground + r), 0.0) / r
+        geo += 0.1 * np.mean(height ** 2, axis=1) if s == 0 else 0.0
+        rot = tr.qpos[:, :, self.b.tool_qpos[3]]
+        swing = np.mean(np.maximum(np.abs(rot) - np.radians(5), 0.0) ** 2, axis=1) / np.radians(25) ** 2
+        pen = self._pen(tr)
+        pen_cost = np.mean(np.maximum(pen - 0.5 * self.thr("max_penetration"), 0.0), axis=1) * self.wt("penetration")
+        return (self.wt("outcome") * out + self.wt("geometry") * geo + self.wt("swing") * swing + pen_cost
+                + self.wt("interaction") * self.effort(tr) + self.wt("regularization") * self.smoothness(action))
+
+    def _gate(self, tr, step0, s):
+        j = self.knot_index(self.stages[s].k1, step0)
+        pen_ok = self._pen(tr)[:, j] <= self.thr("max_penetration")
+        ps = [self.ball(tr, b)[:, j] for b in BALLS]
+        if s == 0:
+            ratio = np.mean([np.clip((self.x0[b] - p[:, 0]) / (self.x0[b] - self.x_goal), 0, 1) for b, p in zip(BALLS, ps)], axis=0)
+            safe_all = np.all([self._safe(p) for p in ps], axis=0)
+            return ((ratio >= 1.0) | safe_all) & pen_ok, ratio
+        safe = np.mean([self._safe(p) for p in ps], axis=0)
+        ok = safe >= 1.0
+        if s == 2:
+            rest = np.all([np.linalg.norm(self.ball_vel(tr, b)[:, j], axis=-1) <= self.thr("rest_speed") for b in BALLS], axis=0)
+            ok = ok & rest
+            safe = safe * np.where(rest, 1.0, 0.5)
+        return ok & pen_ok, safe
+
+    def stage_gate(self, s, tr, step0):
+        return self._gate(tr, step0, s)[0] & tr.valid
+
+    def outcome(self, tr):
+        severe = float(self._pen(tr)[0].max())
+        reached, progress, det = 0, 1.0, {"max_penetration_m": severe}
+        for s in range(len(self.stages)):
+            ok, val = self._gate(tr, 0, s)
+            det[self.stages[s].name] = float(val[0])
+            if ok[0]:
+                reached += 1
+                continue
+            progress = float(val[0])
+            break
+        for b in BALLS:
+            det[f"{b}_final"] = [round(float(v), 5) for v in self.ball(tr, b)[0, -1]]
+        feasible = severe <= self.thr("severe_penetration")
+        success = reached == len(self.stages) and feasible
+        return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible,
+                       "" if feasible else f"severe overlap: tool {severe * 1000:.1f} mm inside a ball", det)
