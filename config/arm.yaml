@@ -1,0 +1,145 @@
+# RealMan RM75-B: the arm the executor plans for and simulates in MuJoCo.
+# SI units (metres, kilograms, seconds, radians) unless a key ends in _deg or _mm,
+# which keep the datasheet's own numbers so they can be checked against it;
+# hot_core.arm.config converts them once on load.
+#
+# Sources:
+#   [RM]  RealMan RM75-B published specifications (datasheet and URDF), as
+#         collected in shared/reference/platform_notes.md "RealMan RM75-B".
+#   [EST] our own estimate; the reasoning is written next to the number.
+version: 1
+
+kinematics:
+  # [RM] modified (Craig) DH, one row per joint i: [a_{i-1} mm, alpha_{i-1} deg, d_i mm];
+  # all joint offsets are 0. d7 = 144 mm is the B version (flange at z = 850.5 mm, zero pose).
+  mdh_mm_deg:
+    - [0.0,   0.0, 240.5]
+    - [0.0, -90.0,   0.0]
+    - [0.0,  90.0, 256.0]
+    - [0.0, -90.0,   0.0]
+    - [0.0,  90.0, 210.0]
+    - [0.0, -90.0,   0.0]
+    - [0.0,  90.0, 144.0]
+  flange_height_zero_pose_mm: 850.5    # [RM] used as a self-check of the model
+  working_radius_mm: 610               # [RM]
+  tcp_speed_max_m_s: 1.8               # [RM] refusal threshold for the handle's linear speed
+
+joints:
+  names: [joint1, joint2, joint3, joint4, joint5, joint6, joint7]
+  position_limit_deg: [178, 130, 178, 135, 178, 128, 360]     # [RM] symmetric +-
+  velocity_limit_deg_s: [180, 180, 225, 225, 225, 225, 225]   # [RM]
+  effort_limit_n_m: [60, 60, 30, 30, 10, 10, 10]              # [RM] URDF
+  # [EST] not published. "Full speed in 0.5 s" (a = v_max / 0.5 s), rounded down:
+  # about a tenth of what the effort limits allow for the stretched arm with a
+  # 1 kg gripper and tool (J2: ~40 N m left after gravity over ~0.7 kg m^2).
+  acceleration_limit_rad_s2: [6.0, 6.0, 7.5, 7.5, 7.5, 7.5, 7.5]
+  # [EST] not published. "Full acceleration in 0.1 s" (j = a_max / 0.1 s).
+  jerk_limit_rad_s3: [60.0, 60.0, 75.0, 75.0, 75.0, 75.0, 75.0]
+  # [EST] reflected rotor inertia of a harmonic-drive joint module of this size
+  # class; not published. It also keeps the light wrist links numerically stiff.
+  armature_kg_m2: [0.20, 0.20, 0.10, 0.10, 0.05, 0.05, 0.05]
+  damping_n_m_s_rad: [0.5, 0.5, 0.3, 0.3, 0.1, 0.1, 0.1]     # [EST] viscous joint friction
+
+links:
+  base_mass_kg: 1.862                                         # [RM]
+  mass_kg: [1.574, 1.217, 1.11, 0.685, 0.619, 0.602, 0.107]  # [RM] links 1..7
+  # [EST] the inertia tensors are not published: each link is a solid capsule
+  # of this radius along its kinematic segment (MuJoCo derives the inertia
+  # from the geom and the published mass). Radii match the housings' look.
+  radius_m: [0.05, 0.045, 0.04, 0.04, 0.035, 0.035, 0.03]
+  base_radius_m: 0.06
+  base_height_m: 0.10
+
+gripper:
+  # [EST] a parallel-jaw gripper of the size used with this arm (for example
+  # RealMan's own or a DH-Robotics AG-95 class gripper): flange to grasp centre,
+  # housing radius and mass. The paper's experiments gripped the handle with one.
+  length_m: 0.12          # flange to the grasp centre, along the flange's +Z
+  radius_m: 0.035
+  mass_kg: 0.45
+
+tool_mount:
+  # The tool hangs off the gripper with its handle axis (handle-frame +Y) along
+  # the flange's -Z: the grip end points back toward the arm and the head end
+  # (-Y, where primitives hang) points out along the flange's +Z. Rolling the
+  # tool about its handle is then joint 7, the joint with the widest range.
+  # Handle-frame +X is flange +X, so handle +Z is flange +Y.
+  grip_inset_m: 0.015     # the grasp centre sits this far in from the handle's +Y end
+  # Printed PLA, the same material as config/assets.yaml (material_density_kg_m3).
+  default_handle_half_length_m: 0.04   # config/assets.yaml handle, used when no tool is given
+  default_handle_radius_m: 0.0045
+
+base_placement:
+  # Automatic: the wrist centres of the whole path should sit at a comfortable
+  # distance from the shoulder (the shoulder-wrist distance can range from
+  # 0.183 m at |q4| = 135 deg to 0.466 m, singular, at q4 = 0), so the base goes
+  # along the mean direction from the handle towards the gripper, horizontally,
+  # with the wrist centroid this far from the shoulder and this much below it.
+  # The base is turned so that joint 1 is near zero (mid-range) at the centroid.
+  wrist_distance_m: 0.33
+  wrist_below_shoulder_m: 0.10
+  fallback_azimuth_deg: 180     # arm on the world's -X side when the tool points straight up or down
+  shoulder_wrist_min_m: 0.20    # cheap pre-check of reachability, inside the 0.183 m geometric bound
+  shoulder_wrist_max_m: 0.455   # keeps q4 away from its 0 singularity
+
+ik:
+  # damped least squares on MuJoCo's site Jacobian, with the 7th DOF spent in
+  # the null space on a preferred posture and on staying off joint limits
+  # tight, because the timing differentiates the joint path three times
+  position_tolerance_m: 1.0e-5
+  orientation_tolerance_rad: 1.0e-4
+  unreachable_position_m: 5.0e-4    # residual beyond this after solving: pose refused
+  unreachable_orientation_rad: 5.0e-3
+  orientation_length_m: 0.1         # 1 rad of orientation error weighs like this many metres
+  damping: 1.0e-3                   # DLS damping (m), raised near singularities
+  damping_max: 5.0e-2
+  singular_value_threshold: 0.02    # below this smallest singular value of the weighted Jacobian, damping ramps up
+  max_iterations: 60
+  max_step_rad: 0.15                # per-iteration joint step cap: keeps solutions continuous
+  subdivide_m: 0.01                 # targets further apart than this (or subdivide_rad) are approached in steps
+  subdivide_rad: 0.05
+  null_gain: 0.5                    # posture step per iteration, solving a first pose
+  null_rate_per_s: 5.0              # along a path: the swivel approaches its preferred posture with a 0.2 s time constant
+  null_speed_rad_s: 0.2             # along a path the swivel drifts towards the posture at most this fast
+  null_speed_near_limit_rad_s: 1.0  # and at most this fast when a joint is inside the limit zone
+  limit_margin_deg: 2.0             # the solver keeps every joint this far inside its limits
+  limit_zone_deg: 15.0              # inside this band the null space pushes away from the limit
+  # Preferred posture: mid-range for J1, J3, J5, J7, and bent (off the q4 = 0
+  # elbow and q6 = 0 wrist singularities) for J2, J4, J6. Pure mid-range would
+  # pull the elbow and wrist straight, onto the singularities.
+  preferred_posture_deg: [0, 30, 0, 90, 0, 60, 0]
+  posture_weights: [0.2, 0.2, 1.0, 0.3, 1.0, 0.3, 0.2]
+  max_joint_step_rad: 0.25          # a larger jump between consecutive path points is a discontinuity
+
+timing:
+  # segment-by-segment ruckig (no intermediate_positions: in the community
+  # version they need a cloud service)
+  velocity_fraction: 0.9            # plan under 90% of the published speed: room for tracking error
+  acceleration_fraction: 1.0
+  jerk_fraction: 1.0
+  follow_input_timing: true         # never faster than the design's own timing
+  min_segment_s: 0.04               # input points closer than this in time are decimated for IK and ruckig
+  max_time_stretch: 4.0             # a design the arm can only follow 4x slower is limit-violating: refused
+  # input points further apart than this get interpolated poses in between
+  # (linear position, slerp), so the joint path follows the Cartesian one
+  max_gap_m: 0.03
+  max_gap_rad: 0.1
+
+execution:
+  timestep_s: 0.002                 # the task scenes' step (DESIGN: contact tuned at 2 ms)
+  settle_s: 0.2                     # hold the last set-point this long before measuring the end
+  # Computed-torque feed-forward (mj_inverse of the plan on the arm and tool
+  # alone) plus joint PD, clipped at the effort limits. The PD is what resists
+  # contact; the feed-forward is what makes free-space tracking tight.
+  kp_n_m_rad: [4000, 4000, 2000, 2000, 800, 800, 400]
+  kd_n_m_s_rad: [60, 60, 30, 30, 10, 10, 6]
+  tracking_rms_tolerance_m: 0.002   # issue 7 target (goal 0.001)
+  tracking_max_tolerance_m: 0.005
+  velocity_violation_tolerance: 1.0e-6   # fraction over a published limit that counts as a violation
+
+validation:
+  max_points: 100000
+  max_duration_s: 3600.0
+  max_abs_position_m: 10.0          # no task world is bigger than a room
+  min_dt_s: 1.0e-4
+  quaternion_norm_range: [0.5, 2.0] # outside this the quaternion is not a rotation written with rounding

@@ -1,0 +1,40 @@
+"""The RealMan RM75-B: MuJoCo model, IK, ruckig timing and arm replay.
+
+Call these (nothing else here is a contract):
+    plan_and_execute(trajectory, tool_geometry=None, scene_hook=None, observer=None, ...) -> ExecutionReport
+    plan_trajectory(trajectory, tool_geometry=None, ...) -> ArmPlan
+    execute_plan(plan, scene_hook=None, observer=None) -> ExecutionReport
+    build_arm_spec(cfg, tool, base_pos, base_quat) -> mujoco.MjSpec
+    ToolMount, load_arm_config, and the refusals TrajectoryRefused
+    (InvalidTrajectoryError, UnreachableError, LimitViolationError).
+
+A trajectory is the handle's pose in the task world:
+{"t": [N] s, "position": [N][3] m, "quaternion": [N][4] (w, x, y, z)},
+the `trajectory` field of a Design.
+"""
+from __future__ import annotations
+
+from hot_core.arm.config import ArmConfig, load_arm_config
+from hot_core.arm.errors import InvalidTrajectoryError, LimitViolationError, TrajectoryRefused, UnreachableError
+from hot_core.arm.execute import ExecutionReport, Observer, SceneHook, execute_plan
+from hot_core.arm.model import FLANGE_SITE, HANDLE_SITE, ArmIndex, ToolMount, build_arm_spec
+from hot_core.arm.plan import ArmPlan, plan_trajectory
+
+__all__ = ["plan_and_execute", "plan_trajectory", "execute_plan", "build_arm_spec", "ArmPlan",
+           "ExecutionReport", "ToolMount", "ArmIndex", "ArmConfig", "load_arm_config", "TrajectoryRefused",
+           "InvalidTrajectoryError", "UnreachableError", "LimitViolationError", "HANDLE_SITE", "FLANGE_SITE",
+           "SceneHook", "Observer"]
+
+
+def plan_and_execute(trajectory, tool_geometry=None, scene_hook: SceneHook | None = None,
+                     observer: Observer | None = None, *, base_pose=None, cfg: ArmConfig | None = None,
+                     follow_timing: bool | None = None) -> ExecutionReport:
+    """Plan a handle trajectory for the RM75-B and run it in MuJoCo.
+
+    scene_hook(spec) adds the task scene to the arm's MjSpec (task world
+    frame) before compiling; observer(model, data) is called after every
+    simulation step. Raises TrajectoryRefused (a ValueError) before any motion
+    if the trajectory is malformed, unreachable or beyond the arm's limits.
+    """
+    plan = plan_trajectory(trajectory, tool_geometry, base_pose=base_pose, cfg=cfg, follow_timing=follow_timing)
+    return execute_plan(plan, scene_hook=scene_hook, observer=observer)

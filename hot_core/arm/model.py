@@ -1,0 +1,198 @@
+"""The RM75-B as a MuJoCo model, built with MjSpec from its modified-DH table.
+
+Frames: body `arm/link{i}` carries frame i of Craig's modified DH convention,
+so joint i turns about that body's local Z through its origin. The flange is
+frame 7 (site `arm/flange`). The gripper and the tool are rigid children of
+link 7; the handle frame of the tool (hot_core.geometry) is the site
+`arm/handle`, which is what the IK drives and what execution records.
+
+Collision: the arm's own geoms have no contacts (self-collision is not
+modelled); the tool's heads carry contype 2, as in hot_core/sim, so a task
+scene whose geoms set conaffinity bit 2 is touched by the tool only.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import mujoco
+import numpy as np
+import yaml
+
+from hot_core import config_dir
+from hot_core.arm.config import ArmConfig, load_arm_config
+from hot_core.arm.rotations import quat_mul, quat_to_mat
+from hot_core.geometry import ToolGeometry
+
+PREFIX = "arm/"
+TOOL_CONTYPE = 2          # matches hot_core/sim: heads collide with scene geoms that set bit 2
+HANDLE_SITE = PREFIX + "handle"
+FLANGE_SITE = PREFIX + "flange"
+
+
+@lru_cache(maxsize=1)
+def _material_density() -> float:
+    with open(config_dir() / "assets.yaml") as fh:
+        return float(yaml.safe_load(fh)["material_density_kg_m3"])
+
+
+@dataclass(frozen=True)
+class ToolMount:
+    """Rigid transform between the flange and the tool's handle frame.
+
+    The gripper's grasp centre lies `gripper_length` along the flange's +Z; the
+    handle is grasped there at `grip_inset` in from its +Y (grip) end, with the
+    handle's +Y pointing back along the flange's -Z and handle +X = flange +X.
+    """
+    gripper_length: float
+    grip_inset: float
+    handle_half_length: float
+
+    # handle axes in the flange frame: X -> X, Y -> -Z, Z -> Y (a -90 deg turn about X)
+    QUAT_FLANGE_HANDLE = np.array([np.sqrt(0.5), -np.sqrt(0.5), 0.0, 0.0])
+
+    @classmethod
+    def from_config(cls, cfg: ArmConfig, tool: ToolGeometry | None = None) -> "ToolMount":
+        half = (float(tool.bodies[0].half_extents[1]) if tool is not None
+                else float(cfg.tool_mount["default_handle_half_length_m"]))
+        return cls(float(cfg.gripper["length_m"]), float(cfg.tool_mount["grip_inset_m"]), half)
+
+    @property
+    def pos_flange_handle(self) -> np.ndarray:
+        grip_y = self.handle_half_length - self.grip_inset
+        return np.array([0.0, 0.0, self.gripper_length + grip_y])
+
+    def handle_to_flange(self, pos: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """World poses of the handle frame (N,3),(N,4) -> world poses of the flange."""
+        q_hf = np.array([self.QUAT_FLANGE_HANDLE[0], *(-self.QUAT_FLANGE_HANDLE[1:])])
+        q_wf = quat_mul(quat, q_hf)
+        R_wf = quat_to_mat(q_wf)
+        p_wf = pos - np.einsum("...ij,j->...i", R_wf, self.pos_flange_handle)
+        return p_wf, q_wf
+
+
+def _mdh_child_frame(a: float, alpha: float, d: float) -> tuple[np.ndarray, np.ndarray]:
+    # Craig: T = RotX(alpha) TransX(a) RotZ(theta) TransZ(d); at theta = 0 the
+    # RotZ commutes with TransZ(d), so the child frame sits at
+    # (a, 0, 0) + RotX(alpha) (0, 0, d) and is turned by RotX(alpha).
+    pos = np.array([a, -np.sin(alpha) * d, np.cos(alpha) * d])
+    quat = np.array([np.cos(alpha / 2), np.sin(alpha / 2), 0.0, 0.0])
+    return pos, quat
+
+
+def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount,
+             density: float | None = None):
+    """Add the tool as a rigid child body of `parent` (the flange body) at the mount."""
+    density = _material_density() if density is None else density
+    body = parent.add_body(name=PREFIX + "tool", pos=mount.pos_flange_handle,
+                           quat=ToolMount.QUAT_FLANGE_HANDLE)
+    if tool is None:
+        radius = float(cfg.tool_mount["default_handle_radius_m"])
+        half = mount.handle_half_length
+        heads = []
+        markers = {}
+    else:
+        radius = float(tool.handle_radius)
+        half = float(tool.bodies[0].half_extents[1])
+        heads = list(tool.heads)
+        markers = {g.label: np.asarray(g.marker, float) for g in tool.groups}
+    # cylinders are built along local Z; this turn puts the axis on handle Y
+    body.add_geom(name=PREFIX + "tool/handle", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                  size=[radius, half, 0], quat=[np.sqrt(0.5), -np.sqrt(0.5), 0, 0],
+                  mass=density * np.pi * radius ** 2 * 2 * half,
+                  contype=0, conaffinity=0, rgba=[0.9, 0.6, 0.2, 1])
+    for k, b in enumerate(heads):
+        he = np.asarray(b.half_extents, float)
+        body.add_geom(name=f"{PREFIX}tool/head{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                      size=he, pos=np.asarray(b.center, float), mass=density * 8 * np.prod(he),
+                      contype=TOOL_CONTYPE, conaffinity=0, rgba=[0.9, 0.5, 0.1, 1])
+    body.add_site(name=HANDLE_SITE, size=[0.004, 0, 0])
+    for label, m in markers.items():
+        body.add_site(name=f"{PREFIX}marker/{label}", pos=m, size=[0.003, 0, 0])
+    return body
+
+
+def build_arm_spec(cfg: ArmConfig | None = None, tool: ToolGeometry | None = None,
+                   base_pos=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0),
+                   timestep: float | None = None) -> mujoco.MjSpec:
+    """An MjSpec of the RM75-B on a fixed base at (base_pos, base_quat) in the
+    world, with the gripper and `tool` (a ToolGeometry, or a bare default
+    handle when None) at the flange. One actuator per joint: a position servo
+    whose set-point also carries velocity and torque feed-forward (see
+    hot_core.arm.execute)."""
+    cfg = cfg or load_arm_config()
+    spec = mujoco.MjSpec()
+    spec.modelname = "rm75b"
+    spec.compiler.degree = False          # every angle here is in radians
+    spec.option.timestep = float(timestep or cfg.execution["timestep_s"])
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    links = cfg.links
+    base = spec.worldbody.add_body(name=PREFIX + "base", pos=np.asarray(base_pos, float),
+                                   quat=np.asarray(base_quat, float))
+    bh = float(links["base_height_m"])
+    base.add_geom(name=PREFIX + "base_geom", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                  size=[float(links["base_radius_m"]), bh / 2, 0], pos=[0, 0, bh / 2],
+                  mass=float(links["base_mass_kg"]), contype=0, conaffinity=0,
+                  rgba=[0.7, 0.7, 0.75, 1])
+    parent = base
+    kp = np.asarray(cfg.execution["kp_n_m_rad"], float)
+    kd = np.asarray(cfg.execution["kd_n_m_s_rad"], float)
+    for i in range(7):
+        a, alpha, d = cfg.mdh[i]
+        pos, quat = _mdh_child_frame(a, alpha, d)
+        body = parent.add_body(name=f"{PREFIX}link{i + 1}", pos=pos, quat=quat)
+        name = PREFIX + cfg.joint_names[i]
+        body.add_joint(name=name, type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1],
+                       range=[cfg.q_min[i], cfg.q_max[i]], limited=mujoco.mjtLimited.mjLIMITED_TRUE,
+                       armature=cfg.armature[i], damping=cfg.damping[i])
+        # Mass geometry: a link whose d_i > 0 is the column along its own Z
+        # back to the previous joint; a d_i = 0 link (a joint housing) reaches
+        # half-way towards the next frame. The flange link is a short disc.
+        if i == 6:
+            fromto = [0, 0, -0.02, 0, 0, 0]
+        elif d > 0:
+            fromto = [0, 0, -d, 0, 0, 0]
+        else:
+            nxt, _ = _mdh_child_frame(*cfg.mdh[i + 1])
+            fromto = [0, 0, 0, *(0.5 * nxt)]
+        body.add_geom(name=f"{PREFIX}link{i + 1}_geom", type=mujoco.mjtGeom.mjGEOM_CAPSULE,
+                      fromto=fromto, size=[cfg.link_radius[i], 0, 0], mass=cfg.link_mass[i],
+                      contype=0, conaffinity=0, rgba=[0.85, 0.85, 0.88, 1])
+        act = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        act.set_to_position(kp=float(kp[i]), kv=float(kd[i]))
+        act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+        act.forcerange = [-cfg.effort[i], cfg.effort[i]]
+        parent = body
+    parent.add_site(name=FLANGE_SITE, size=[0.006, 0, 0])
+    gl = float(cfg.gripper["length_m"])
+    parent.add_geom(name=PREFIX + "gripper", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
+                    size=[float(cfg.gripper["radius_m"]), 0.35 * gl, 0], pos=[0, 0, 0.35 * gl],
+                    mass=float(cfg.gripper["mass_kg"]), contype=0, conaffinity=0,
+                    rgba=[0.3, 0.3, 0.3, 1])
+    add_tool(parent, tool, cfg, ToolMount.from_config(cfg, tool))
+    return spec
+
+
+@dataclass
+class ArmIndex:
+    """Addresses of the arm inside a compiled model that may hold more (a task scene)."""
+    qpos: np.ndarray
+    qvel: np.ndarray
+    actuators: np.ndarray
+    joints: np.ndarray
+    handle_site: int
+    flange_site: int
+    tool_body: int
+
+    @classmethod
+    def of(cls, model: mujoco.MjModel, cfg: ArmConfig) -> "ArmIndex":
+        jid = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, PREFIX + n) for n in cfg.joint_names])
+        aid = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, PREFIX + n) for n in cfg.joint_names])
+        if np.any(jid < 0) or np.any(aid < 0):
+            raise ValueError("model has no RM75-B joints/actuators (was it built by build_arm_spec?)")
+        return cls(qpos=model.jnt_qposadr[jid].copy(), qvel=model.jnt_dofadr[jid].copy(),
+                   actuators=aid, joints=jid,
+                   handle_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, HANDLE_SITE),
+                   flange_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, FLANGE_SITE),
+                   tool_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, PREFIX + "tool"))

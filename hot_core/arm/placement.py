@@ -1,0 +1,104 @@
+"""Where the arm base stands in the task world so that a trajectory is within reach."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hot_core.arm.config import ArmConfig
+from hot_core.arm.errors import UnreachableError
+from hot_core.arm.model import ToolMount
+from hot_core.arm.rotations import quat_to_mat
+
+
+@dataclass(frozen=True)
+class BasePlacement:
+    pos: np.ndarray        # (3,) world position of the base frame (on the mounting surface)
+    quat: np.ndarray       # (4,) world orientation: a turn about world Z only
+    yaw: float             # rad
+    shoulder_wrist_m: tuple  # (min, max) shoulder-to-wrist-centre distance along the path
+    auto: bool
+
+    def as_dict(self) -> dict:
+        return {"pos": self.pos.tolist(), "quat": self.quat.tolist(), "yaw_rad": self.yaw,
+                "shoulder_wrist_min_m": self.shoulder_wrist_m[0],
+                "shoulder_wrist_max_m": self.shoulder_wrist_m[1], "auto": self.auto}
+
+
+def wrist_centres(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, cfg: ArmConfig) -> np.ndarray:
+    """Centres of the spherical wrist (joints 5-7 meet there) for handle poses."""
+    p_f, q_f = mount.handle_to_flange(position, quaternion)
+    z_f = quat_to_mat(q_f)[..., :, 2]
+    return p_f - float(cfg.mdh[6, 2]) * z_f
+
+
+def _yaw_quat(yaw: float) -> np.ndarray:
+    return np.array([np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2)])
+
+
+def _distances(w: np.ndarray, shoulder: np.ndarray) -> np.ndarray:
+    return np.linalg.norm(w - shoulder, axis=-1)
+
+
+def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, cfg: ArmConfig,
+               base_pose: tuple | None = None) -> BasePlacement:
+    """Choose the base pose (or check a given `base_pose` = (pos, yaw_rad)).
+
+    Rule (config/arm.yaml base_placement): stand the arm on the side the
+    gripper comes from (the mean horizontal direction from handle to wrist
+    centre), with the wrist centroid `wrist_distance_m` from the shoulder and
+    `wrist_below_shoulder_m` below it; joint 1 faces the centroid. If a path is
+    too long for that, a small grid over distance and height looks for a
+    placement that keeps every wrist centre within the shoulder's reach.
+    """
+    bp = cfg.base_placement
+    d1 = float(cfg.mdh[0, 2])
+    dmin, dmax = float(bp["shoulder_wrist_min_m"]), float(bp["shoulder_wrist_max_m"])
+    w = wrist_centres(position, quaternion, mount, cfg)
+    if base_pose is not None:
+        pos = np.asarray(base_pose[0], float)
+        yaw = float(base_pose[1])
+        dist = _distances(w, pos + [0.0, 0.0, d1])
+        out = BasePlacement(pos, _yaw_quat(yaw), yaw, (float(dist.min()), float(dist.max())), False)
+        _check(dist, dmin, dmax, out)
+        return out
+    wc = w.mean(axis=0)
+    u = (w - position).mean(axis=0)[:2]
+    if np.linalg.norm(u) < 1e-3:
+        az = np.radians(float(bp["fallback_azimuth_deg"]))
+        u = np.array([np.cos(az), np.sin(az)])
+    u = u / np.linalg.norm(u)
+    reach = float(bp["wrist_distance_m"])
+    drop = float(bp["wrist_below_shoulder_m"])
+
+    def shoulder_at(r_h, dz):
+        return np.array([wc[0] + u[0] * r_h, wc[1] + u[1] * r_h, wc[2] + dz])
+
+    best = shoulder_at(np.sqrt(max(reach ** 2 - drop ** 2, 0.0)), drop)
+    dist = _distances(w, best)
+    if dist.min() < dmin or dist.max() > dmax:
+        # a path too long for the centroid rule: search distance and height for
+        # the placement with the widest margin to both reach bounds
+        r_h, dz = np.meshgrid(np.linspace(0.0, dmax, 31), np.linspace(-0.3, 0.3, 25), indexing="ij")
+        cands = np.stack([wc[0] + u[0] * r_h, wc[1] + u[1] * r_h, wc[2] + dz], -1).reshape(-1, 3)
+        dists = np.linalg.norm(w[None, :, :] - cands[:, None, :], axis=-1)
+        margin = np.minimum(dists.min(1) - dmin, dmax - dists.max(1))
+        k = int(np.argmax(margin))
+        best = cands[k]
+        dist = dists[k]
+    yaw = float(np.arctan2(-u[1], -u[0]))
+    out = BasePlacement(best - [0.0, 0.0, d1], _yaw_quat(yaw), yaw, (float(dist.min()), float(dist.max())), True)
+    _check(dist, dmin, dmax, out)
+    return out
+
+
+def _check(dist: np.ndarray, dmin: float, dmax: float, placement: BasePlacement) -> None:
+    if dist.max() > dmax:
+        i = int(np.argmax(dist))
+        raise UnreachableError(f"handle pose {i} puts the wrist {dist[i]:.3f} m from the shoulder; the RM75-B "
+                               f"reaches {dmax:.3f} m (base at {np.round(placement.pos, 3).tolist()})", index=i)
+    if dist.min() < dmin:
+        i = int(np.argmin(dist))
+        raise UnreachableError(f"handle pose {i} puts the wrist {dist[i]:.3f} m from the shoulder, closer than "
+                               f"the {dmin:.3f} m the elbow can fold to (base at "
+                               f"{np.round(placement.pos, 3).tolist()})", index=i)

@@ -1,0 +1,139 @@
+"""Handle trajectory -> timed joint plan: validation, base placement, IK, ruckig."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+
+from hot_core.arm.config import ArmConfig, load_arm_config
+from hot_core.arm.errors import LimitViolationError, UnreachableError
+from hot_core.arm.ik import IKResult, PathIK
+from hot_core.arm.model import ArmIndex, ToolMount, build_arm_spec
+from hot_core.arm.placement import BasePlacement, place_base
+from hot_core.arm.rotations import quat_angle, slerp
+from hot_core.arm.timing import LimitCheck, Limits, TimedPlan, check_limits, parameterize
+from hot_core.arm.validate import HandleTrajectory, validate_trajectory
+from hot_core.geometry import ToolGeometry
+
+
+@dataclass
+class ArmPlan:
+    """Everything execution needs, and what was decided on the way."""
+    cfg: ArmConfig = field(repr=False)
+    trajectory: HandleTrajectory = field(repr=False)
+    tool: ToolGeometry | None = field(repr=False)
+    mount: ToolMount
+    base: BasePlacement
+    path_t: np.ndarray            # (M,) nominal times of the IK path points (input points, decimated or densified)
+    path_position: np.ndarray     # (M, 3)
+    path_quaternion: np.ndarray   # (M, 4)
+    ik: IKResult = field(repr=False)
+    timed: TimedPlan = field(repr=False)
+    point_times: np.ndarray       # (N,) planned time at which each *input* point is due
+    limit_check: LimitCheck
+    plan_seconds: float
+    model: mujoco.MjModel = field(repr=False)   # arm and tool only, base placed: IK and feed-forward
+
+    @property
+    def duration(self) -> float:
+        return self.timed.duration
+
+
+def _decimate(t: np.ndarray, h: float) -> np.ndarray:
+    """Indices of points at least h apart in time, first and last kept."""
+    keep = [0]
+    last = t[0]
+    tl = t.tolist()
+    for i in range(1, len(tl) - 1):
+        if tl[i] - last >= h * (1 - 1e-9):   # time stamps carry rounding
+            keep.append(i)
+            last = tl[i]
+    if len(tl) > 1:
+        if tl[-1] - last < 0.5 * h and len(keep) > 1:
+            keep[-1] = len(tl) - 1
+        else:
+            keep.append(len(tl) - 1)
+    return np.asarray(keep)
+
+
+def _densify(t, p, q, step_m: float, step_rad: float):
+    """Insert interpolated poses (linear position, slerp orientation) where
+    consecutive points are far apart, so joint-space interpolation between
+    path points stays close to the Cartesian path."""
+    dp = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    da = quat_angle(q[1:], q[:-1])
+    n_sub = np.maximum(np.ceil(dp / step_m), np.ceil(da / step_rad)).astype(int)
+    if np.all(n_sub <= 1):
+        return t, p, q
+    T, P, Q = [t[:1]], [p[:1]], [q[:1]]
+    for i, k in enumerate(n_sub):
+        k = max(int(k), 1)
+        u = np.arange(1, k + 1) / k
+        T.append(t[i] + u * (t[i + 1] - t[i]))
+        P.append(p[i] + u[:, None] * (p[i + 1] - p[i]))
+        Q.append(np.array([slerp(q[i], q[i + 1], x) for x in u]))
+    return np.concatenate(T), np.concatenate(P), np.concatenate(Q)
+
+
+def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, base_pose=None,
+                    cfg: ArmConfig | None = None, follow_timing: bool | None = None) -> ArmPlan:
+    """Validate a handle trajectory {"t", "position", "quaternion"} in the task
+    world and plan it for the RM75-B holding `tool_geometry`.
+
+    base_pose: None for automatic placement, or (position (3,), yaw rad).
+    Raises a TrajectoryRefused subclass (InvalidTrajectoryError,
+    UnreachableError, LimitViolationError) instead of returning a plan the
+    arm could not follow within its limits.
+    """
+    cfg = cfg or load_arm_config()
+    t_start = time.perf_counter()
+    traj = validate_trajectory(trajectory, cfg)
+    mount = ToolMount.from_config(cfg, tool_geometry)
+    base = place_base(traj.position, traj.quaternion, mount, cfg, base_pose)
+    tc = cfg.timing
+    keep = _decimate(traj.t, float(tc["min_segment_s"]))
+    pt, pp, pq = _densify(traj.t[keep], traj.position[keep], traj.quaternion[keep],
+                          float(tc["max_gap_m"]), float(tc["max_gap_rad"]))
+    model = build_arm_spec(cfg, tool_geometry, base.pos, base.quat).compile()
+    index = ArmIndex.of(model, cfg)
+    solver = PathIK(model, index, cfg)
+    ik = solver.solve_path(pp, pq, pt)
+    _check_reach(ik, cfg, pt)
+    timed = parameterize(ik.q, pt, cfg, follow_timing)
+    # each input point is due when the plan passes its nominal time
+    point_times = np.interp(traj.t, pt, timed.times)
+    dt = float(cfg.execution["timestep_s"])
+    grid = np.arange(0.0, timed.duration + 0.5 * dt, dt)
+    q, qd, qdd = timed.sample(grid)
+    lc = check_limits(q, qd, qdd, dt, Limits.published(cfg))
+    if lc.violations:
+        raise LimitViolationError(f"the timed plan would exceed the arm's limits ({lc.by_kind}); not commanded",
+                                  by_kind=lc.by_kind)
+    plan_seconds = time.perf_counter() - t_start
+    return ArmPlan(cfg, traj, tool_geometry, mount, base, pt, pp, pq, ik, timed, point_times, lc,
+                   plan_seconds, model)
+
+
+def _check_reach(ik: IKResult, cfg: ArmConfig, t: np.ndarray) -> None:
+    c = cfg.ik
+    bad = (ik.position_error > float(c["unreachable_position_m"])) | \
+          (ik.orientation_error > float(c["unreachable_orientation_rad"]))
+    if bad.any():
+        i = int(np.argmax(bad))
+        msg = (f"handle pose at t = {t[i]:.3f} s is off by {ik.position_error[i] * 1e3:.2f} mm and "
+               f"{np.degrees(ik.orientation_error[i]):.2f} deg after IK")
+        stuck = np.flatnonzero(ik.at_limit[i])
+        if stuck.size:
+            names = ", ".join(cfg.joint_names[j] for j in stuck)
+            raise LimitViolationError(f"{msg}: {names} would have to go beyond its limit", index=i,
+                                      joints=[cfg.joint_names[j] for j in stuck])
+        raise UnreachableError(f"{msg}: out of the arm's reach or dexterity from its base", index=i)
+    jump = np.abs(np.diff(ik.q, axis=0)).max(axis=1) if len(ik.q) > 1 else np.zeros(0)
+    lim = float(c["max_joint_step_rad"])
+    if np.any(jump > lim):
+        i = int(np.argmax(jump > lim))
+        raise UnreachableError(f"IK jumps {jump[i]:.2f} rad between t = {t[i]:.3f} s and {t[i + 1]:.3f} s "
+                               "(a singularity or a flip of the arm's configuration); not continuous",
+                               index=i + 1)
