@@ -1,0 +1,45 @@
+# BASS structural search defaults (hot_core/search). Every number the search
+# uses lives here; task YAMLs supply the rollout policy (grammar.rollout).
+version: 1
+prior:
+  kappa: 2.0                 # prior strength per level (paper: kappa_l = 2)
+  smoothing: 0.5             # continuation mean = (survived + s) / (at_risk + 2 s)
+  max_bins: 2                # automatic bins per stage: min(max_bins, unique samples - 1)
+  threshold_samples: interior  # 'interior' keeps only 0 < p < 1; 'all' keeps every failed run
+calibration_budget: 9800     # default for design runs (paper: 70 x 140 workers)
+calibration_sample_tries: 128  # random draws for an unseen terminal before falling back to a rollout
+# BASS stages per task (milestone count at success); bins may be fixed per task
+stages: {sweep_balls: 3, torque_bolt: 3, scoop_balls: 3, hammer_extract_nail: 5, holding: 1}
+default_stages: 3
+bins_per_stage: {sweep_balls: [2, 0, 0]}
+pending:
+  concentration_floor: 1.0e-12
+  concentration_degenerate: 1.0e15
+rollout:
+  default_policy: uniform    # when the task YAML names none
+uct:
+  exploration: 0.5           # UCB constant on max-backed-up rewards in [0, 1]
+store:
+  busy_timeout_s: 30
+bench:
+  budget: 40000              # evaluations per run before giving up (paper Table 2a limit)
+  calibration_budget: 980
+  seeds: 10
+  methods: [bass2, bass1, thompson, uct, random]
+  ablation:
+    calibration_budgets: [9800, 980, 0]
+    lookahead: [2, 1]
+    budget: 40000
+  proposal_cost:
+    frontier_nodes: 100000
+    proposals: 200
+oracle:
+  synthetic:
+    success_density: 7.7e-7  # planted successes = max(1, round(density x terminals))
+    invalid_rate: 0.05       # evaluations that crash: no evidence
+    infeasible_rate: 0.02    # hard-constraint violations: category 0
+    align_radius_m: 0.012    # stage 0: function marker within this distance of a planted one
+    engage_shared_boxes: 2   # stage 1: at least this many of the planted tool's head boxes
+    quantum_m: 1.0e-6        # box coordinates compared on this grid
+  replay:
+    missing: invalid         # terminals absent from the CSV: 'invalid' or 'failure'
