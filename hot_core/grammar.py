@@ -597,6 +597,11 @@ class Grammar:
                 and self.port_descriptor(c_idx, rot, occ) == self.port_descriptor(c_idx, cand.rot, cand.occupied_own))
 
 
-@lru_cache(maxsize=16)
 def grammar_for(task: str, **overrides) -> Grammar:
-    return Grammar(load_grammar(task, **overrides))
+    """One shared Grammar per (task, overrides) in a process: its tables and interned ids are reused."""
+    return _grammar_for(str(task), tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in overrides.items())))
+
+
+@lru_cache(maxsize=32)
+def _grammar_for(task: str, overrides: tuple) -> Grammar:
+    return Grammar(load_grammar(task, **{k: list(v) if isinstance(v, tuple) else v for k, v in overrides}))

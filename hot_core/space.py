@@ -164,7 +164,7 @@ def count_space(g: Grammar, progress=None) -> SpaceCount:
     n_terms = len(term_layer)
     per_mode = {"terminals": n_terms, "nodes": nodes + n_terms, "edges": edges}
     return SpaceCount(
-        task=g.tg.task, terminals=n_modes * n_terms, partial_states=n_modes * nodes,
+        task=g.tg.task, terminals=n_modes * n_terms, partial_states=1 + n_modes * nodes,
         nodes=1 + n_modes * (nodes + n_terms), edges=n_modes + n_modes * edges, dead_nodes=n_modes * dead,
         seconds=time.perf_counter() - t0, peak_rss_mb=_rss_mb(), per_mode=per_mode, layers=layers,
         layer_parent=layer_parent, layer_action=layer_action,
@@ -225,7 +225,7 @@ class Space:
 
     @classmethod
     def for_task(cls, task: str, **overrides) -> "Space":
-        return cls(grammar_for(task, **overrides))
+        return cls(grammar_for(task, **{k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}))
 
     # -- structure ------------------------------------------------------------------
 
