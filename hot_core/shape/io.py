@@ -1,0 +1,16 @@
+"""Reading a Design for the shape commands: a Design JSON file, or a task name for its reference tool."""
+from __future__ import annotations
+
+from pathlib import Path
+
+
+def load_design(spec: str):
+    """A hot_core.design.Design from a JSON path, or the reference tool when `spec` names a task."""
+    from hot_core.design import Design, reference_design
+    p = Path(spec)
+    if p.suffix == ".json" or p.exists():
+        return Design.from_json(p)
+    try:
+        return reference_design(spec)
+    except ValueError as exc:
+        raise FileNotFoundError(f"{spec!r} is neither a Design file nor a task with a reference tool ({exc})") from None

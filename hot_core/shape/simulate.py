@@ -1,0 +1,121 @@
+"""The rollout that stage 2 needs, built on the simulation layer (hot_core.sim).
+
+`task_rollout(task, geometry)` returns `rollout(shape, action_init) ->
+(success, loss, action)`: it builds the task scene with the rigid tool
+(hot_core.sim.scene.build_spec), swaps every head box for a convex mesh geom of
+the deformed primitive (same density, so mass follows volume), moves the
+function markers with the deformation, re-optimizes the action with the
+stage-1 optimizer starting from `action_init`, and scores the result.
+
+The loss is the sum of the task's stage losses of the returned action, scored
+on the model that holds the deformed tool. Head primitives are mesh geoms even
+when undeformed, so the stage-2 baseline (the undeformed tool) and every
+proposal meet the same collider; MuJoCo's box-box and mesh collisions differ,
+so this baseline is not the number stage 1 stored for a box-built tool.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from hot_core.geometry import ToolGeometry
+from hot_core.shape.cage import ToolShape
+
+
+def _set_shape(spec, shape: ToolShape) -> None:
+    import mujoco
+    for c in shape.cages:
+        g = spec.geom(f"head_{c.body}")
+        if g is None:
+            raise ValueError(f"the task scene has no geom head_{c.body} to deform")
+        v, f = shape.hull(c.body)
+        mesh = spec.add_mesh()
+        mesh.name = f"head_{c.body}_cage"
+        mesh.uservert = v.ravel().tolist()
+        mesh.userface = f.ravel().astype(int).tolist()
+        g.type = mujoco.mjtGeom.mjGEOM_MESH
+        g.meshname = mesh.name
+        # mesh vertices are already in the tool (handle) frame
+        g.pos = [0.0, 0.0, 0.0]
+    for grp in shape.geometry.groups:
+        site = spec.site(f"marker_{grp.label}")
+        if site is not None:
+            site.pos = shape.marker(grp.label)
+
+
+def build_shaped(task: str, shape: ToolShape, optimizer_seed: int = 0):
+    """(built model, Simulator, Task) for the task scene holding the deformed tool."""
+    from hot_core.evaluate import built_cfg
+    from hot_core.sim.rollout import Simulator
+    from hot_core.sim.scene import build_spec, index_model
+    from hot_core.tasks import task_class
+    spec, info = build_spec(task, shape.geometry)
+    _set_shape(spec, shape)
+    model = spec.compile()
+    built = index_model(model, task, shape.geometry, info)
+    cfg = built_cfg(task)
+    a = cfg["action"]
+    sim = Simulator(built, float(a["horizon_s"]), int(a["knots"]), a["bounds"], nthread=0,
+                    timeout_s=float(cfg["sim"].get("timeout_s", 60.0)))
+    return built, sim, task_class(task)(cfg, built, sim, shape.geometry)
+
+
+def score_action(tk, sim, action) -> tuple[bool, float]:
+    """(every stage gate passes, summed stage loss) of a fixed action, without optimizing.
+
+    TODO(sim): uses the stage problem of hot_core.optimize.stage1 (a private
+    class); a public scoring function there would remove this coupling.
+    """
+    from hot_core.optimize.stage1 import BIG, _Problem
+    x = np.asarray(action, dtype=float)
+    total, ok = 0.0, True
+    for s in range(len(tk.stages)):
+        prob = _Problem(tk, sim, x, s)
+        loss, gate, _ = prob(prob.z0()[None])
+        if loss[0] >= BIG:
+            return False, float("inf")
+        total += float(loss[0])
+        ok = ok and bool(gate[0])
+    return ok, total
+
+
+def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_s: float | None = None,
+                 optimizer: str | None = None):
+    """A rollout callable for hot_core.shape.refine.refine on one task.
+
+    Each call scores the warm-start action on the new shape and also re-optimizes
+    from it, and returns the better successful of the two: the stage optimizer
+    stops at the first candidate that passes a stage's gate and holds the later
+    knots when it starts a stage, so on its own it can end worse than its start.
+    """
+    from hot_core.optimize.stage1 import optimize
+    from hot_core.evaluate import built_cfg
+
+    method = optimizer or built_cfg(task)["optimizer"].get("default", "cma")
+
+    def rollout(shape: ToolShape, action_init):
+        if shape.geometry is not geometry and shape.geometry != geometry:
+            raise ValueError("the shape belongs to another tool geometry")
+        _, sim, tk = build_shaped(task, shape, seed)
+        if tk.feasibility():
+            return False, float("inf"), action_init
+        results = []
+        if action_init is not None:
+            x0 = np.asarray(action_init, dtype=float)
+            ok, loss = score_action(tk, sim, x0)
+            tr = sim.rollout_action(x0[None])
+            if ok and tr.valid[0] and tk.outcome(tr).success:
+                results.append((loss, x0))
+        else:
+            x0 = None
+        res = optimize(tk, sim, method=method, seed=seed, budget_s=budget_s, x0=x0)
+        tr = sim.rollout_action(res.action[None])
+        if tr.valid[0] and tk.outcome(tr).success:
+            ok, loss = score_action(tk, sim, res.action)
+            if ok:
+                results.append((loss, res.action))
+        if not results:
+            return False, float("inf") if not res.stages else float(sum(r.loss for r in res.stages)), res.action
+        loss, action = min(results, key=lambda r: r[0])
+        return True, float(loss), action
+
+    return rollout
