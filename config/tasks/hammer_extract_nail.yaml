@@ -81,18 +81,23 @@ milestones:
   - {name: extract, end_knot: 24}
 thresholds:
   cap_top_down: [0.185, 0.03, -0.014]       # top face centre of the down-nail cap
-  engage_point: [0.185, -0.12, -0.025]      # under the up-nail cap, on its shaft
-  pre_engage_offset: [0.0, 0.02, 0.0]       # transfer target: 2 cm beside the shaft on the tool's side
+  # up-nail cap: centre (0.185, -0.12, -0.019), 18 x 18 x 4 mm; the hook zone spans the cap's
+  # footprint, from 6 mm below its underside up to its mid-plane
+  hook_zone_lo: [0.176, -0.129, -0.027]
+  hook_zone_hi: [0.194, -0.111, -0.019]
+  engage_point: [0.185, -0.114, -0.0205]    # the IK start for engage: under the cap's edge on the tool's side
+  pre_engage_offset: [0.0, 0.025, 0.0]      # transfer: the hook zone moved 2.5 cm toward the tool
   contact_distance: 0.012                   # the hammer marker this close to the cap top while touching it
   down_depth: 0.0159                        # reference 1.6 - 0.01 goal tolerance
   down_target: 0.020                        # reference target down depth 2.0
-  transfer_distance: 0.003                  # reference 0.3
-  engage_distance: 0.006                    # reference 0.5 + 0.1 gate tolerance
+  transfer_distance: 0.003                  # reference 0.3, to the shifted hook zone
+  engage_distance: 0.001                    # distance to the hook zone (the zone already has the reference's 0.6 cm reach)
   premature_lift: 0.0009                    # reference 0.09
   up_lift: 0.0179                           # reference 1.8 - 0.01
   up_target: 0.018
   approach_scale: 0.05                      # progress 1 - d / 5 cm
   transfer_scale: 0.15
+  engage_progress_scale: 0.02
   max_penetration: 0.001
   severe_penetration: 0.004
 loss:

@@ -16,8 +16,17 @@ class HammerExtractNail(Task):
     def __init__(self, *a, **k):
         super().__init__(*a, **k)
         self.cap = np.asarray(self.th["cap_top_down"], dtype=float)
+        # the hook zone: where a claw's marker sits when something of it is under the up-nail's
+        # cap (beside the shaft axis by up to the cap's half-width, from below the cap to its middle)
+        self.zone_lo = np.asarray(self.th["hook_zone_lo"], dtype=float)
+        self.zone_hi = np.asarray(self.th["hook_zone_hi"], dtype=float)
+        self.offset = np.asarray(self.th["pre_engage_offset"], dtype=float)
         self.engage = np.asarray(self.th["engage_point"], dtype=float)
-        self.pre = self.engage + np.asarray(self.th["pre_engage_offset"], dtype=float)
+        self.pre = self.engage + self.offset
+
+    def _zone_dist(self, p, shift=None):
+        lo, hi = (self.zone_lo, self.zone_hi) if shift is None else (self.zone_lo + shift, self.zone_hi + shift)
+        return np.linalg.norm(np.maximum(lo - p, 0.0) + np.maximum(p - hi, 0.0), axis=-1)
 
     def stage_target(self, s):
         return {0: ("hammer", self.cap + np.array([0.0, 0.0, 0.004])), 2: ("extract", self.pre),
@@ -61,11 +70,11 @@ class HammerExtractNail(Task):
                     + self.wt("impact") * impact ** 2 + 0.2 * eff + reg + pen_cost)
         keep = (np.maximum(self.thr("down_depth") - down[:, j], 0.0) / 0.01) ** 2
         if s == 2:
-            d = np.linalg.norm(e - self.pre, axis=-1) / ps
+            d = (self._zone_dist(e, self.offset) + 0.2 * np.linalg.norm(e - self.pre, axis=-1)) / ps
             geo = d[:, j] ** 2 + 0.5 * np.min(d, axis=1) ** 2
             return self.wt("geometry") * geo + self.wt("outcome") * (keep + premature ** 2) + eff + reg + pen_cost
         if s == 3:
-            d = np.linalg.norm(e - self.engage, axis=-1) / ps
+            d = (self._zone_dist(e) + 0.2 * np.linalg.norm(e - self.engage, axis=-1)) / ps
             # slide in along the line from the transfer pose, so the claw closes around the shaft
             u = (self.engage - self.pre) / np.linalg.norm(self.engage - self.pre)
             rel = e - self.engage
@@ -73,7 +82,7 @@ class HammerExtractNail(Task):
             return (self.wt("geometry") * (d[:, j] ** 2 + np.mean(off ** 2, axis=1))
                     + self.wt("outcome") * (keep + premature ** 2) + eff + reg + pen_cost)
         out = ((self.thr("up_target") + 0.002 - up[:, j]) / 0.01) ** 2
-        follow = np.linalg.norm(e - (self.engage + np.array([0.0, 0.0, 1.0]) * up[..., None]), axis=-1) / ps
+        follow = self._zone_dist(e - np.array([0.0, 0.0, 1.0]) * up[..., None]) / ps
         return (self.wt("outcome") * (out + keep) + self.wt("geometry") * np.mean(follow ** 2, axis=1)
                 + eff + reg + pen_cost)
 
@@ -90,13 +99,13 @@ class HammerExtractNail(Task):
             return (down[:, j] >= self.thr("down_depth")) & pen_ok, down[:, j] / self.thr("down_depth")
         held = down[:, j] >= self.thr("down_depth")
         if s == 2:
-            d = np.linalg.norm(e[:, j] - self.pre, axis=-1)
+            d = self._zone_dist(e[:, j], self.offset)
             return ((d <= self.thr("transfer_distance")) & held & (up[:, j] <= self.thr("premature_lift")),
                     1 - d / self.thr("transfer_scale"))
         if s == 3:
-            d = np.linalg.norm(e[:, j] - self.engage, axis=-1)
+            d = self._zone_dist(e[:, j])
             ok = (d <= self.thr("engage_distance")) & held & pen_ok & (up[:, j] <= self.thr("premature_lift"))
-            return ok, 1 - d / self.thr("engage_distance")
+            return ok, 1 - d / self.thr("engage_progress_scale")
         return (up[:, j] >= self.thr("up_lift")) & held & pen_ok, up[:, j] / self.thr("up_target")
 
     def stage_gate(self, s, tr, step0):

@@ -79,7 +79,9 @@ class SweepBalls(Task):
         if s == 0:
             ratio = np.mean([np.clip((self.x0[b] - p[:, 0]) / (self.x0[b] - self.x_goal), 0, 1) for b, p in zip(BALLS, ps)], axis=0)
             safe_all = np.all([self._safe(p) for p in ps], axis=0)
-            return ((ratio >= 1.0) | safe_all) & pen_ok, ratio
+            # a ball knocked over the back wall has passed the goal line too: it does not count
+            kept = np.all([self._depth(p) <= self.thr("depth_max") + self.thr("ball_radius") for p in ps], axis=0)
+            return ((ratio >= 1.0) | safe_all) & kept & pen_ok, ratio * kept
         safe = np.mean([self._safe(p) for p in ps], axis=0)
         ok = safe >= 1.0
         if s == 2:
