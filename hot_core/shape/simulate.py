@@ -119,3 +119,51 @@ def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_s: flo
         return True, float(loss), action
 
     return rollout
+
+
+def refine_design(design, seed: int = 0, budget_s: float | None = None, progress=None):
+    """Stage 2 on a Design: returns (refined Design, RefineResult, report dict).
+
+    A design without an action is first run through stage 1 (hot_core.evaluate).
+    The baseline loss is measured by the stage-2 rollout on the undeformed tool
+    (see the module docstring for why it differs from the stored stage-1 loss).
+    The refined Design carries the shape, the re-optimized action and its
+    handle trajectory; its evaluation keeps the stage-1 record and adds 'stage2'.
+    """
+    import copy
+    import time
+
+    from hot_core.evaluate import action_doc, evaluate
+    from hot_core.shape.refine import refine
+
+    t0 = time.process_time()
+    geometry = design.geometry()
+    shape0 = ToolShape.from_dict(geometry, design.shape)
+    evaluation = copy.deepcopy(design.evaluation) if design.evaluation else None
+    action = design.action
+    ran_stage1 = False
+    if not action or "values" not in action:
+        ev = evaluate(design.task, design, seed=seed)
+        if not ev.success:
+            raise ValueError(f"stage 1 does not succeed on this design ({ev.reason or 'no success'}); nothing to refine")
+        action, evaluation, ran_stage1 = ev.action, ev.to_dict(), True
+    x0 = np.asarray(action["values"], dtype=float)
+    rollout = task_rollout(design.task, geometry, seed=seed, budget_s=budget_s)
+    res = refine(shape0, x0, rollout, seed=seed, progress=progress)
+    _, sim, tk = build_shaped(design.task, res.shape, seed)
+    tr = sim.rollout_action(np.asarray(res.action, dtype=float)[None])
+    every = max(1, int(round(0.01 / sim.dt)))
+    out = copy.deepcopy(design)
+    out.shape = res.shape.to_dict() if not res.shape.is_zero() else design.shape
+    out.action = action_doc(sim, res.action)
+    out.trajectory = sim.handle_path(tr, 0, every)
+    report = res.summary()
+    report["stage1_loss_stored"] = None if not evaluation else evaluation.get("loss")
+    report["stage1_run_here"] = ran_stage1
+    report["core_seconds"] = round(time.process_time() - t0, 3)
+    report["seed"] = seed
+    out.evaluation = dict(evaluation or {})
+    out.evaluation["stage2"] = report
+    out.provenance = dict(design.provenance or {})
+    out.provenance["stage2"] = {"seed": seed, "rollouts": res.rollouts, "core_seconds": report["core_seconds"]}
+    return out, res, report
