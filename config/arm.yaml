@@ -99,6 +99,7 @@ ik:
   subdivide_m: 0.01                 # targets further apart than this (or subdivide_rad) are approached in steps
   subdivide_rad: 0.05
   null_gain: 0.5                    # posture step per iteration, solving a first pose
+  first_pose_posture_tolerance_rad: 1.0e-3   # a first pose stops optimizing its posture below this swivel step
   null_rate_per_s: 5.0              # along a path: the swivel approaches its preferred posture with a 0.2 s time constant
   null_speed_rad_s: 0.2             # along a path the swivel drifts towards the posture at most this fast
   null_speed_near_limit_rad_s: 1.0  # and at most this fast when a joint is inside the limit zone

@@ -56,6 +56,7 @@ class PathIK:
         self._cap_near_limit = 1.0
         self.null_rate = float(c["null_rate_per_s"])
         self._dt = 0.0
+        self.first_null_tol = float(c["first_pose_posture_tolerance_rad"])
         margin = np.radians(float(c["limit_margin_deg"]))
         self.lo = cfg.q_min + margin
         self.hi = cfg.q_max - margin
@@ -104,7 +105,7 @@ class PathIK:
             e[3:] = rv
             ep = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
             er = math.sqrt(rv[0] * rv[0] + rv[1] * rv[1] + rv[2] * rv[2])
-            if it > 0 and ep < self.tol_p and er < self.tol_r and (null_cap is not None or null_step < 1e-5):
+            if it > 0 and ep < self.tol_p and er < self.tol_r and (null_cap is not None or null_step < self.first_null_tol):
                 break
             mujoco.mj_comPos(m, d)
             mujoco.mj_jacSite(m, d, jacp, jacr, site)
@@ -193,6 +194,8 @@ class PathIK:
                     c2, ep2, er2 = self.solve(c, p_t, quat_t, max_iter=2 * self.max_iter)
                     if ep2 < self.tol_p and er2 < self.tol_r:
                         cands.append((self._score(c2), c2, ep2, er2))
+                if cands:
+                    break   # the flips already cover the discrete alternatives
             elif fallback is None or ep < fallback[2]:
                 fallback = (None, q, ep, er)
         if not cands:

@@ -1,0 +1,56 @@
+"""`hot bench arm`: plan time and tracking of the RM75-B executor on
+representative synthetic handle trajectories (each with the reference tool of
+the task it imitates)."""
+import json
+import statistics
+
+# trajectory name -> the reference tool it is run with (None: the bare handle)
+CASES = {"line": None, "circle": None, "twist": "torque_bolt", "sweep": "sweep_balls",
+         "strike": "hammer_extract_nail"}
+
+
+def register(sub):
+    p = sub.add_parser("arm", help="RM75-B executor: planning time, tracking RMS and limit margins")
+    p.add_argument("--repeat", type=int, default=3, help="plans per trajectory (the median time is reported)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def bench(repeat: int = 3) -> list:
+    from hot_core.arm import execute_plan, plan_trajectory, synthetic
+    from hot_core.design import reference_design
+
+    rows = []
+    for name, task in CASES.items():
+        traj = synthetic.CATALOG[name]()
+        tool = reference_design(task).geometry() if task else None
+        times = []
+        for _ in range(max(1, repeat)):
+            plan = plan_trajectory(traj, tool)
+            times.append(plan.plan_seconds)
+        r = execute_plan(plan)
+        rows.append({"trajectory": name, "tool": task or "handle", "points": r.n_points,
+                     "plan_seconds": statistics.median(times), "plan_seconds_max": max(times),
+                     "tracking_rms_m": r.tracking_rms_m, "tracking_max_m": r.tracking_max_m,
+                     "orientation_max_rad": r.orientation_max_rad, "limit_violations": r.limit_violations,
+                     "duration_s": r.duration_s, "time_stretch": r.time_stretch,
+                     "min_velocity_margin": min(r.velocity_margin), "min_effort_margin": min(r.effort_margin),
+                     "execute_seconds": r.execute_seconds, "success": r.success})
+    return rows
+
+
+def run(args):
+    rows = bench(args.repeat)
+    if args.json:
+        print(json.dumps({"benchmark": "arm", "repeat": args.repeat, "rows": rows}))
+        return 0
+    head = f"{'trajectory':<8} {'tool':<20} {'pts':>5} {'plan ms':>8} {'RMS mm':>7} {'max mm':>7} {'viol':>4} " \
+           f"{'dur s':>6} {'stretch':>7} {'v marg':>6} {'ok':>3}"
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(f"{r['trajectory']:<8} {r['tool']:<20} {r['points']:>5} {r['plan_seconds'] * 1e3:>8.1f} "
+              f"{r['tracking_rms_m'] * 1e3:>7.3f} {r['tracking_max_m'] * 1e3:>7.3f} {r['limit_violations']:>4} "
+              f"{r['duration_s']:>6.2f} {r['time_stretch']:>7.2f} {r['min_velocity_margin']:>6.2f} "
+              f"{'yes' if r['success'] else 'NO':>3}")
+    return 0

@@ -1,0 +1,64 @@
+"""`hot execute DESIGN.json`: plan a Design's handle trajectory for the RM75-B
+(IK, ruckig) and run it on the MuJoCo arm, as the executor node does.
+
+Exit status: 0 executed within tolerance and limits, 1 executed but not
+within them, 3 refused (nothing was commanded), 2 bad file or config."""
+import json
+import math
+import sys
+
+
+def register(sub):
+    p = sub.add_parser("execute", help="plan and run a Design's trajectory on the simulated RM75-B arm")
+    p.add_argument("design", help="Design JSON file; its 'trajectory' (handle poses in the task world) is executed")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--full", action="store_true",
+                   help="with --json: include the timed joint plan and the executed joint trajectory")
+    p.add_argument("--time-optimal", action="store_true",
+                   help="run the path as fast as the arm's limits allow instead of at the design's timing")
+    p.add_argument("--base", nargs=4, type=float, metavar=("X", "Y", "Z", "YAW_DEG"),
+                   help="place the arm base here in the task world instead of automatically")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from hot_core.arm import TrajectoryRefused, plan_and_execute
+    from hot_core.arm.design_io import design_from_file
+
+    try:
+        traj, tool, task = design_from_file(args.design)
+        base = None if args.base is None else (args.base[:3], math.radians(args.base[3]))
+        report = plan_and_execute(traj, tool, base_pose=base, follow_timing=False if args.time_optimal else None)
+    except TrajectoryRefused as exc:
+        out = {"success": False, "refused": True, **exc.as_dict()}
+        if args.json:
+            print(json.dumps(out))
+        else:
+            print(f"refused ({exc.reason}): {exc}", file=sys.stderr)
+        return 3
+    summary = report.as_dict(full=args.full)
+    summary["refused"] = False
+    summary["task"] = task if report.task is None else report.task
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_human(summary)
+    return 0 if report.success else 1
+
+
+def _print_human(s):
+    mm = 1e3
+    print(f"{'success':>22}: {s['success']}" + (f"  ({'; '.join(s['reasons'])})" if s["reasons"] else ""))
+    print(f"{'tracking RMS / max':>22}: {s['tracking_rms_m'] * mm:.3f} / {s['tracking_max_m'] * mm:.3f} mm")
+    print(f"{'orientation RMS / max':>22}: {math.degrees(s['orientation_rms_rad']):.3f} / "
+          f"{math.degrees(s['orientation_max_rad']):.3f} deg")
+    print(f"{'limit violations':>22}: {s['limit_violations']}")
+    print(f"{'plan time':>22}: {s['plan_seconds'] * 1e3:.1f} ms")
+    print(f"{'duration':>22}: {s['duration_s']:.3f} s (design {s['nominal_duration_s']:.3f} s, "
+          f"x{s['time_stretch']:.2f})")
+    print(f"{'min position margin':>22}: {math.degrees(min(s['joint_position_margin_rad'])):.1f} deg")
+    print(f"{'min speed margin':>22}: {min(s['velocity_margin']) * 100:.0f} % of the limit left")
+    print(f"{'min effort margin':>22}: {min(s['effort_margin']) * 100:.0f} % of the limit left")
+    b = s["base"]
+    print(f"{'arm base':>22}: {[round(x, 3) for x in b['pos']]} m, yaw {math.degrees(b['yaw_rad']):.1f} deg"
+          + (" (automatic)" if b["auto"] else ""))
