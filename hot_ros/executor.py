@@ -1,0 +1,205 @@
+"""The HOT executor node: Designs in, RM75-B plans and execution reports out.
+
+Subscribes
+  hot/design      std_msgs/String (latched): a Design JSON; its `trajectory` is run with its tool
+  hot/trajectory  trajectory_msgs/MultiDOFJointTrajectory: handle poses (first transform of each
+                  point) in the task world, run with the bare handle
+Publishes
+  hot/arm/plan          trajectory_msgs/JointTrajectory (latched): the timed joint plan
+  hot/arm/joint_states  sensor_msgs/JointState: the simulated arm while it executes
+  hot/arm/report        std_msgs/String (latched): the execution report (or refusal) as JSON
+  hot/arm/status        diagnostic_msgs/DiagnosticArray (latched): the same, for rqt/diagnostics
+
+All planning and simulation is hot_core.arm.plan_and_execute; this file only
+converts messages. Work runs on one worker thread so the node keeps spinning
+(and keeps receiving) while an execution plays back.
+"""
+import json
+import math
+import queue
+import threading
+import time
+
+import rclpy
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint, MultiDOFJointTrajectory
+
+# Every parameter of the node, with its default and meaning.
+PARAMETERS = {
+    "time_optimal": (False, "run paths as fast as the arm's limits allow instead of at the design's timing"),
+    "joint_state_rate_hz": (50.0, "rate of hot/arm/joint_states during playback of an execution"),
+    "realtime_factor": (1.0, "playback speed of joint states: 1 = real time, 0 = as fast as possible"),
+    "base_pose": ([0.0], "arm base in the task world as [x, y, z, yaw_deg]; any other length: automatic"),
+    "frame_id": ("world", "frame of the task world, for message headers"),
+}
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _duration(t: float) -> Duration:
+    sec = int(math.floor(t))
+    return Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def trajectory_from_msg(msg: MultiDOFJointTrajectory) -> dict:
+    """MultiDOFJointTrajectory -> the handle trajectory dict of hot_core.arm."""
+    t, pos, quat = [], [], []
+    for k, p in enumerate(msg.points):
+        if not p.transforms:
+            raise ValueError(f"hot/trajectory point {k} has no transform")
+        tf = p.transforms[0]
+        t.append(p.time_from_start.sec + p.time_from_start.nanosec * 1e-9)
+        pos.append([tf.translation.x, tf.translation.y, tf.translation.z])
+        quat.append([tf.rotation.w, tf.rotation.x, tf.rotation.y, tf.rotation.z])
+    return {"t": t, "position": pos, "quaternion": quat}
+
+
+class ExecutorNode(Node):
+    def __init__(self):
+        super().__init__("hot_executor")
+        for name, (default, text) in PARAMETERS.items():
+            self.declare_parameter(name, default)
+        self.pub_plan = self.create_publisher(JointTrajectory, "hot/arm/plan", LATCHED)
+        self.pub_joints = self.create_publisher(JointState, "hot/arm/joint_states", 10)
+        self.pub_report = self.create_publisher(String, "hot/arm/report", LATCHED)
+        self.pub_status = self.create_publisher(DiagnosticArray, "hot/arm/status", LATCHED)
+        self.create_subscription(String, "hot/design", self.on_design, LATCHED)
+        self.create_subscription(MultiDOFJointTrajectory, "hot/trajectory", self.on_trajectory, 10)
+        self.jobs = queue.Queue()
+        self.sequence = 0
+        self.stopping = threading.Event()
+        self.worker = threading.Thread(target=self._work, daemon=True)
+        self.worker.start()
+        self.get_logger().info("ready: send a Design on hot/design or poses on hot/trajectory")
+
+    def param(self, name):
+        return self.get_parameter(name).value
+
+    # -- inputs: only queue the work ------------------------------------------
+    def on_design(self, msg: String):
+        self.jobs.put(("design", msg.data))
+
+    def on_trajectory(self, msg: MultiDOFJointTrajectory):
+        self.jobs.put(("trajectory", msg))
+
+    def close(self):
+        self.stopping.set()
+        self.jobs.put(None)
+        self.worker.join(timeout=5.0)
+
+    # -- the work -------------------------------------------------------------
+    def _work(self):
+        while not self.stopping.is_set():
+            job = self.jobs.get()
+            if job is None:
+                return
+            self.sequence += 1
+            try:
+                self._run(*job)
+            except Exception as exc:   # a bad input must never take the node down
+                self._publish_report({"success": False, "refused": True, "reason": "error",
+                                      "message": f"{type(exc).__name__}: {exc}"}, job[0])
+
+    def _run(self, source, payload):
+        from hot_core.arm import TrajectoryRefused, plan_and_execute
+        from hot_core.arm.design_io import design_from_text
+
+        task = None
+        try:
+            if source == "design":
+                traj, tool, task = design_from_text(payload, "hot/design")
+            else:
+                traj, tool = trajectory_from_msg(payload), None
+            bp = list(self.param("base_pose"))
+            base = (bp[:3], math.radians(bp[3])) if len(bp) == 4 else None
+            report = plan_and_execute(traj, tool, base_pose=base,
+                                      follow_timing=False if self.param("time_optimal") else None)
+        except (TrajectoryRefused, ValueError) as exc:
+            info = exc.as_dict() if isinstance(exc, TrajectoryRefused) else {"reason": "invalid", "message": str(exc)}
+            self._publish_report({"success": False, "refused": True, "task": task, **info}, source)
+            return
+        self.pub_plan.publish(self._plan_msg(report))
+        self._play(report)
+        summary = report.summary()
+        summary.update(refused=False, task=task if report.task is None else report.task)
+        self._publish_report(summary, source)
+
+    def _plan_msg(self, report) -> JointTrajectory:
+        plan = report.plan
+        msg = JointTrajectory()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.param("frame_id")
+        msg.joint_names = list(plan.cfg.joint_names)
+        tp = plan.timed
+        for k in range(len(tp.times)):
+            msg.points.append(JointTrajectoryPoint(
+                positions=tp.q[k].tolist(), velocities=tp.qd[k].tolist(), accelerations=tp.qdd[k].tolist(),
+                time_from_start=_duration(float(tp.times[k]))))
+        return msg
+
+    def _play(self, report):
+        ex = report.executed
+        names = list(report.plan.cfg.joint_names)
+        dt = report.timestep_s
+        stride = max(1, int(round(1.0 / (float(self.param("joint_state_rate_hz")) * dt))))
+        factor = float(self.param("realtime_factor"))
+        start = time.monotonic()
+        for k in range(0, len(ex["t"]), stride):
+            if self.stopping.is_set():
+                return
+            if factor > 0:
+                wait = start + ex["t"][k] / factor - time.monotonic()
+                if wait > 0:
+                    time.sleep(wait)
+            msg = JointState(name=names, position=ex["q"][k].tolist(), velocity=ex["qd"][k].tolist(),
+                             effort=ex["tau"][k].tolist())
+            msg.header.stamp = self.get_clock().now().to_msg()
+            msg.header.frame_id = self.param("frame_id")
+            self.pub_joints.publish(msg)
+
+    def _publish_report(self, report: dict, source: str):
+        report = {"sequence": self.sequence, "source": source, **report}
+        self.pub_report.publish(String(data=json.dumps(report, default=float)))
+        st = DiagnosticStatus(name="hot executor", hardware_id="rm75b_mujoco")
+        if report.get("refused"):
+            st.level = DiagnosticStatus.ERROR
+            st.message = f"refused ({report.get('reason')}): {report.get('message')}"
+            self.get_logger().error(f"{source} #{self.sequence} {st.message}")
+        else:
+            st.level = DiagnosticStatus.OK if report["success"] else DiagnosticStatus.WARN
+            st.message = ("executed within tolerance and limits" if report["success"]
+                          else "executed, but " + "; ".join(report.get("reasons", [])))
+            self.get_logger().info(
+                f"{source} #{self.sequence} {st.message}: tracking RMS {report['tracking_rms_m'] * 1e3:.3f} mm, "
+                f"{report['limit_violations']} limit violations, plan {report['plan_seconds'] * 1e3:.0f} ms, "
+                f"duration {report['duration_s']:.2f} s")
+        for key in ("success", "refused", "reason", "tracking_rms_m", "tracking_max_m", "limit_violations",
+                    "plan_seconds", "duration_s", "sequence"):
+            if key in report:
+                st.values.append(KeyValue(key=key, value=str(report[key])))
+        arr = DiagnosticArray(status=[st])
+        arr.header.stamp = self.get_clock().now().to_msg()
+        self.pub_status.publish(arr)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = ExecutorNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,128 @@
+"""The executor node over real DDS: a separate process, this test as its peer."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+DOMAIN = 61
+
+rclpy = pytest.importorskip("rclpy")
+from geometry_msgs.msg import Transform  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint  # noqa: E402
+
+from hot_core.arm import synthetic  # noqa: E402
+from hot_core.design import reference_design  # noqa: E402
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _env():
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               AMENT_PREFIX_PATH=sys.prefix, PYTHONUNBUFFERED="1")
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _multidof(traj: dict) -> MultiDOFJointTrajectory:
+    msg = MultiDOFJointTrajectory(joint_names=["handle"])
+    for t, p, q in zip(traj["t"], traj["position"], traj["quaternion"]):
+        tf = Transform()
+        tf.translation.x, tf.translation.y, tf.translation.z = p
+        tf.rotation.w, tf.rotation.x, tf.rotation.y, tf.rotation.z = q
+        pt = MultiDOFJointTrajectoryPoint(transforms=[tf])
+        pt.time_from_start.sec = int(t)
+        pt.time_from_start.nanosec = int(round((t - int(t)) * 1e9))
+        msg.points.append(pt)
+    return msg
+
+
+@pytest.fixture
+def node_proc():
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
+         "-p", "joint_state_rate_hz:=100.0"],
+        cwd=ROOT, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    yield proc
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):
+    os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    try:
+        peer = rclpy.create_node("hot_executor_test_peer", context=ctx)
+        reports, plans, joints = [], [], []
+        peer.create_subscription(String, "hot/arm/report", lambda m: reports.append(json.loads(m.data)), LATCHED)
+        peer.create_subscription(JointTrajectory, "hot/arm/plan", plans.append, LATCHED)
+        peer.create_subscription(JointState, "hot/arm/joint_states", joints.append, 100)
+        pub_design = peer.create_publisher(String, "hot/design", LATCHED)
+        pub_traj = peer.create_publisher(MultiDOFJointTrajectory, "hot/trajectory", 10)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(peer)
+
+        def spin_until(cond, timeout):
+            end = time.monotonic() + timeout
+            while time.monotonic() < end and not cond():
+                ex.spin_once(timeout_sec=0.05)
+                assert node_proc.poll() is None, node_proc.stdout.read()
+            return cond()
+
+        # 1. a Design with the TorqueBolt reference tool and a bolt-turning motion
+        design = reference_design("torque_bolt")
+        design.trajectory = synthetic.twist(angle_deg=90.0, duration=2.0)
+        pub_design.publish(String(data=design.to_json(indent=None)))
+        assert spin_until(lambda: len(reports) >= 1, 60), "no execution report"
+        r = reports[-1]
+        assert r["source"] == "design" and r["refused"] is False, r
+        assert r["success"] is True, r
+        assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
+        assert r["task"] == "torque_bolt"
+        assert spin_until(lambda: len(plans) >= 1, 10)
+        plan = plans[-1]
+        assert plan.joint_names == [f"joint{i}" for i in range(1, 8)]
+        assert len(plan.points) > 10
+        t_end = plan.points[-1].time_from_start.sec + plan.points[-1].time_from_start.nanosec * 1e-9
+        assert abs(t_end - r["duration_s"]) < 1e-6
+        assert spin_until(lambda: len(joints) > 100, 10), len(joints)
+        assert len(joints[0].position) == 7 and len(joints[0].effort) == 7
+
+        # 2. a broken Design (a NaN) is refused with a clear status; the node stays up
+        bad = synthetic.line()
+        bad["position"][7][1] = float("nan")
+        pub_design.publish(String(data=json.dumps({"trajectory": bad})))
+        assert spin_until(lambda: len(reports) >= 2, 30)
+        r = reports[-1]
+        assert r["refused"] is True and r["success"] is False
+        assert r["reason"] == "invalid" and "NaN" in r["message"], r
+
+        # 3. a plain handle trajectory on hot/trajectory still executes afterwards
+        pub_traj.publish(_multidof(synthetic.line(length=0.15, duration=1.5)))
+        assert spin_until(lambda: len(reports) >= 3, 60)
+        r = reports[-1]
+        assert r["source"] == "trajectory" and r["success"] is True, r
+        assert r["tracking_rms_m"] <= 0.002
+    finally:
+        rclpy.try_shutdown(context=ctx)
+    # the node logged the refusal as a clear line and exits cleanly on SIGINT
+    node_proc.send_signal(signal.SIGINT)
+    out, _ = node_proc.communicate(timeout=15)
+    assert "refused (invalid)" in out
+    assert node_proc.returncode in (0, -signal.SIGINT), out
