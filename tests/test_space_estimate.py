@@ -1,0 +1,23 @@
+"""The size estimator for spaces too large to sweep, checked where the exact answer is known."""
+from hot_core.design import reference_design
+from hot_core.grammar import grammar_for
+from hot_core.space import Space, count_space
+from hot_core.space_estimate import count_paths_to, estimate_space
+
+
+def test_path_multiplicity_of_the_wrench():
+    d = reference_design("torque_bolt")
+    space = Space.for_task("torque_bolt")
+    t = space.node_for_structure(d.structure)
+    # The two prongs can be added in either order; nothing else builds this tool.
+    assert count_paths_to(space, t.state) == 2
+
+
+def test_estimate_brackets_the_exact_count():
+    g = grammar_for("holding", max_head_links=2)
+    exact = count_space(g).summary()
+    est = estimate_space(g, samples=300, seed=3)
+    for key in ("terminals", "nodes", "edges"):
+        err = abs(est[key] - exact[key])
+        assert err <= 4 * est[f"{key}_stderr"] + 1, (key, est[key], exact[key])
+        assert est[f"{key}_stderr"] < 0.15 * exact[key]
