@@ -7,3 +7,103 @@ grammar:
   leaf_depth_delta: 1
   rotation_modes: [roll, pitch, yaw]
   rollout: {policy: uniform}
+
+# ---- simulation (hot_core/sim, hot_core/tasks/scoop_balls.py) ----
+# Conversions: reference lengths are model units of 1 cm -> x 0.01 m. The
+# reference has no water (zero gravity, damped balls, the tool passing through
+# the box). Here: gravity on, a real pool in box A (buoyancy and drag below a
+# surface, hot_core/sim/water.py), and the tool collides with the box.
+sim:
+  timestep: 0.002
+  integrator: implicitfast
+  gravity: [0.0, 0.0, -9.81]
+  cone: elliptic
+  impratio: 1.0
+  contact_solref: [0.004, 1.0]
+  contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
+  tool_friction: [0.2, 0.005, 0.0001]     # reference tool-ball mu 0.2
+  timeout_s: 60.0
+  max_speed: 500.0
+water:
+  # surface 0.5 mm below box A's wall tops (-0.066); balls float in it
+  level_z: -0.0665
+  density: 1000.0              # kg/m^3
+  drag_coefficient: 0.47       # sphere, scaled by the submerged fraction
+  rot_damping: 2.0e-7          # N m s/rad at full submersion
+  region: [[0.0335, -0.0163, -0.076], [0.2363, 0.1863, -0.076]]   # box A's inside, for drawing the pool
+  bodies: [ball3, ball4]
+scene:
+  ground_z: -0.10
+  static_geoms:
+    # box A (source): floor 20 x 20 x 2.4 at (13.5, 8.5, -8.8), top z = -0.076; walls 3.4 tall
+    - {name: a_floor, type: box, pos: [0.135, 0.085, -0.088], size: [0.10, 0.10, 0.012], rgba: [0.55, 0.55, 0.6, 1], contype: 1, conaffinity: 3}
+    - {name: a_wall_px, type: box, pos: [0.23825, 0.085, -0.083], size: [0.002, 0.105250, 0.017], rgba: [0.55, 0.55, 0.6, 1], contype: 1, conaffinity: 3}
+    - {name: a_wall_mx, type: box, pos: [0.03175, 0.085, -0.083], size: [0.002, 0.105250, 0.017], rgba: [0.55, 0.55, 0.6, 1], contype: 1, conaffinity: 3}
+    - {name: a_wall_py, type: box, pos: [0.135, 0.18825, -0.083], size: [0.101250, 0.002, 0.017], rgba: [0.55, 0.55, 0.6, 1], contype: 1, conaffinity: 3}
+    - {name: a_wall_my, type: box, pos: [0.135, -0.01825, -0.083], size: [0.101250, 0.002, 0.017], rgba: [0.55, 0.55, 0.6, 1], contype: 1, conaffinity: 3}
+    # box B (destination): floor 8.3 x 8.3 x 0.4 at (12, -8.5, -9.8), walls 3 tall
+    - {name: b_floor, type: box, pos: [0.12, -0.085, -0.098], size: [0.0415, 0.0415, 0.002], rgba: [0.5, 0.6, 0.5, 1], contype: 1, conaffinity: 3}
+    - {name: b_wall_px, type: box, pos: [0.1595, -0.085, -0.081], size: [0.002, 0.0415, 0.015], rgba: [0.5, 0.6, 0.5, 1], contype: 1, conaffinity: 3}
+    - {name: b_wall_mx, type: box, pos: [0.0805, -0.085, -0.081], size: [0.002, 0.0415, 0.015], rgba: [0.5, 0.6, 0.5, 1], contype: 1, conaffinity: 3}
+    - {name: b_wall_py, type: box, pos: [0.12, -0.0455, -0.081], size: [0.0375, 0.002, 0.015], rgba: [0.5, 0.6, 0.5, 1], contype: 1, conaffinity: 3}
+    - {name: b_wall_my, type: box, pos: [0.12, -0.1245, -0.081], size: [0.0375, 0.002, 0.015], rgba: [0.5, 0.6, 0.5, 1], contype: 1, conaffinity: 3}
+  bodies:
+    # radius 0.5 -> 5 mm; reference centres (11.25, 5.75, -6.55) and (11.25, 7.25, -6.55).
+    # Hollow plastic balls, 300 kg/m^3: afloat they sink 3.65 mm, centre 1.35 mm above the surface.
+    - name: ball3
+      pos: [0.1125, 0.0575, -0.06515]
+      joint: {name: ball3, type: free, damping: 1.0e-7}
+      geoms:
+        - {name: ball3, type: sphere, size: [0.005], density: 300, friction: [0.2, 0.005, 0.0001], rgba: [0.95, 0.6, 0.1, 1], contype: 1, conaffinity: 3}
+    - name: ball4
+      pos: [0.1125, 0.0725, -0.06515]
+      joint: {name: ball4, type: free, damping: 1.0e-7}
+      geoms:
+        - {name: ball4, type: sphere, size: [0.005], density: 300, friction: [0.2, 0.005, 0.0001], rgba: [0.95, 0.2, 0.5, 1], contype: 1, conaffinity: 3}
+contact_bodies: [ball3, ball4]
+mount:
+  root_pos: [0.1977766148, 0.065, 0.006]   # reference root (19.77766148, 6.5, 0.6)
+  root_quat: [1.0, 0.0, 0.0, 0.0]
+  handle_quat: [0.70710678, 0.70710678, 0.0, 0.0]   # vertical, head end down
+drive:
+  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}
+  hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}
+action:
+  horizon_s: 3.0               # reference 3000 steps x 1e-3 s
+  knots: 12
+  # reference scales x 110, y 30, z 30 (cm), pitch 10 rad with raw bound 3 (tanh): far beyond
+  # the pool; here the reach the task needs: 12 cm along x, 6 cm across, 12 cm up, 1 rad
+  bounds: [0.12, 0.06, 0.12, 1.0]
+functions: [scoop]
+milestones:
+  - {name: approach, end_knot: 3}
+  - {name: sweep, end_knot: 7}
+  - {name: lift, end_knot: 12}
+thresholds:
+  ball_radius: 0.005
+  approach_offset: 0.02        # reference: cluster moved 4 r to the +X side
+  sweep_offset: -0.0185        # reference: cluster + 3.7 r along the sweep direction (-X)
+  approach_distance: 0.0105    # reference 2.1 r
+  approach_ball_motion: 0.00125   # reference 0.25 r
+  approach_angle_deg: 10.0
+  sweep_distance: 0.005        # reference 1.0 r
+  lift_height: 0.04            # balls' centres this far above the water (8 r): lifted clear of the pool
+  carry_fraction: 0.9          # reference lift-carry check: inside the scoop on >= 90 % of the lift
+  max_penetration: 0.001
+  severe_penetration: 0.004
+  capture_scale: 0.01
+loss:
+  outcome: 100.0
+  geometry: 10.0
+  interaction: 0.5
+  regularization: 0.01   # reference control 0.001 (smooth weight 1)
+  carry_angle_deg: 15.0  # reference carry pitch 15 deg, as a soft term
+  angle: 1.0
+  penetration: 2000.0
+  pose_scale: 0.005
+optimizer:
+  default: cma
+  budget_s: 8.0
+  stage_budget_s: [1.0, 3.5, 3.5]
+  cma: {popsize: 16, sigma: [0.15, 0.15, 0.2], max_generations: [30, 50, 50], patience: [8, 12, 12]}
+  trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [15, 25, 25], growth_ratio: 0.75}

@@ -287,7 +287,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
     se = spec.add_sensor()
     se.name = "handle_quat"
     se.type = mujoco.mjtSensor.mjSENS_FRAMEQUAT
-    se.objtype = mujoco.mjtObj.mjOBJ_BODY
+    se.objtype = mujoco.mjtObj.mjOBJ_XBODY   # the body frame (mjOBJ_BODY would be its inertial frame)
     se.objname = "tool"
     se = spec.add_sensor()
     se.name = "handle_pos"
@@ -305,6 +305,25 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
         se.reftype = mujoco.mjtObj.mjOBJ_BODY
         se.refname = name
         se.intprm = [1 | 8, 1, 1]   # data = found | dist, reduce = mindist, num = 1
+    water = cfg.get("water")
+    if water:
+        for key in ("level_z", "density", "drag_coefficient", "rot_damping", "bodies", "region"):
+            if key not in water:
+                raise ConfigError(task_path(task), f"water.{key}", "missing")
+        num = spec.add_numeric()
+        num.name = "hot_water"
+        num.data = [0.0] * (5 + 2 * len(water["bodies"]))
+        lo, hi = np.asarray(water["region"][0], float), np.asarray(water["region"][1], float)
+        top = float(water["level_z"])
+        vis = wb.add_geom()
+        vis.name = "water_surface"
+        vis.type = mujoco.mjtGeom.mjGEOM_BOX
+        vis.pos = [(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, (lo[2] + top) / 2]
+        vis.size = [(hi[0] - lo[0]) / 2, (hi[1] - lo[1]) / 2, (top - lo[2]) / 2]
+        vis.rgba = [0.3, 0.5, 0.9, 0.25]
+        vis.contype, vis.conaffinity = 0, 0
+        vis.mass = 0.0
+        vis.group = 3
     info["cfg"] = cfg
     return spec, info
 
@@ -313,6 +332,19 @@ def build_model(task: str, geometry: ToolGeometry, timestep: float | None = None
                 overrides: dict | None = None) -> BuiltModel:
     spec, info = build_spec(task, geometry, timestep, overrides)
     m = spec.compile()
+    water = info["cfg"].get("water")
+    if water:
+        from hot_core.sim import water as water_mod
+        water_mod.install()
+        balls = []
+        for name in water["bodies"]:
+            bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
+            if bid < 0:
+                raise ConfigError(task_path(task), "water.bodies", f"no scene body {name!r}")
+            gid = int(m.body_geomadr[bid])
+            balls.append((bid, float(m.geom_size[gid][0])))
+        water_mod.configure(m, float(water["level_z"]), float(water["density"]), float(water["drag_coefficient"]),
+                            float(water["rot_damping"]), balls)
     return index_model(m, task, geometry, info)
 
 
