@@ -98,6 +98,7 @@ ik:
   max_step_rad: 0.15                # per-iteration joint step cap: keeps solutions continuous
   subdivide_m: 0.01                 # targets further apart than this (or subdivide_rad) are approached in steps
   subdivide_rad: 0.05
+  weight_joints_by_range: true      # weighted least-norm steps: a joint's share grows with its range
   null_gain: 0.5                    # posture step per iteration, solving a first pose
   first_pose_posture_tolerance_rad: 1.0e-3   # a first pose stops optimizing its posture below this swivel step
   null_rate_per_s: 5.0              # along a path: the swivel approaches its preferred posture with a 0.2 s time constant
@@ -109,7 +110,9 @@ ik:
   # elbow and q6 = 0 wrist singularities) for J2, J4, J6. Pure mid-range would
   # pull the elbow and wrist straight, onto the singularities.
   preferred_posture_deg: [0, 30, 0, 90, 0, 60, 0]
-  posture_weights: [0.2, 0.2, 1.0, 0.3, 1.0, 0.3, 0.2]
+  # joint 7 is free: its +-360 deg range is for rolling the tool, and it sits
+  # wherever the tool's roll puts it (only its limit zone pushes it)
+  posture_weights: [0.2, 0.2, 1.0, 0.3, 1.0, 0.3, 0.0]
   max_joint_step_rad: 0.25          # a larger jump between consecutive path points is a discontinuity
 
 timing:

@@ -18,7 +18,7 @@ import numpy as np
 
 from hot_core.arm.config import ArmConfig
 from hot_core.arm.model import ArmIndex
-from hot_core.arm.rotations import quat_angle, slerp
+from hot_core.arm.rotations import quat_angle, quat_conj, quat_mul, rotation_vector, slerp
 
 
 @dataclass
@@ -63,6 +63,8 @@ class PathIK:
         self.zone = np.radians(float(c["limit_zone_deg"]))
         self.q_pref = np.radians(np.asarray(c["preferred_posture_deg"], float))
         self.w_pref = np.asarray(c["posture_weights"], float)
+        rng = cfg.q_max - cfg.q_min
+        self.scale = rng / rng.mean() if bool(c["weight_joints_by_range"]) else np.ones(7)
         self.iterations = 0
         self._buf = (np.empty(4), np.empty(4), np.empty(4), np.empty(6), np.empty(3),
                      np.zeros((3, model.nv)), np.zeros((3, model.nv)), np.empty((6, 7)))
@@ -109,20 +111,23 @@ class PathIK:
                 break
             mujoco.mj_comPos(m, d)
             mujoco.mj_jacSite(m, d, jacp, jacr, site)
-            J[:3] = jacp[:, dof]
-            J[3:] = self.L * jacr[:, dof]
+            # columns scaled by each joint's range: a weighted least-norm
+            # step, so a joint with a wide range (J7) takes its share of a
+            # roll instead of the minimum-norm spread over the whole arm
+            J[:3] = jacp[:, dof] * self.scale
+            J[3:] = (self.L * jacr[:, dof]) * self.scale
             e[3:] *= self.L
             U, sv, Vt = np.linalg.svd(J)
             # damping only as the smallest singular value falls (near q4 = 0 or q6 = 0)
             lam2 = self.lam0 ** 2
             if sv[5] < self.s0:
                 lam2 += (1.0 - (sv[5] / self.s0) ** 2) * self.lam_max ** 2
-            dq = Vt[:6].T @ ((sv / (sv * sv + lam2)) * (U.T @ e))
+            dq = self.scale * (Vt[:6].T @ ((sv / (sv * sv + lam2)) * (U.T @ e)))
             # the exact null direction of J (the elbow swivel): the posture
             # term moves along it and nothing else, so it never fights the task
             if null_cap is None or it == 0:
-                v7 = Vt[6]
-                g = float(v7 @ self._null_target(q))
+                v7 = Vt[6] * self.scale
+                g = float(Vt[6] @ (self.scale * self._null_target(q)))
                 if null_cap is None:
                     dn = self.null_gain * g
                 else:
@@ -157,6 +162,24 @@ class PathIK:
         return q, ep, er
 
     # -- the path -------------------------------------------------------------
+    def _centre_roll(self, q: np.ndarray, quaternion: np.ndarray) -> np.ndarray:
+        """Pick the turn of joint 7 (q7 or q7 -+ 2 pi, the same pose) that keeps
+        the path's roll about the handle axis, which joint 7 carries almost
+        alone (the handle lies along the flange's Z), inside its range."""
+        rel = quat_mul(quat_conj(quaternion[:-1]), quaternion[1:])
+        # roll about handle +Y is roll about flange -Z
+        d7 = -np.concatenate([[0.0], np.cumsum(rotation_vector(rel)[:, 1])])
+        lo, hi = self.lo[6], self.hi[6]
+        best, best_margin = q, -np.inf
+        for k in (-1, 0, 1):
+            q7 = q[6] + 2 * np.pi * k
+            margin = min(q7 + d7.min() - lo, hi - (q7 + d7.max()))
+            if lo <= q7 <= hi and margin > best_margin + 1e-9:
+                best_margin = margin
+                best = q.copy()
+                best[6] = q7
+        return best
+
     def equivalents(self, q: np.ndarray) -> list[np.ndarray]:
         """Configurations with the same handle pose: the spherical shoulder
         (q1+pi, -q2, q3+pi) and the spherical wrist (q5+pi, -q6, q7+pi) can
@@ -224,6 +247,7 @@ class PathIK:
         far = ((np.linalg.norm(np.diff(position, axis=0), axis=1) > self.sub_m)
                | (quat_angle(quaternion[1:], quaternion[:-1]) > self.sub_rad))
         q, ep[0], er[0] = self.first_pose(position[0], quaternion[0], seeds)
+        q = self._centre_roll(q, quaternion)
         Q[0] = q
         for i in range(1, n):
             self._dt = float(dt[i - 1])

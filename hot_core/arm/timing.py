@@ -93,6 +93,22 @@ def _segment_peaks(S, h: np.ndarray) -> np.ndarray:
     return np.stack([vel, acc, jerk])
 
 
+def _ratios(q: np.ndarray, dt: np.ndarray, lim: Limits):
+    t = np.concatenate([[0.0], np.cumsum(dt)])
+    S = CubicSpline(t, q, bc_type="clamped")
+    vel, acc, jerk = _segment_peaks(S, dt)
+    return np.max(np.stack([vel / lim.v, np.sqrt(acc / lim.a), np.cbrt(jerk / lim.j)]), axis=(0, 2)), S
+
+
+def uniform_scale(q: np.ndarray, dt: np.ndarray, lim: Limits) -> float:
+    """The time scale s that puts the spline of the path at timing s * dt exactly on its tightest limit."""
+    ratio, _ = _ratios(q, dt, lim)
+    # the clamped ends of the spline (at rest, but with a jump in acceleration)
+    # are left to the local stretch that follows; they would set s for the whole path
+    inner = ratio[2:-2] if len(ratio) > 6 else ratio
+    return float(max(inner.max(), 1e-3))
+
+
 def spline_timing(q: np.ndarray, dt: np.ndarray, lim: Limits, iterations: int = 12):
     """Stretch segment durations until a C2 cubic spline through the path,
     at rest at both ends, is inside the speed, acceleration and jerk limits.
@@ -103,10 +119,7 @@ def spline_timing(q: np.ndarray, dt: np.ndarray, lim: Limits, iterations: int = 
     Returns (durations, spline)."""
     dt = np.asarray(dt, float).copy()
     for _ in range(iterations):
-        t = np.concatenate([[0.0], np.cumsum(dt)])
-        S = CubicSpline(t, q, bc_type="clamped")
-        vel, acc, jerk = _segment_peaks(S, dt)
-        ratio = np.max(np.stack([vel / lim.v, np.sqrt(acc / lim.a), np.cbrt(jerk / lim.j)]), axis=(0, 2))
+        ratio, S = _ratios(q, dt, lim)
         if np.all(ratio <= 1.0):
             break
         stretch = np.maximum(1.0, ratio * 1.02)
@@ -122,8 +135,10 @@ def parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, fo
 
     With `follow_timing` (default from config), no segment is faster than the
     input's own timing: the design's motion is kept where the arm can do it,
-    and slowed only where its limits demand. Without it, the path is run as
-    fast as the limits allow. Pass-through states come from a cubic spline
+    and slowed only where its limits demand. Without it, the input's timing
+    is scaled uniformly (faster or slower) until its tightest instant meets a
+    limit: the fastest run of the design's own time profile, not a
+    time-optimal path parameterization. Pass-through states come from a cubic spline
     timed within the limits (spline_timing), so each ruckig segment is a
     small correction of a feasible motion, not a detour.
     Raises LimitViolationError if following the design would make the arm
@@ -133,11 +148,15 @@ def parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, fo
     follow = bool(tc["follow_input_timing"]) if follow_timing is None else bool(follow_timing)
     lim = Limits.planning(cfg)
     n, dof = q.shape
-    if follow and t_nominal is not None:
+    if t_nominal is not None:
         dt0 = np.diff(t_nominal)
     else:
-        # start from what the speed limit alone needs; the spline stretch adds the rest
+        # no timing given: pace the path by joint distance at the speed limit
         dt0 = np.maximum(np.max(np.abs(np.diff(q, axis=0)) / lim.v, axis=1), 1e-3)
+    if not follow or t_nominal is None:
+        # the fastest *uniform* scaling of that timing: speed scales with 1/s,
+        # acceleration 1/s^2, jerk 1/s^3, so the tightest segment sets s exactly
+        dt0 = dt0 * uniform_scale(q, dt0, lim)
     dt, S = spline_timing(q, dt0, lim)
     t_knots = np.concatenate([[0.0], np.cumsum(dt)])
     v = np.clip(S(t_knots, 1), -0.98 * lim.v, 0.98 * lim.v)

@@ -1,0 +1,51 @@
+"""`hot execute` and `hot bench arm` through the real command line entry point."""
+import json
+
+from hot_core.arm import synthetic
+from hot_core.cli import main
+from hot_core.design import reference_design
+
+KEYS = ("success", "tracking_rms_m", "limit_violations", "plan_seconds", "duration_s")
+
+
+def test_execute_design_json(tmp_path, capsys):
+    d = reference_design("torque_bolt")
+    d.trajectory = synthetic.twist(angle_deg=120.0, duration=2.0)
+    path = tmp_path / "design.json"
+    d.to_json(path)
+    assert main(["execute", str(path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for k in KEYS:
+        assert k in out
+    assert out["success"] is True and out["refused"] is False and out["task"] == "torque_bolt"
+    assert out["tracking_rms_m"] <= 0.002 and out["limit_violations"] == 0
+
+
+def test_execute_bare_trajectory_file_and_human_output(tmp_path, capsys):
+    path = tmp_path / "t.json"
+    path.write_text(json.dumps({"trajectory": synthetic.line()}))
+    assert main(["execute", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "tracking RMS" in text and "limit violations" in text
+
+
+def test_execute_refusal_exit_code_and_json(tmp_path, capsys):
+    tr = synthetic.line()
+    tr["t"][10] = tr["t"][9]
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"trajectory": tr}))
+    assert main(["execute", str(path), "--json"]) == 3
+    out = json.loads(capsys.readouterr().out)
+    assert out["refused"] is True and out["success"] is False and out["reason"] == "invalid"
+    path.write_text(json.dumps({"trajectory": None}))
+    assert main(["execute", str(path), "--json"]) == 3
+    assert "no 'trajectory'" in json.loads(capsys.readouterr().out)["message"]
+
+
+def test_bench_arm_json(capsys):
+    assert main(["bench", "arm", "--json", "--repeat", "1"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert {r["trajectory"] for r in out["rows"]} == {"line", "circle", "twist", "sweep", "strike"}
+    for r in out["rows"]:
+        assert r["success"] and r["limit_violations"] == 0 and r["tracking_rms_m"] <= 0.002
+        assert r["plan_seconds"] > 0

@@ -1,0 +1,94 @@
+"""ruckig time parameterization: every sample inside the limits, segments joined smoothly."""
+import inspect
+
+import numpy as np
+import pytest
+
+from hot_core.arm import load_arm_config, timing
+from hot_core.arm.timing import Limits, parameterize
+
+DT = 1e-3
+
+
+def smooth_path(n=150, h=0.04, speed=1.0, seed=0):
+    """A smooth 7-joint path well inside the limits; `speed` scales how fast the design asks for it."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) * h
+    w = rng.uniform(0.5, 1.5, 7) * speed
+    phase = rng.uniform(0, np.pi, 7)
+    amp = rng.uniform(0.2, 0.6, 7)
+    ramp = np.sin(np.pi * t / t[-1]) ** 2       # start and end at rest
+    q = np.radians([0, 40, 0, 80, 0, 50, 0]) + amp * ramp[:, None] * np.sin(w * t[:, None] + phase)
+    return t, q
+
+
+def assert_within(plan, lim, tol=1e-6):
+    grid = np.arange(0.0, plan.duration, DT)
+    q, qd, qdd = plan.sample(grid)
+    assert np.all(q >= lim.q_min - 1e-9) and np.all(q <= lim.q_max + 1e-9)
+    assert np.all(np.abs(qd) <= lim.v * (1 + tol))
+    assert np.all(np.abs(qdd) <= lim.a * (1 + tol))
+    jerk = np.abs(np.diff(qdd, axis=0)) / DT
+    assert np.all(jerk <= lim.j * (1 + tol) + 1e-6)
+    return q, qd, qdd
+
+
+@pytest.mark.parametrize("speed", [0.5, 3.0, 12.0])
+def test_plan_is_within_velocity_acceleration_and_jerk_limits(speed):
+    cfg = load_arm_config()
+    t, q = smooth_path(speed=speed)
+    plan = parameterize(q, t, cfg, follow_timing=True)
+    lim = Limits.planning(cfg)
+    assert_within(plan, lim)
+    # planning limits are a fraction of the published ones, so those hold with room
+    assert np.all(lim.v <= cfg.v_max)
+    # every path point is passed exactly, at its planned time
+    qs, _, _ = plan.sample(plan.times)
+    assert np.allclose(qs, q, atol=1e-9)
+    # never faster than the design's own timing
+    assert np.all(np.diff(plan.times) >= np.diff(t) - 1e-9)
+    if speed == 0.5:
+        assert plan.time_stretch < 1.05          # a feasible design keeps its timing
+    if speed == 12.0:
+        assert plan.time_stretch > 1.5           # an infeasible one is slowed, not clipped
+
+
+def test_segments_join_with_continuous_velocity_and_acceleration():
+    cfg = load_arm_config()
+    t, q = smooth_path(speed=3.0)
+    plan = parameterize(q, t, cfg)
+    for i in range(1, len(plan.segments)):
+        p0, v0, a0 = plan.segments[i - 1].at_time(plan.segments[i - 1].duration)
+        p1, v1, a1 = plan.segments[i].at_time(0.0)
+        assert np.allclose(p0, p1, atol=1e-9) and np.allclose(v0, v1, atol=1e-9) and np.allclose(a0, a1, atol=1e-9)
+    assert np.allclose(plan.qd[[0, -1]], 0.0) and np.allclose(plan.qdd[[0, -1]], 0.0)
+
+
+def test_fastest_mode_scales_a_slow_design_up_and_stays_within_limits():
+    cfg = load_arm_config()
+    t, q = smooth_path(speed=0.3)
+    slow = parameterize(q, t * 3.0, cfg, follow_timing=True)
+    fast = parameterize(q, t * 3.0, cfg, follow_timing=False)
+    assert fast.duration < 0.5 * slow.duration
+    q_s, qd_s, _ = assert_within(fast, Limits.planning(cfg))
+    # it is the fastest uniform scaling: some joint comes close to a limit
+    lim = Limits.planning(cfg)
+    assert np.max(np.abs(qd_s) / lim.v) > 0.5 or fast.time_stretch < 0.2
+
+
+def test_check_limits_counts_violations():
+    cfg = load_arm_config()
+    lim = Limits.published(cfg)
+    q = np.zeros((10, 7))
+    qd = np.zeros((10, 7))
+    qd[4, 2] = lim.v[2] * 1.1
+    q[7, 6] = lim.q_max[6] + 0.01
+    lc = timing.check_limits(q, qd, np.zeros((10, 7)), 0.01, lim)
+    assert lc.by_kind["velocity"] == 1 and lc.by_kind["position"] == 1 and lc.violations == 2
+    assert lc.velocity_margin[2] < 0 and lc.position_margin[6] < 0
+
+
+def test_intermediate_waypoints_of_the_cloud_api_are_never_used():
+    # community ruckig sends intermediate_positions to a remote service
+    src = inspect.getsource(timing)
+    assert "intermediate_positions =" not in src and "intermediate_positions=" not in src
