@@ -18,6 +18,7 @@ The rotation mode is the first action and never changes geometry or legality
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from array import array
 import resource
@@ -61,13 +62,9 @@ class SpaceCount:
     peak_rss_mb: float
     per_mode: dict
     layers: list            # per layer: dict(nodes=..., edges=...)
-    # Representative paths: terminal i (of one mode) is reached by the action
-    # chain term_parent/term_action -> layer parents ... -> mode node.
-    layer_parent: list       # per layer: int32 index of the first parent in the previous layer
-    layer_action: list       # per layer: int32 action code from that parent
-    term_layer: np.ndarray   # per terminal: layer of its first parent
-    term_parent: np.ndarray
-    term_action: np.ndarray
+    # Representative paths: row i holds the action codes from the mode node to
+    # terminal i (of one mode), padded with -1.
+    term_paths: np.ndarray
 
     def summary(self) -> dict:
         return {"task": self.task, "terminals": self.terminals, "partial_states": self.partial_states,
@@ -78,13 +75,21 @@ class SpaceCount:
 
     def terminal_path(self, index: int) -> list:
         """Action codes from the mode node to terminal `index` (of one mode)."""
-        codes = [int(self.term_action[index])]
-        layer, idx = int(self.term_layer[index]), int(self.term_parent[index])
-        while layer > 0:
-            codes.append(int(self.layer_action[layer][idx]))
-            idx = int(self.layer_parent[layer][idx])
-            layer -= 1
-        return codes[::-1]
+        row = self.term_paths[index]
+        return [int(c) for c in row[row >= 0]]
+
+    def save(self, path: Path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(".tmp.npz")
+        meta = {k: v for k, v in self.__dict__.items() if k != "term_paths"}
+        np.savez_compressed(tmp, term_paths=self.term_paths, meta=np.array(json.dumps(meta)))
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path: Path) -> "SpaceCount":
+        with np.load(path) as z:
+            meta = json.loads(str(z["meta"]))
+            return cls(term_paths=z["term_paths"], **meta)
 
 
 def _rss_mb() -> float:
@@ -112,18 +117,17 @@ def count_space(g: Grammar, progress=None) -> SpaceCount:
         append = children.append
         for i, state in enumerate(layer_states):
             for action, child in g.transitions(state):
+                # setdefault hashes the (deep) key once, where get-then-set hashes it twice.
                 if child[0] == "T":
-                    tid = term_index.get(child)
-                    if tid is None:
-                        tid = term_index[child] = len(term_layer)
+                    tid = term_index.setdefault(child, len(term_layer))
+                    if tid == len(term_layer):
                         term_layer.append(depth)
                         term_parent.append(i)
                         term_action.append(encode_action(action))
                     append(-1 - tid)
                 else:
-                    cid = nxt.get(child)
-                    if cid is None:
-                        cid = nxt[child] = len(parents)
+                    cid = nxt.setdefault(child, len(parents))
+                    if cid == len(parents):
                         parents.append(i)
                         actions.append(encode_action(action))
                     append(cid)
@@ -162,14 +166,28 @@ def count_space(g: Grammar, progress=None) -> SpaceCount:
     layers.reverse()
     n_modes = len(g.tg.rotation_modes)
     n_terms = len(term_layer)
+    term_paths = _terminal_paths(np.array(term_layer), np.array(term_parent, np.int64), np.array(term_action),
+                                 layer_parent, layer_action)
     per_mode = {"terminals": n_terms, "nodes": nodes + n_terms, "edges": edges}
     return SpaceCount(
         task=g.tg.task, terminals=n_modes * n_terms, partial_states=1 + n_modes * nodes,
         nodes=1 + n_modes * (nodes + n_terms), edges=n_modes + n_modes * edges, dead_nodes=n_modes * dead,
         seconds=time.perf_counter() - t0, peak_rss_mb=_rss_mb(), per_mode=per_mode, layers=layers,
-        layer_parent=layer_parent, layer_action=layer_action,
-        term_layer=np.array(term_layer, np.int16), term_parent=np.array(term_parent, np.int32),
-        term_action=np.array(term_action, np.int32))
+        term_paths=term_paths)
+
+
+def _terminal_paths(term_layer, term_parent, term_action, layer_parent, layer_action) -> np.ndarray:
+    """Walk every terminal's first-parent chain back to the mode node, all terminals at once."""
+    n, depth = len(term_layer), int(term_layer.max()) + 1 if len(term_layer) else 1
+    paths = np.full((n, depth), -1, np.int32)
+    paths[np.arange(n), term_layer] = term_action
+    idx, cur = term_parent.copy(), term_layer.copy()
+    for layer in range(depth - 1, 0, -1):
+        m = cur == layer
+        paths[m, layer - 1] = layer_action[layer][idx[m]]
+        idx[m] = layer_parent[layer][idx[m]]
+        cur[m] -= 1
+    return paths
 
 
 # ----------------------------------------------------------------------------
@@ -288,8 +306,20 @@ class Space:
     # -- terminals -------------------------------------------------------------------
 
     def count(self, progress=None) -> SpaceCount:
+        """The exact sweep, cached on disk per grammar (HOT_CACHE_DIR, default ~/.cache/hot)."""
         if self._count is None:
-            self._count = count_space(self.grammar, progress)
+            path = cache_dir() / f"space-{self.task}-{space_fingerprint(self.grammar)}.npz"
+            if path.is_file():
+                try:
+                    self._count = SpaceCount.load(path)
+                except Exception:   # a damaged cache is recomputed, never trusted
+                    self._count = None
+            if self._count is None:
+                self._count = count_space(self.grammar, progress)
+                try:
+                    self._count.save(path)
+                except OSError:
+                    pass
         return self._count
 
     def terminal_count(self) -> int:
@@ -344,8 +374,16 @@ class Space:
         return node
 
 
+def cache_dir() -> Path:
+    return Path(os.environ.get("HOT_CACHE_DIR") or Path.home() / ".cache" / "hot")
+
+
 def space_fingerprint(g: Grammar) -> str:
     """Identifies a grammar + library for caches."""
+    import hot_core.grammar
+    import hot_core.space
+    # The code that defines the space is part of its identity: a changed rule invalidates caches.
     text = repr((g.tg.assets, g.tg.max_head_links, g.tg.functions, g.tg.leaf_depth_delta,
-                 g.tg.rotation_modes, Path(g.lib.path).read_text()))
+                 g.tg.rotation_modes, Path(g.lib.path).read_text(),
+                 Path(hot_core.grammar.__file__).read_text(), Path(hot_core.space.__file__).read_text()))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
