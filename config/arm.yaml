@@ -78,6 +78,7 @@ base_placement:
   # The base is turned so that joint 1 is near zero (mid-range) at the centroid.
   wrist_distance_m: 0.33
   wrist_below_shoulder_m: 0.10
+  base_z_m: null                # height of the surface the arm stands on; null: free (a pedestal of any height)
   fallback_azimuth_deg: 180     # arm on the world's -X side when the tool points straight up or down
   shoulder_wrist_min_m: 0.20    # cheap pre-check of reachability, inside the 0.183 m geometric bound
   shoulder_wrist_max_m: 0.455   # keeps q4 away from its 0 singularity
@@ -122,7 +123,8 @@ timing:
   acceleration_fraction: 1.0
   jerk_fraction: 1.0
   follow_input_timing: true         # never faster than the design's own timing
-  min_segment_s: 0.04               # input points closer than this in time are decimated for IK and ruckig
+  min_segment_s: 0.06               # input points closer than this in time are decimated for IK and ruckig
+  check_dt_s: 0.004                 # the timed plan is re-checked against the published limits at this spacing
   max_time_stretch: 4.0             # a design the arm can only follow 4x slower is limit-violating: refused
   # input points further apart than this get interpolated poses in between
   # (linear position, slerp), so the joint path follows the Cartesian one

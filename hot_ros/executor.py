@@ -32,7 +32,7 @@ from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint, MultiDOFJ
 
 # Every parameter of the node, with its default and meaning.
 PARAMETERS = {
-    "time_optimal": (False, "run paths as fast as the arm's limits allow instead of at the design's timing"),
+    "fastest": (False, "run a design as fast as the arm's limits allow (its timing scaled uniformly) instead of at its own timing"),
     "joint_state_rate_hz": (50.0, "rate of hot/arm/joint_states during playback of an execution"),
     "realtime_factor": (1.0, "playback speed of joint states: 1 = real time, 0 = as fast as possible"),
     "base_pose": ([0.0], "arm base in the task world as [x, y, z, yaw_deg]; any other length: automatic"),
@@ -119,7 +119,7 @@ class ExecutorNode(Node):
             bp = list(self.param("base_pose"))
             base = (bp[:3], math.radians(bp[3])) if len(bp) == 4 else None
             report = plan_and_execute(traj, tool, base_pose=base,
-                                      follow_timing=False if self.param("time_optimal") else None)
+                                      follow_timing=False if self.param("fastest") else None)
         except (TrajectoryRefused, ValueError) as exc:
             info = exc.as_dict() if isinstance(exc, TrajectoryRefused) else {"reason": "invalid", "message": str(exc)}
             self._publish_report({"success": False, "refused": True, "task": task, **info}, source)

@@ -27,14 +27,15 @@ __all__ = ["plan_and_execute", "plan_trajectory", "execute_plan", "build_arm_spe
 
 
 def plan_and_execute(trajectory, tool_geometry=None, scene_hook: SceneHook | None = None,
-                     observer: Observer | None = None, *, base_pose=None, cfg: ArmConfig | None = None,
-                     follow_timing: bool | None = None) -> ExecutionReport:
+                     observer: Observer | None = None, *, base_pose=None, base_z: float | None = None,
+                     cfg: ArmConfig | None = None, follow_timing: bool | None = None) -> ExecutionReport:
     """Plan a handle trajectory for the RM75-B and run it in MuJoCo.
 
     scene_hook(spec) adds the task scene to the arm's MjSpec (task world
     frame) before compiling; observer(model, data) is called after every
-    simulation step. Raises TrajectoryRefused (a ValueError) before any motion
+    simulation step. base_pose / base_z: see plan_trajectory. Raises TrajectoryRefused (a ValueError) before any motion
     if the trajectory is malformed, unreachable or beyond the arm's limits.
     """
-    plan = plan_trajectory(trajectory, tool_geometry, base_pose=base_pose, cfg=cfg, follow_timing=follow_timing)
+    plan = plan_trajectory(trajectory, tool_geometry, base_pose=base_pose, base_z=base_z, cfg=cfg,
+                           follow_timing=follow_timing)
     return execute_plan(plan, scene_hook=scene_hook, observer=observer)

@@ -15,10 +15,20 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
+from scipy.linalg import lapack
+
+_gesdd = lapack.dgesdd
 
 from hot_core.arm.config import ArmConfig
 from hot_core.arm.model import ArmIndex
 from hot_core.arm.rotations import quat_angle, quat_conj, quat_mul, rotation_vector, slerp
+
+
+def _as_slice(idx: np.ndarray):
+    idx = np.asarray(idx)
+    if len(idx) and np.all(np.diff(idx) == 1):
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return idx
 
 
 @dataclass
@@ -66,12 +76,15 @@ class PathIK:
         rng = cfg.q_max - cfg.q_min
         self.scale = rng / rng.mean() if bool(c["weight_joints_by_range"]) else np.ones(7)
         self.iterations = 0
+        # contiguous addresses index as slices (views), much cheaper than fancy indexing
+        self._qsl = _as_slice(index.qpos)
+        self._dsl = _as_slice(index.qvel)
         self._buf = (np.empty(4), np.empty(4), np.empty(4), np.empty(6), np.empty(3),
                      np.zeros((3, model.nv)), np.zeros((3, model.nv)), np.empty((6, 7)))
 
     # -- one pose -----------------------------------------------------------
     def fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        self.d.qpos[self.ix.qpos] = q
+        self.d.qpos[self._qsl] = q
         mujoco.mj_kinematics(self.m, self.d)
         quat = np.empty(4)
         mujoco.mju_mat2Quat(quat, self.d.site_xmat[self.ix.handle_site])
@@ -79,7 +92,7 @@ class PathIK:
 
     def _null_target(self, q: np.ndarray) -> np.ndarray:
         # posture pull, plus a push that grows linearly inside the limit zone
-        push = (np.clip(self.zone - (q - self.lo), 0.0, None) - np.clip(self.zone - (self.hi - q), 0.0, None))
+        push = np.maximum(self.zone - (q - self.lo), 0.0) - np.maximum(self.zone - (self.hi - q), 0.0)
         return self.w_pref * (self.q_pref - q) + (2.0 / self.zone) * push
 
     def solve(self, q: np.ndarray, p_t: np.ndarray, quat_t: np.ndarray, max_iter: int | None = None,
@@ -91,7 +104,7 @@ class PathIK:
         so the swivel drifts along a path at a bounded rate and never jerks.
         """
         m, d, ix = self.m, self.d, self.ix
-        site, qadr, dof = ix.handle_site, ix.qpos, ix.qvel
+        site, qadr, dof = ix.handle_site, self._qsl, self._dsl
         q = q.copy()
         cur, neg, err_q, e, rv, jacp, jacr, J = self._buf
         ep = er = np.inf
@@ -117,7 +130,9 @@ class PathIK:
             J[:3] = jacp[:, dof] * self.scale
             J[3:] = (self.L * jacr[:, dof]) * self.scale
             e[3:] *= self.L
-            U, sv, Vt = np.linalg.svd(J)
+            U, sv, Vt, info = _gesdd(J)     # LAPACK directly: numpy's wrapper costs 3x on a 6x7
+            if info != 0:
+                U, sv, Vt = np.linalg.svd(J)
             # damping only as the smallest singular value falls (near q4 = 0 or q6 = 0)
             lam2 = self.lam0 ** 2
             if sv[5] < self.s0:
@@ -139,7 +154,7 @@ class PathIK:
                     dn = c * math.tanh(self.null_rate * self._dt * g / c)
                 null_step = abs(dn)
                 dq += dn * v7
-            step = float(np.abs(dq).max())
+            step = max(dq.max(), -dq.min())
             if step > self.max_step:
                 dq *= self.max_step / step
             q = np.minimum(np.maximum(q + dq, self.lo), self.hi)

@@ -41,8 +41,12 @@ def _distances(w: np.ndarray, shoulder: np.ndarray) -> np.ndarray:
 
 
 def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, cfg: ArmConfig,
-               base_pose: tuple | None = None) -> BasePlacement:
+               base_pose: tuple | None = None, base_z: float | None = None) -> BasePlacement:
     """Choose the base pose (or check a given `base_pose` = (pos, yaw_rad)).
+
+    base_z: the height of the surface the arm stands on (a table or the
+    scene's ground); the placement then only chooses where on it. Default
+    from config (base_placement.base_z_m; null: free height).
 
     Rule (config/arm.yaml base_placement): stand the arm on the side the
     gripper comes from (the mean horizontal direction from handle to wrist
@@ -70,6 +74,10 @@ def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, c
     u = u / np.linalg.norm(u)
     reach = float(bp["wrist_distance_m"])
     drop = float(bp["wrist_below_shoulder_m"])
+    if base_z is None and bp.get("base_z_m") is not None:
+        base_z = float(bp["base_z_m"])
+    if base_z is not None:
+        drop = base_z + d1 - wc[2]          # the shoulder height is given
 
     def shoulder_at(r_h, dz):
         return np.array([wc[0] + u[0] * r_h, wc[1] + u[1] * r_h, wc[2] + dz])
@@ -77,9 +85,10 @@ def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, c
     best = shoulder_at(np.sqrt(max(reach ** 2 - drop ** 2, 0.0)), drop)
     dist = _distances(w, best)
     if dist.min() < dmin or dist.max() > dmax:
-        # a path too long for the centroid rule: search distance and height for
-        # the placement with the widest margin to both reach bounds
-        r_h, dz = np.meshgrid(np.linspace(0.0, dmax, 31), np.linspace(-0.3, 0.3, 25), indexing="ij")
+        # a path too long for the centroid rule: search distance (and height,
+        # unless it is given) for the widest margin to both reach bounds
+        heights = np.array([drop]) if base_z is not None else np.linspace(-0.3, 0.3, 25)
+        r_h, dz = np.meshgrid(np.linspace(0.0, dmax, 31), heights, indexing="ij")
         cands = np.stack([wc[0] + u[0] * r_h, wc[1] + u[1] * r_h, wc[2] + dz], -1).reshape(-1, 3)
         dists = np.linalg.norm(w[None, :, :] - cands[:, None, :], axis=-1)
         margin = np.minimum(dists.min(1) - dmin, dmax - dists.max(1))

@@ -35,6 +35,7 @@ class ArmPlan:
     limit_check: LimitCheck
     plan_seconds: float
     model: mujoco.MjModel = field(repr=False)   # arm and tool only, base placed: IK and feed-forward
+    plan_breakdown: dict = field(default_factory=dict)   # seconds per planning stage
 
     @property
     def duration(self) -> float:
@@ -78,42 +79,66 @@ def _densify(t, p, q, step_m: float, step_rad: float):
 
 
 def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, base_pose=None,
-                    cfg: ArmConfig | None = None, follow_timing: bool | None = None) -> ArmPlan:
+                    base_z: float | None = None, cfg: ArmConfig | None = None,
+                    follow_timing: bool | None = None) -> ArmPlan:
     """Validate a handle trajectory {"t", "position", "quaternion"} in the task
     world and plan it for the RM75-B holding `tool_geometry`.
 
     base_pose: None for automatic placement, or (position (3,), yaw rad).
+    base_z: with automatic placement, the height of the surface the arm
+    stands on (e.g. the task scene's ground); None: free (config default).
+    follow_timing: keep the design's timing where feasible (default, config);
+    False: the fastest uniform time scaling within the limits.
     Raises a TrajectoryRefused subclass (InvalidTrajectoryError,
     UnreachableError, LimitViolationError) instead of returning a plan the
     arm could not follow within its limits.
     """
     cfg = cfg or load_arm_config()
-    t_start = time.perf_counter()
+    clock = _Stopwatch()
     traj = validate_trajectory(trajectory, cfg)
     mount = ToolMount.from_config(cfg, tool_geometry)
-    base = place_base(traj.position, traj.quaternion, mount, cfg, base_pose)
+    base = place_base(traj.position, traj.quaternion, mount, cfg, base_pose, base_z)
     tc = cfg.timing
     keep = _decimate(traj.t, float(tc["min_segment_s"]))
     pt, pp, pq = _densify(traj.t[keep], traj.position[keep], traj.quaternion[keep],
                           float(tc["max_gap_m"]), float(tc["max_gap_rad"]))
+    clock.lap("validate_place")
     model = build_arm_spec(cfg, tool_geometry, base.pos, base.quat).compile()
     index = ArmIndex.of(model, cfg)
+    clock.lap("model")
     solver = PathIK(model, index, cfg)
     ik = solver.solve_path(pp, pq, pt)
     _check_reach(ik, cfg, pt)
+    clock.lap("ik")
     timed = parameterize(ik.q, pt, cfg, follow_timing)
     # each input point is due when the plan passes its nominal time
     point_times = np.interp(traj.t, pt, timed.times)
-    dt = float(cfg.execution["timestep_s"])
+    clock.lap("ruckig")
+    dt = float(tc["check_dt_s"])
     grid = np.arange(0.0, timed.duration + 0.5 * dt, dt)
     q, qd, qdd = timed.sample(grid)
     lc = check_limits(q, qd, qdd, dt, Limits.published(cfg))
     if lc.violations:
         raise LimitViolationError(f"the timed plan would exceed the arm's limits ({lc.by_kind}); not commanded",
                                   by_kind=lc.by_kind)
-    plan_seconds = time.perf_counter() - t_start
+    clock.lap("check")
+    plan_seconds = clock.total()
     return ArmPlan(cfg, traj, tool_geometry, mount, base, pt, pp, pq, ik, timed, point_times, lc,
-                   plan_seconds, model)
+                   plan_seconds, model, clock.laps)
+
+
+class _Stopwatch:
+    def __init__(self):
+        self.t0 = self.t = time.perf_counter()
+        self.laps = {}
+
+    def lap(self, name):
+        now = time.perf_counter()
+        self.laps[name] = now - self.t
+        self.t = now
+
+    def total(self):
+        return time.perf_counter() - self.t0
 
 
 def _check_reach(ik: IKResult, cfg: ArmConfig, t: np.ndarray) -> None:

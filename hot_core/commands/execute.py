@@ -14,8 +14,9 @@ def register(sub):
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--full", action="store_true",
                    help="with --json: include the timed joint plan and the executed joint trajectory")
-    p.add_argument("--time-optimal", action="store_true",
-                   help="run the path as fast as the arm's limits allow instead of at the design's timing")
+    p.add_argument("--fastest", action="store_true",
+                   help="run the design as fast as the arm's limits allow (its own timing scaled uniformly) "
+                        "instead of at the design's timing")
     p.add_argument("--base", nargs=4, type=float, metavar=("X", "Y", "Z", "YAW_DEG"),
                    help="place the arm base here in the task world instead of automatically")
     p.set_defaults(func=run)
@@ -28,7 +29,7 @@ def run(args):
     try:
         traj, tool, task = design_from_file(args.design)
         base = None if args.base is None else (args.base[:3], math.radians(args.base[3]))
-        report = plan_and_execute(traj, tool, base_pose=base, follow_timing=False if args.time_optimal else None)
+        report = plan_and_execute(traj, tool, base_pose=base, follow_timing=False if args.fastest else None)
     except TrajectoryRefused as exc:
         out = {"success": False, "refused": True, **exc.as_dict()}
         if args.json:
