@@ -1,0 +1,38 @@
+# Design runs (hot_core/run, `hot design`, the designer node). Every number a
+# run uses lives here; the command line and node parameters override the
+# first block.
+version: 1
+defaults:
+  method: bass2              # searcher (hot_core.search.METHODS)
+  budget: 2000               # evaluations, calibration included (issue 5 goal)
+  calibration: 200           # calibration evaluations (uniform random terminals);
+                             # search.yaml's 9800 is the paper's 140-worker figure
+  backend: local             # serial | local | ray
+  workers: 0                 # 0: one per core (os.cpu_count())
+  seed: 0
+  stop_on_success: true      # a design run's job is its first working tool
+  evaluator: hot_core.evaluate:evaluate   # MODULE:FUNCTION(task, design, seed=..., **options)
+timeouts:
+  # A stage-1 evaluation spends at most the task's optimizer budget_s (a few
+  # core-seconds) plus model building; past this wall time a worker is killed.
+  evaluation_s: 120.0
+  worker_start_s: 120.0      # a local worker that is not ready by then failed to start
+  kill_grace_s: 1.0          # SIGTERM first, SIGKILL after this
+local:
+  start_method: forkserver   # never fork: the parent may hold rclpy, Ray or MuJoCo threads
+  preload: [numpy, mujoco, hot_core.evaluate, hot_core.optimize.stage1, hot_core.sim.scene, hot_core.sim.rollout]
+ray:
+  address: null              # null: a private local instance; "auto" or host:port: a cluster
+  num_cpus: null             # for a private instance; null: the number of workers
+  cpus_per_evaluation: 1
+  poll_s: 0.2                # ray.wait timeout while waiting for results
+progress:
+  refresh_s: 0.5             # tqdm's minimum interval between redraws
+plot:
+  window: 100                # rolling window of Fig. 3 (evaluations)
+  dpi: 120
+  size_in: [8.0, 4.5]
+seeds:
+  # each evaluation's optimizer seed is derived from the run seed and the
+  # proposal id, so a resumed run re-evaluates a pending proposal identically
+  stride: 1000003

@@ -1,0 +1,327 @@
+"""A design run: calibration, then guided search, with real stage-1 evaluations.
+
+    run = DesignRun.create("torque_bolt", "runs/tb", budget=2000, workers=2, backend="local")
+    summary = run.run()            # blocks; on_evaluation(event) is called per finished evaluation
+    run = DesignRun.resume("runs/tb")   # after a crash or kill -9: same settings, nothing re-run
+
+The coordinator (this process) proposes, the backend evaluates, the coordinator
+stores and observes. Proposals are batched by the number of free workers and
+the searcher counts the ones in flight (pending-aware), so every worker gets
+a new job the moment it finishes one.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import threading
+import time
+from pathlib import Path
+
+from hot_core.run.backends import BACKENDS, make_backend
+from hot_core.run.config import run_config
+from hot_core.run.store import RunStore, store_path
+from hot_core.run.worker import invalid_result, load_evaluator
+
+BEST_NAME = "best_design.json"
+SUMMARY_NAME = "summary.json"
+PERSISTED = ("task", "method", "calibration", "seed", "evaluator", "evaluator_options", "stop_on_success")
+
+
+def _write_atomic(path: Path, text: str):
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def _rank(row: dict):
+    """Best design order: valid success, then milestones, progress, lower loss."""
+    loss = row.get("loss")
+    return (bool(row["valid"]), bool(row["success"]), int(row["milestones"]), float(row["progress"]),
+            -(loss if loss is not None and math.isfinite(loss) else math.inf))
+
+
+class DesignRun:
+    def __init__(self, out_dir, settings: dict, *, workers=None, backend=None, timeout_s=None,
+                 budget=None, progress: bool = True, on_evaluation=None, config=None):
+        self.cfg = run_config(config)
+        d = self.cfg["defaults"]
+        self.out_dir = Path(out_dir)
+        self.settings = dict(settings)
+        self.budget = int(budget if budget is not None else self.settings.get("budget", d["budget"]))
+        if self.budget < 1:
+            raise ValueError(f"budget must be at least 1 evaluation, got {self.budget}")
+        self.settings["budget"] = self.budget
+        self.backend_name = backend or d["backend"]
+        if self.backend_name not in BACKENDS:
+            raise ValueError(f"unknown backend {self.backend_name!r}; choose one of {', '.join(BACKENDS)}")
+        w = int(workers if workers is not None else d["workers"])
+        if w < 0:
+            raise ValueError(f"workers must be 0 (all cores) or positive, got {w}")
+        self.workers = 1 if self.backend_name == "serial" else (w or os.cpu_count() or 1)
+        self.timeout_s = float(timeout_s if timeout_s is not None else self.cfg["timeouts"]["evaluation_s"])
+        if self.timeout_s <= 0:
+            raise ValueError(f"timeout must be positive, got {self.timeout_s}")
+        self.progress = progress
+        self.on_evaluation = on_evaluation
+        self._stop = threading.Event()
+        load_evaluator(self.settings["evaluator"])  # a typo fails here, not in every worker
+
+    # -- construction ---------------------------------------------------------
+    @classmethod
+    def create(cls, task: str, out_dir, *, method=None, calibration=None, seed=None, evaluator=None,
+               evaluator_options=None, stop_on_success=None, config=None, **kw) -> "DesignRun":
+        cfg = run_config(config)
+        d = cfg["defaults"]
+        from hot_core.tasks import TASKS
+        from hot_core import config_dir
+        if not (config_dir() / "tasks" / f"{task}.yaml").is_file():
+            raise ValueError(f"unknown task {task!r}; known: {', '.join(sorted(TASKS))}")
+        if store_path(out_dir).exists():
+            raise ValueError(f"{out_dir} already holds a design run; use --resume {out_dir} or another --out")
+        settings = {"task": task, "method": method or d["method"],
+                    "calibration": int(calibration if calibration is not None else d["calibration"]),
+                    "seed": int(seed if seed is not None else d["seed"]),
+                    "evaluator": evaluator or d["evaluator"], "evaluator_options": dict(evaluator_options or {}),
+                    "stop_on_success": bool(d["stop_on_success"] if stop_on_success is None else stop_on_success)}
+        if settings["calibration"] < 0:
+            raise ValueError(f"calibration must be a non-negative integer, got {settings['calibration']}")
+        return cls(out_dir, settings, config=config, **kw)
+
+    @classmethod
+    def resume(cls, out_dir, **kw) -> "DesignRun":
+        """Continue the run stored in out_dir; budget, workers, backend and timeout may change."""
+        store = RunStore(out_dir, create=False)
+        try:
+            stored = store.settings()
+        finally:
+            store.close()
+        if not stored:
+            raise ValueError(f"{out_dir}: the run store has no settings; it was never started")
+        settings = {k: stored[k] for k in PERSISTED}
+        kw.setdefault("budget", stored.get("budget"))
+        return cls(out_dir, settings, **kw)
+
+    def stop(self):
+        """Ask a running run() to finish after the evaluations in hand (thread-safe)."""
+        self._stop.set()
+
+    # -- the run --------------------------------------------------------------
+    def run(self) -> dict:
+        from hot_core.search import Outcome, make_searcher
+        from hot_core.space import Space
+
+        s = self.settings
+        t_run0 = time.monotonic()
+        self.out_dir.mkdir(parents=True, exist_ok=True)
+        self.store = store = RunStore(self.out_dir)
+        store.init_settings(s)
+        self.space = space = Space.for_task(s["task"])
+        searcher = make_searcher(s["method"], space, s["calibration"], s["seed"], store=str(store.path))
+        self.searcher = searcher
+        self.stages = searcher.stages
+        rows = store.rows()
+        self.invalid = sum(1 for r in rows if not r["valid"])
+        self.reasons: dict[str, int] = {}
+        for r in rows:
+            if not r["valid"]:
+                self._count_reason(r["reason"])
+        self.best = max(rows, key=_rank) if rows else None
+        # Results stored before a kill but never observed: feed them back, never re-run them.
+        recovered = 0
+        for pid in sorted(searcher.pending):
+            r = store.row(pid)
+            if r is not None:
+                searcher.observe(pid, self._outcome(r)[0])
+                recovered += 1
+        session = store.begin_session(self.backend_name, self.workers, searcher.evaluations)
+        backend = make_backend(self.backend_name, self.workers, self.timeout_s, self.cfg)
+        dispatched: dict[int, float] = {}
+        busy = 0.0
+        status = "finished"
+        bar = self._bar(searcher)
+        t_loop0 = time.monotonic()
+        try:
+            backend.start()
+            t_loop0 = time.monotonic()  # utilization counts from the moment workers can take jobs
+            starved = False
+            while not self._done(searcher):
+                if self._stop.is_set():
+                    status = "stopped"
+                    break
+                free = backend.free()
+                room = self.budget - searcher.evaluations - len(backend.in_flight)
+                k = min(free, room)
+                if k > 0:
+                    # Pending proposals first: those left from a killed session, in id order.
+                    todo = [p for pid, p in sorted(searcher.pending.items()) if pid not in backend.in_flight][:k]
+                    if len(todo) < k and not starved:
+                        new = searcher.propose(k - len(todo))
+                        starved = len(new) < k - len(todo)
+                        todo += new
+                    for p in todo:
+                        backend.submit(self._job(p))
+                        dispatched[p.id] = time.monotonic()
+                if not backend.in_flight:
+                    if starved and not searcher.pending:
+                        status = "exhausted"
+                        break
+                    if not searcher.pending:
+                        status = "exhausted"
+                        break
+                results = backend.wait(0.5)
+                for res in results:
+                    dispatched.pop(res["proposal_id"], None)
+                    busy += float(res.get("wall_s") or 0.0)
+                    self._finish(res, session, bar)
+                    starved = False
+            if status == "finished" and searcher.evaluations < self.budget and not (
+                    s["stop_on_success"] and searcher.first_success_index is not None):
+                status = "exhausted"
+        except KeyboardInterrupt:
+            status = "interrupted"
+        finally:
+            now = time.monotonic()
+            busy += sum(now - t for t in dispatched.values())  # jobs cut short still occupied a worker
+            loop_s = max(1e-9, now - t_loop0)
+            backend.close()
+            if bar is not None:
+                bar.close()
+            store.end_session(session, searcher.evaluations, loop_s, busy, status)
+        summary = self.summary(status=status, wall_seconds=time.monotonic() - t_run0, loop_seconds=loop_s,
+                               busy_seconds=busy, replaced_workers=backend.replaced, recovered=recovered)
+        _write_atomic(self.out_dir / SUMMARY_NAME, json.dumps(summary, indent=1) + "\n")
+        store.close()
+        return summary
+
+    def _done(self, searcher) -> bool:
+        if self.settings["stop_on_success"] and searcher.first_success_index is not None:
+            return True
+        return searcher.evaluations >= self.budget
+
+    def _job(self, p) -> dict:
+        s = self.settings
+        seed = (s["seed"] * int(self.cfg["seeds"]["stride"]) + p.id) % (2 ** 31 - 1)
+        design = self.space.design(p.terminal, proposal_id=p.id, phase=p.phase, run_seed=s["seed"],
+                                   method=s["method"], seed=seed)
+        return {"proposal_id": p.id, "phase": p.phase, "task": s["task"], "design": design.to_dict(),
+                "seed": seed, "evaluator": s["evaluator"], "options": s["evaluator_options"]}
+
+    def _outcome(self, r: dict):
+        """(Outcome for the searcher, reason it is invalid or '')."""
+        from hot_core.search import Outcome
+        if not r["valid"]:
+            return Outcome(milestones=0, valid=False), r.get("reason") or "invalid"
+        try:
+            o = Outcome(milestones=int(r["milestones"]), progress=float(r["progress"]),
+                        success=bool(r["success"]), valid=True, feasible=bool(r["feasible"]))
+            return o.check(self.stages), ""
+        except (ValueError, TypeError) as exc:
+            return Outcome(milestones=0, valid=False), f"inconsistent result: {exc}"
+
+    def _count_reason(self, reason: str):
+        key = (reason or "invalid").split(":")[0][:60]
+        self.reasons[key] = self.reasons.get(key, 0) + 1
+
+    def _finish(self, res: dict, session: int, bar):
+        searcher, store, s = self.searcher, self.store, self.settings
+        pid = res["proposal_id"]
+        p = searcher.pending.get(pid)
+        if p is None:  # pragma: no cover - a backend returning a job twice is a bug worth a loud message
+            raise RuntimeError(f"backend returned proposal {pid}, which is not pending")
+        outcome, why = self._outcome(res)
+        if why and res["valid"]:
+            res = dict(invalid_result({"proposal_id": pid}, why, res.get("wall_s", 0.0), res.get("worker", "")),
+                       started_at=res.get("started_at"), finished_at=res.get("finished_at"))
+        index = searcher.evaluations + 1
+        design = self.space.design(p.terminal).to_dict()
+        job_seed = (s["seed"] * int(self.cfg["seeds"]["stride"]) + pid) % (2 ** 31 - 1)
+        evaluation = {k: res.get(k) for k in ("valid", "feasible", "success", "milestones", "milestones_total",
+                                              "progress", "loss", "reason", "core_seconds", "optimizer")}
+        details = res.get("details") or {}
+        if len(json.dumps(details, default=str)) <= 20000:
+            evaluation["details"] = details
+        design.update(action=res.get("action"), trajectory=res.get("trajectory"), evaluation=evaluation)
+        design["provenance"].update(task=s["task"], method=s["method"], run_seed=s["seed"], seed=job_seed,
+                                    proposal_id=pid, eval_index=index, phase=p.phase, worker=res.get("worker", ""),
+                                    wall_s=res.get("wall_s"), core_s=res.get("core_seconds"),
+                                    finished_at=res.get("finished_at"))
+        row = {"proposal_id": pid, "eval_index": index, "phase": p.phase,
+               "space_id": design["provenance"].get("space_id", ""), "valid": int(bool(res["valid"])),
+               "feasible": int(bool(res.get("feasible", True))), "success": int(bool(res["valid"] and res["success"])),
+               "milestones": int(res["milestones"]) if res["valid"] else 0, "milestones_total": res.get("milestones_total"),
+               "progress": float(res["progress"]) if res["valid"] else 0.0, "loss": res.get("loss"),
+               "reason": str(res.get("reason") or ""), "worker": str(res.get("worker") or ""),
+               "wall_s": float(res.get("wall_s") or 0.0), "core_s": float(res.get("core_seconds") or 0.0),
+               "started_at": float(res.get("started_at") or time.time()),
+               "finished_at": float(res.get("finished_at") or time.time()), "session": session}
+        store.add(row, design)             # first the full record ...
+        searcher.observe(pid, outcome)     # ... then the searcher's evidence (see store.py: crash order)
+        if not row["valid"]:
+            self.invalid += 1
+            self._count_reason(row["reason"])
+        improved = self.best is None or _rank(row) > _rank(self.best)
+        if improved:
+            self.best = row
+            _write_atomic(self.out_dir / BEST_NAME, json.dumps(design, indent=1) + "\n")
+        event = self.state()
+        event.update(eval_index=index, proposal_id=pid, phase=p.phase, milestones=row["milestones"],
+                     milestones_total=row["milestones_total"] or self.stages, progress=row["progress"],
+                     success=bool(row["success"]), valid=bool(row["valid"]), reason=row["reason"],
+                     improved=improved, wall_s=row["wall_s"], worker=row["worker"])
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix_str(f"best {event['best_milestones']}/{self.stages} "
+                                f"succ {event['successes']} inv {self.invalid} {event['phase_now']}", refresh=False)
+        if self.on_evaluation is not None:
+            self.on_evaluation(event, design if improved else None)
+
+    def state(self) -> dict:
+        sr = self.searcher
+        b = self.best
+        return {"task": self.settings["task"], "evaluations": sr.evaluations, "budget": self.budget,
+                "successes": sr.successes, "first_success_index": sr.first_success_index, "invalid": self.invalid,
+                "best_milestones": int(b["milestones"]) if b else 0, "best_progress": float(b["progress"]) if b else 0.0,
+                "best_eval_index": int(b["eval_index"]) if b else None, "phase_now": sr.phase,
+                "calibration": self.settings["calibration"], "stages": self.stages,
+                "best_design": str(self.out_dir / BEST_NAME) if b else None}
+
+    def _bar(self, searcher):
+        if not self.progress:
+            return None
+        from tqdm import tqdm
+        return tqdm(total=self.budget, initial=searcher.evaluations, file=sys.stderr, unit="eval",
+                    desc=f"hot design {self.settings['task']}", mininterval=float(self.cfg["progress"]["refresh_s"]),
+                    dynamic_ncols=True, smoothing=0.1)
+
+    def summary(self, **extra) -> dict:
+        sr, st = self.searcher, self.state()
+        util = extra["busy_seconds"] / (self.workers * extra["loop_seconds"]) if extra.get("loop_seconds") else None
+        first_row = None
+        if sr.first_success_index is not None:
+            first_row = next((r for r in self.store.rows() if r["eval_index"] == sr.first_success_index), None)
+        sessions = self.store.sessions()
+        total_wall = sum((x["ended_at"] or time.time()) - x["started_at"] for x in sessions)
+        out = {"task": self.settings["task"], "method": self.settings["method"], "status": extra.get("status"),
+               "evaluations": sr.evaluations, "budget": self.budget, "calibration": self.settings["calibration"],
+               "first_success_index": sr.first_success_index, "successes": sr.successes,
+               "invalid": self.invalid, "invalid_reasons": dict(self.reasons),
+               "wall_seconds": round(extra["wall_seconds"], 3),
+               "first_success_proposal": first_row["proposal_id"] if first_row else None,
+               "best_design": st["best_design"], "best_milestones": st["best_milestones"],
+               "best_progress": st["best_progress"], "stages": self.stages,
+               "worker_utilization": None if util is None else round(min(1.0, util), 4),
+               "workers": self.workers, "backend": self.backend_name, "seed": self.settings["seed"],
+               "evaluations_per_s": round((sr.evaluations - self._evals_before(sessions)) / extra["loop_seconds"], 4)
+               if extra.get("loop_seconds") else None,
+               "loop_seconds": round(extra.get("loop_seconds") or 0.0, 3),
+               "busy_seconds": round(extra.get("busy_seconds") or 0.0, 3),
+               "replaced_workers": extra.get("replaced_workers", 0), "recovered_results": extra.get("recovered", 0),
+               "sessions": len(sessions), "all_sessions_wall_seconds": round(total_wall, 3),
+               "run_dir": str(self.out_dir), "store": str(self.store.path)}
+        return out
+
+    @staticmethod
+    def _evals_before(sessions) -> int:
+        return int(sessions[-1]["evaluations_before"]) if sessions else 0
