@@ -36,6 +36,7 @@ PARAMETERS = {
     "joint_state_rate_hz": (50.0, "rate of hot/arm/joint_states during playback of an execution"),
     "realtime_factor": (1.0, "playback speed of joint states: 1 = real time, 0 = as fast as possible"),
     "base_pose": ([0.0], "arm base in the task world as [x, y, z, yaw_deg]; any other length: automatic"),
+    "base_z": (float("nan"), "with automatic placement, height of the surface the arm stands on; NaN: free"),
     "frame_id": ("world", "frame of the task world, for message headers"),
 }
 
@@ -118,7 +119,8 @@ class ExecutorNode(Node):
                 traj, tool = trajectory_from_msg(payload), None
             bp = list(self.param("base_pose"))
             base = (bp[:3], math.radians(bp[3])) if len(bp) == 4 else None
-            report = plan_and_execute(traj, tool, base_pose=base,
+            bz = float(self.param("base_z"))
+            report = plan_and_execute(traj, tool, base_pose=base, base_z=None if math.isnan(bz) else bz,
                                       follow_timing=False if self.param("fastest") else None)
         except (TrajectoryRefused, ValueError) as exc:
             info = exc.as_dict() if isinstance(exc, TrajectoryRefused) else {"reason": "invalid", "message": str(exc)}

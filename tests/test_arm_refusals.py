@@ -105,3 +105,12 @@ def test_refusal_as_dict_is_json_ready():
         assert d["reason"] == "limit_violation" and "m/s" in d["message"] and d["index"] >= 0
     else:
         pytest.fail("not refused")
+
+
+def test_motion_needing_more_than_the_effort_limits_is_refused_before_any_step():
+    from hot_core.arm import load_arm_config
+    weak = load_arm_config().with_overrides({"joints": {"effort_limit_n_m": [60, 3, 30, 30, 10, 10, 10]}})
+    steps = []
+    with pytest.raises(LimitViolationError, match="joint2.*effort limit is 3 N m"):
+        plan_and_execute(_line(), cfg=weak, observer=lambda m, d: steps.append(1))
+    assert steps == []

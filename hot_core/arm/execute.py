@@ -18,6 +18,7 @@ from typing import Callable
 import mujoco
 import numpy as np
 
+from hot_core.arm.errors import LimitViolationError
 from hot_core.arm.model import ArmIndex, build_arm_spec
 from hot_core.arm.plan import ArmPlan
 from hot_core.arm.rotations import quat_angle
@@ -110,7 +111,9 @@ def _handle_poses_of(plan: ArmPlan, q: np.ndarray) -> np.ndarray:
 
 
 def execute_plan(plan: ArmPlan, scene_hook: SceneHook | None = None, observer: Observer | None = None) -> ExecutionReport:
-    """Simulate the plan. `observer(model, data)` is called after every step
+    """Simulate the plan. Refuses (LimitViolationError) before the first step
+    if holding the tool along the plan needs more than a joint's effort limit.
+    `observer(model, data)` is called after every step
     (for task milestones); if it has a summary() method, its dict becomes
     report.task, and a False report.task["success"] fails the execution."""
     cfg = plan.cfg
@@ -127,6 +130,12 @@ def execute_plan(plan: ArmPlan, scene_hook: SceneHook | None = None, observer: O
     # the arm trails the plan by one step (semi-implicit Euler).
     q_cmd, qd_cmd, qdd_cmd = plan.timed.sample(grid + dt)
     tau_ff = feedforward(plan, q_cmd, qd_cmd, qdd_cmd)
+    over = np.abs(tau_ff) > cfg.effort
+    if over.any():
+        k, j = (int(x) for x in np.argwhere(over)[0])
+        raise LimitViolationError(f"the plan needs {tau_ff[k, j]:.1f} N m at {cfg.joint_names[j]} "
+                                  f"(t = {grid[k]:.3f} s) with the tool held; its effort limit is "
+                                  f"{cfg.effort[j]:g} N m: not commanded", index=k, joint=cfg.joint_names[j])
     kp = np.asarray(ex["kp_n_m_rad"], float)
     kd = np.asarray(ex["kd_n_m_s_rad"], float)
     setpoint = q_cmd + (kd * qd_cmd + tau_ff) / kp
