@@ -1,8 +1,8 @@
 """Inverse kinematics of the 7-DOF arm along a path of handle poses.
 
-Damped least squares on the handle site's Jacobian (built from MuJoCo's joint
-anchors and axes after mj_kinematics, which is all a serial hinge chain
-needs). The seventh DOF (the elbow's swivel about the shoulder-wrist line) is
+Damped least squares on the handle site's Jacobian (mj_jacSite), with joint
+columns weighted by each joint's range, solved by SVD so that damping only
+grows as the smallest singular value falls near a singularity. The seventh DOF (the elbow's swivel about the shoulder-wrist line) is
 spent in the null space: towards a preferred bent posture, and away from any
 joint that comes within `limit_zone_deg` of its limit. Each path point starts
 from the previous solution, and targets far apart are approached through
@@ -17,11 +17,11 @@ import mujoco
 import numpy as np
 from scipy.linalg import lapack
 
-_gesdd = lapack.dgesdd
-
 from hot_core.arm.config import ArmConfig
 from hot_core.arm.model import ArmIndex
 from hot_core.arm.rotations import quat_angle, quat_conj, quat_mul, rotation_vector, slerp
+
+_gesdd = lapack.dgesdd
 
 
 def _as_slice(idx: np.ndarray):
