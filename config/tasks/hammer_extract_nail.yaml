@@ -115,3 +115,4 @@ optimizer:
   stage_budget_s: [2.0, 5.0, 4.0, 4.0, 5.0]
   cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}
+render: {lookat: [0.17, -0.04, -0.04], distance: 0.38, azimuth: 150.0, elevation: -25.0}   # hot render's offscreen camera (metres, degrees)

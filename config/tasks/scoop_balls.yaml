@@ -107,3 +107,4 @@ optimizer:
   stage_budget_s: [1.0, 3.5, 3.5]
   cma: {popsize: 16, sigma: [0.15, 0.15, 0.2], max_generations: [30, 50, 50], patience: [8, 12, 12]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [15, 25, 25], growth_ratio: 0.75}
+render: {lookat: [0.13, 0.065, -0.06], distance: 0.26, azimuth: 130.0, elevation: -30.0}   # hot render's offscreen camera (metres, degrees)

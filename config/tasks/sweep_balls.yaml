@@ -89,3 +89,4 @@ optimizer:
   stage_budget_s: [3.0, 1.5, 1.5]
   cma: {popsize: 16, sigma: 0.3, max_generations: [40, 30, 30]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [25, 15, 15], growth_ratio: 0.75}
+render: {lookat: [0.08, 0.0, -0.04], distance: 0.32, azimuth: 120.0, elevation: -35.0}   # hot render's offscreen camera (metres, degrees)

@@ -1,0 +1,89 @@
+"""`hot bench evaluate TASK --random N --seed S`: the cost and outcome of stage-1
+evaluations of uniformly sampled structures (hot_core.space), one at a time in
+this process, timed in core-seconds."""
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import numpy as np
+
+
+def register(sub):
+    p = sub.add_parser("evaluate", help="evaluate random structures of a task: core-seconds, invalid share, milestones")
+    p.add_argument("task")
+    p.add_argument("--random", type=int, default=50, metavar="N", help="number of structures")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--optimizer", choices=["cma", "trust_region"], default=None)
+    p.add_argument("--budget", type=float, default=None, metavar="CORE_S")
+    p.add_argument("--sampler", choices=["uniform", "walk"], default="uniform",
+                   help="uniform over terminals (exact count first; minutes on the 3-head spaces) or a uniform random walk over actions")
+    p.add_argument("--reference", type=int, default=0, metavar="R", help="also evaluate the reference tool R times (seeds S..S+R-1)")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=run)
+
+
+def sample_designs(task: str, n: int, seed: int, sampler: str):
+    from hot_core.space import Space
+    sp = Space.for_task(task)
+    rng = np.random.default_rng(seed)
+    if sampler == "uniform":
+        sp.terminal_count()
+        return [sp.design(sp.sample_terminal(rng), sampler="uniform", seed=seed, index=i) for i in range(n)]
+    out = []
+    for i in range(n):
+        node = sp.walk(sp.root, lambda node, edges: edges[int(rng.integers(len(edges)))])
+        out.append(sp.design(node, sampler="walk", seed=seed, index=i))
+    return out
+
+
+def summarize(evs, total):
+    cs = np.array([e.core_seconds for e in evs]) if evs else np.zeros(1)
+    hist = [0] * (total + 1)
+    for e in evs:
+        if e.valid and e.feasible:
+            hist[e.milestones] += 1
+    return {"n": len(evs), "median_core_seconds": round(float(np.median(cs)), 4),
+            "p90_core_seconds": round(float(np.percentile(cs, 90)), 4),
+            "mean_core_seconds": round(float(np.mean(cs)), 4),
+            "invalid_fraction": round(sum(not e.valid for e in evs) / max(len(evs), 1), 4),
+            "infeasible_fraction": round(sum(e.valid and not e.feasible for e in evs) / max(len(evs), 1), 4),
+            "success_fraction": round(sum(e.success for e in evs) / max(len(evs), 1), 4),
+            "milestone_histogram": hist}
+
+
+def run(args):
+    from hot_core.evaluate import evaluate
+    t0 = time.time()
+    designs = sample_designs(args.task, args.random, args.seed, args.sampler)
+    t_sample = time.time() - t0
+    evs = []
+    for i, d in enumerate(designs):
+        ev = evaluate(args.task, d, optimizer=args.optimizer, seed=args.seed + i, budget_s=args.budget)
+        evs.append(ev)
+        if not args.json:
+            print(f"\r  {i + 1}/{len(designs)}  last: {ev.milestones}/{ev.milestones_total} {ev.core_seconds:.2f} core-s"
+                  f"{'' if ev.valid else ' invalid'}{'' if ev.feasible else ' infeasible'}", end="", file=sys.stderr, flush=True)
+    if not args.json:
+        print(file=sys.stderr)
+    total = evs[0].milestones_total if evs else 0
+    out = {"task": args.task, "sampler": args.sampler, "seed": args.seed, "optimizer": evs[0].optimizer if evs else None,
+           "sampling_seconds": round(t_sample, 2), **summarize(evs, total)}
+    reasons = {}
+    for e in evs:
+        if e.reason:
+            key = e.reason.split(":")[0]
+            reasons[key] = reasons.get(key, 0) + 1
+    out["reasons"] = reasons
+    if args.reference:
+        from hot_core.design import reference_design
+        refs = [evaluate(args.task, reference_design(args.task), optimizer=args.optimizer, seed=args.seed + k,
+                         budget_s=args.budget) for k in range(args.reference)]
+        out["reference"] = summarize(refs, total)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for k, v in out.items():
+            print(f"{k:>22}: {v}")
+    return 0

@@ -1,0 +1,75 @@
+"""Simulator honesty: divergence is invalid (not a crash), initial overlap is
+infeasible, contact sensors agree with MuJoCo's contact list, water floats balls."""
+import mujoco
+import numpy as np
+
+from hot_core.design import Design, reference_design
+from hot_core.evaluate import _setup, evaluate, replay
+from hot_core.geometry import Body, Group, ToolGeometry
+
+
+def test_exploding_model_is_reported_invalid():
+    # a drive far too stiff for the step and without its force limit diverges within steps
+    boom = {"drive": {"slide": {"armature": 1e-4, "kp": 1e9, "kv": 0.0}, "hinge": {"armature": 1e-9, "kp": 1e6, "kv": 0.0}}}
+    ev = evaluate("torque_bolt", reference_design("torque_bolt"), optimizer="cma", seed=0, budget_s=0.5, overrides=boom)
+    assert ev.valid is False
+    assert not ev.success
+    assert ev.reason
+
+
+def test_tool_starting_inside_the_bolt_is_infeasible():
+    handle = Body("handle", np.zeros(3), np.array([0.0045, 0.04, 0.0045]), np.eye(3), -1, None, False)
+    # a long bar reaching from the end cap through the bolt head at x = 0.23
+    bar = Body("cube", np.array([0.0, -0.07, 0.0]), np.array([0.002, 0.03, 0.002]), np.eye(3), 0, 0, True)
+    g = ToolGeometry("roll", (handle, bar), (Group("torque", 1, (1,), np.array([0.0, -0.1, 0.0])),))
+    ev = evaluate("torque_bolt", g)
+    assert ev.valid and not ev.feasible
+    assert "initial penetration" in ev.reason
+    assert ev.core_seconds < 1.0
+
+
+def test_contact_sensor_matches_contact_list():
+    task = "torque_bolt"
+    _, tr, sim, tk = replay(task, reference_design(task), _stored(task))
+    tr2, pen, names = sim.certify_run(np.asarray(_stored(task)))
+    sensed = tk.penetration(tr, "bolt")[0]
+    listed = pen[:, names.index("bolt")]
+    assert listed.max() > 0.0          # the jaw really touches the bolt
+    assert np.allclose(sensed, listed, atol=1e-9)
+    assert np.allclose(tr.qpos[0], tr2.qpos[0], atol=1e-9)   # C rollout and Python stepping agree
+
+
+def _stored(task):
+    import json
+    from pathlib import Path
+    return json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())[task]["values"]
+
+
+def test_water_floats_balls_at_their_buoyant_depth():
+    from hot_core.sim import water
+    built, sim, tk = _setup("scoop_balls", reference_design("scoop_balls").geometry())
+    assert water.install() in ("c", "python")
+    tr = sim.rollout_action(np.zeros((1, sim.K, 4)))
+    z = tk.ball(tr, "ball3")[0, :, 2]
+    level = tk.level
+    r = tk.r
+    # 300 kg/m^3 in water: a spherical cap of 30 % volume is submerged (depth 0.73 r)
+    rho = 300.0
+    from scipy.optimize import brentq
+    s = brentq(lambda s: s * s * (3 * r - s) / (4 * r ** 3) - rho / 1000.0, 0, 2 * r)
+    expect = level - s + r
+    assert abs(z[-1] - expect) < 3e-4
+    assert np.ptp(z[len(z) // 2:]) < 3e-4        # at rest, not bobbing away
+    # without the water the same ball sits on the box floor
+    dry = _setup("scoop_balls", reference_design("scoop_balls").geometry(),
+                 overrides={"water": {"density": 0.0}})
+    tr_dry = dry[1].rollout_action(np.zeros((1, dry[1].K, 4)))
+    assert dry[2].ball(tr_dry, "ball3")[0, -1, 2] < expect - 0.004
+
+
+def test_water_callback_runs_in_c_when_a_compiler_exists():
+    import shutil
+    from hot_core.sim import water
+    if shutil.which("gcc") is None:
+        return
+    assert water.install() == "c"

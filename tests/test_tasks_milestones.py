@@ -1,0 +1,68 @@
+"""Task milestones on fixed trajectories: a tool that never moves, and the
+reference tools replaying a stored optimized action (tests/test_tasks_reference_actions.json)."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hot_core.design import reference_design
+from hot_core.evaluate import evaluate, replay
+
+TASKS = ["torque_bolt", "sweep_balls", "scoop_balls", "hammer_extract_nail"]
+STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_tool_that_never_moves_reaches_no_real_milestone(task):
+    out, tr, sim, tk = replay(task, reference_design(task), np.zeros((sim_knots(task), 4)))
+    assert tr.valid[0]
+    assert not out.success
+    if task == "torque_bolt":
+        # the reference mount holds the jaw exactly at the pre-engage point, so 'align'
+        # holds at rest by construction (the reference calibration: 99.5 % reach it);
+        # engaging and turning need motion
+        assert out.milestones == 1
+        assert out.details["engage"] > 0.01
+    else:
+        assert out.milestones == 0
+    assert 0.0 <= out.progress <= 1.0
+
+
+def sim_knots(task):
+    from hot_core.sim.scene import load_task_config
+    return int(load_task_config(task)["action"]["knots"])
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_reference_tool_with_stored_action_reaches_every_milestone(task):
+    out, tr, sim, tk = replay(task, reference_design(task), STORED[task]["values"])
+    assert tr.valid[0]
+    assert out.feasible
+    assert out.milestones == tk.milestones_total
+    assert out.success
+    # certified at the 2 ms step with shallow contact at the check instants
+    assert sim.dt <= 0.002
+    assert out.details["max_penetration_m"] <= tk.thr("severe_penetration")
+
+
+def test_torque_reference_optimizes_to_success_quickly():
+    ev = evaluate("torque_bolt", reference_design("torque_bolt"), optimizer="cma", seed=1)
+    assert ev.valid and ev.feasible and ev.success
+    assert ev.milestones == ev.milestones_total == 3
+    assert ev.core_seconds < 10.0
+    assert len(ev.trajectory["t"]) == len(ev.trajectory["position"]) == len(ev.trajectory["quaternion"])
+    q = np.asarray(ev.trajectory["quaternion"])
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-6)
+
+
+def test_turn_without_a_jaw_fails():
+    """A single cube on the end cap cannot grip the bolt head: it must not reach 'turn'."""
+    from hot_core.geometry import Body, Group, ToolGeometry
+    handle = Body("handle", np.zeros(3), np.array([0.0045, 0.04, 0.0045]), np.eye(3), -1, None, False)
+    cube = Body("cube", np.array([0.0, -0.0505, 0.0]), np.full(3, 0.0105), np.eye(3), 0, 0, True)
+    g = ToolGeometry("roll", (handle, cube), (Group("torque", 1, (1,), np.array([0.0, -0.061, 0.0])),))
+    ev = evaluate("torque_bolt", g, optimizer="cma", seed=0, budget_s=2.0)
+    assert ev.valid
+    assert not ev.success
+    assert ev.milestones < 3
