@@ -110,3 +110,26 @@ def test_greedy_takes_largest_parallel_index():
     assert t.best_greedy() == a
     t.add_pending([a], 5)
     assert t.best_greedy() == b
+
+
+@pytest.mark.parametrize("seed", range(25))
+def test_fast_selection_equals_full_scan(seed):
+    """The signature-level argmax agrees with scoring every node, with shared
+    posteriors, pending runs and exhausted nodes mixed in."""
+    rng = np.random.default_rng(100 + seed)
+    L = int(rng.integers(2, 5))
+    t = PosteriorTable(rng.uniform(0.3, 2, L), rng.uniform(0.3, 2, L))
+    n = int(rng.integers(1, 40))
+    ids = [t.add_node() for _ in range(n)]
+    for _ in range(int(rng.integers(0, 3 * n))):
+        t.observe([ids[int(rng.integers(n))]], int(rng.integers(0, L + 1)))
+    for i in ids:
+        u = rng.random()
+        if u < 0.15:
+            t.set_active(i, False)
+        elif u < 0.3:
+            t.add_pending([i], int(rng.integers(1, 4)))
+    full = t.lookahead_scores()
+    want = int(np.argmax(full)) if full.max() > -np.inf else -1
+    assert t.select_lookahead() == want
+    assert t.select_greedy() == t.best_greedy()

@@ -51,6 +51,25 @@ class _Features:
         self.marker = np.asarray(geom.groups[0].marker, float) if geom.groups else np.zeros(3)
 
 
+class _KeyFeatures(_Features):
+    """Features from a terminal key ("T", mode, head box ids, leaf box ids per group):
+    boxes as (centre, half-extent) on the oracle's grid, and the function point
+    as the mean centre of the first group's leaves."""
+
+    def __init__(self, key, boxes, unit_m, quantum):
+        _, mode, heads, leaves = key
+        self.mode = mode
+
+        def centre_half(b):
+            lo, hi = np.asarray(boxes[b][:3], float), np.asarray(boxes[b][3:], float)
+            return (lo + hi) * 0.5 * unit_m, (hi - lo) * 0.5 * unit_m
+
+        self.boxes = frozenset(
+            tuple(np.rint(np.concatenate(centre_half(b)) / quantum).astype(np.int64).tolist()) for b in heads)
+        first = leaves[0] if leaves else heads
+        self.marker = np.mean([centre_half(b)[0] for b in first], axis=0) if first else np.zeros(3)
+
+
 class SyntheticOracle:
     def __init__(self, space, seed: int, stages: int, success_density=None, invalid_rate=None,
                  infeasible_rate=None, align_radius_m=None, engage_shared_boxes=None, quantum_m=None,
@@ -87,6 +106,13 @@ class SyntheticOracle:
         return len(self.prototypes)
 
     def _features(self, t):
+        key = t.key
+        grammar = getattr(self.space, "grammar", None)
+        boxes = getattr(grammar, "boxes", None)
+        if boxes is not None and isinstance(key, tuple) and len(key) == 4 and key[0] == "T":
+            # the terminal key already names its head boxes and group leaves; reading them
+            # directly skips building a Design, and stays the same geometry
+            return _KeyFeatures(key, boxes, grammar.lib.quantum_m, self.quantum)
         return _Features(self.space.design(t).geometry(), self.quantum)
 
     def _score(self, f: _Features, p: _Features, key_match: bool):

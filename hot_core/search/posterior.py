@@ -10,9 +10,31 @@ proposal work is a small table plus one gather over the nodes.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 NEG = -np.inf
+
+
+def _derive_one(alpha: list, beta: list):
+    """derive() for one row in plain floats: a new signature costs microseconds."""
+    L = len(alpha)
+    q = [b / (a + b) for a, b in zip(alpha, beta)]
+    after = [1.0] * L
+    for c in range(L - 2, -1, -1):
+        after[c] = after[c + 1] * q[c + 1]
+    pi, muc = [0.0] * L, [0.0] * L
+    before = before_plus = m2 = 1.0
+    for c in range(L):
+        a, b = alpha[c], beta[c]
+        t = a + b
+        pi[c] = before * (1.0 - q[c])
+        muc[c] = before_plus * (b / (t + 1.0)) * after[c]
+        before *= q[c]
+        before_plus *= (b + 1.0) / (t + 1.0)
+        m2 *= b * (b + 1.0) / (t * (t + 1.0))
+    return before, m2, pi, muc
 
 
 def derive(alpha: np.ndarray, beta: np.ndarray):
@@ -69,6 +91,7 @@ class PosteriorTable:
         if np.any(self.alpha0 <= 0) or np.any(self.beta0 <= 0):
             raise ValueError("prior Beta parameters must be positive")
         self.L = len(self.alpha0)
+        self._a0, self._b0 = self.alpha0.tolist(), self.beta0.tolist()
         self.floor, self.degenerate = float(floor), float(degenerate)
         self.n = 0
         self.counts = np.zeros((capacity, 2 * self.L), np.int64)  # [stops | survivals]
@@ -82,6 +105,7 @@ class PosteriorTable:
         self._sig_key: list[bytes | None] = [None]
         self._free: list[int] = []
         self._refs = np.zeros(64, np.int64)
+        self._open = np.zeros(64, np.int64)   # active nodes without pending runs, per signature
         self.sig_mu = np.full(64, NEG)
         self.sig_m2 = np.zeros(64)
         self.sig_conc = np.ones(64)
@@ -111,16 +135,21 @@ class PosteriorTable:
 
     def _grow_sig(self):
         cap = 2 * len(self.sig_mu)
-        for name, fill in (("_refs", 0), ("sig_mu", NEG), ("sig_m2", 0.0), ("sig_conc", 1.0),
+        for name, fill in (("_refs", 0), ("_open", 0), ("sig_mu", NEG), ("sig_m2", 0.0), ("sig_conc", 1.0),
                            ("sig_pi", 0.0), ("sig_muc", NEG)):
             old = getattr(self, name)
             new = np.full((cap,) + old.shape[1:], fill, old.dtype)
             new[: len(old)] = old
             setattr(self, name, new)
 
+    def _is_open(self, i) -> bool:
+        return bool(self.active[i]) and self.pending[i] == 0
+
     def set_active(self, i: int, flag: bool):
+        was = self._is_open(i)
         self.active[i] = flag
         self.gather_sig[i] = self.sig_of[i] if flag else 0
+        self._open[self.sig_of[i]] += int(self._is_open(i)) - int(was)
 
     def _signature(self, row: np.ndarray) -> int:
         k = row.tobytes()
@@ -137,14 +166,19 @@ class PosteriorTable:
             self._sig_key.append(None)
         self._sig_ids[k] = sid
         self._sig_key[sid] = k
-        a = self.alpha0 + row[: self.L]
-        b = self.beta0 + row[self.L:]
-        mu, m2, pi, muc = derive(a[None], b[None])
-        self.sig_mu[sid] = mu[0]
-        self.sig_m2[sid] = m2[0]
-        self.sig_conc[sid] = concentration(mu, m2, self.floor, self.degenerate)[0]
-        self.sig_pi[sid] = pi[0]
-        self.sig_muc[sid] = muc[0]
+        r = row.tolist()
+        L = self.L
+        mu, m2, pi, muc = _derive_one([x + y for x, y in zip(self._a0, r[:L])],
+                                      [x + y for x, y in zip(self._b0, r[L:])])
+        self.sig_mu[sid] = mu
+        self.sig_m2[sid] = m2
+        var = m2 - mu * mu
+        c = mu * (1.0 - mu) / var - 1.0 if var > 0.0 else self.degenerate
+        if not math.isfinite(c):
+            c = self.degenerate
+        self.sig_conc[sid] = max(c, self.floor)
+        self.sig_pi[sid] = pi
+        self.sig_muc[sid] = muc
         return sid
 
     def _release(self, sid: int):
@@ -168,8 +202,12 @@ class PosteriorTable:
             if category < self.L:
                 row[category] += sign                    # stopped at c
             sid = self._signature(row)
+            old = int(self.sig_of[i])
             self._refs[sid] += 1
-            self._release(int(self.sig_of[i]))
+            if self._is_open(i):
+                self._open[old] -= 1
+                self._open[sid] += 1
+            self._release(old)
             self.sig_of[i] = sid
             if self.active[i]:
                 self.gather_sig[i] = sid
@@ -177,7 +215,9 @@ class PosteriorTable:
     def add_pending(self, ids, delta: int):
         for i in ids:
             before = self.pending[i]
+            was = self._is_open(i)
             self.pending[i] = before + delta
+            self._open[self.sig_of[i]] += int(self._is_open(i)) - int(was)
             if before == 0 and delta > 0:
                 self.n_pending_nodes += 1
             elif before > 0 and self.pending[i] == 0:
@@ -211,6 +251,82 @@ class PosteriorTable:
             s = self.gather_sig[p]
             ix[p] = parallel_index(self.sig_mu[s], self.sig_conc[s], self.pending[p])
         return ix
+
+    def _top_two(self):
+        """The two largest parallel indices as ((value, node), (value, node)).
+
+        Nodes without pending runs are ranked per signature (all nodes of one
+        signature share their index); pending nodes one by one. Ties go to
+        the lower node id, as a scan over nodes would."""
+        k = self.n_sig
+        open_ = self._open[:k] > 0
+        vals = np.where(open_, self.sig_mu[:k], NEG)
+        cands = []
+        s = int(np.argmax(vals))
+        if vals[s] > NEG:
+            members = self._open_members(s)
+            for node in members[:2]:
+                cands.append((float(vals[s]), -int(node)))
+            if len(members) == 1:
+                vals[s] = NEG
+                s2 = int(np.argmax(vals))
+                if vals[s2] > NEG:
+                    # only the runner-up's value matters here, not which node holds it
+                    cands.append((float(vals[s2]), -self.n))
+        for i in self._pending_ids():
+            if self.active[i]:
+                cands.append((self.index(int(i)), -int(i)))
+        cands.sort(reverse=True)
+        top = [(v, -m) for v, m in cands[:2]]
+        while len(top) < 2:
+            top.append((NEG, -1))
+        return top
+
+    def _open_members(self, s: int) -> np.ndarray:
+        n = self.n
+        return np.flatnonzero((self.gather_sig[:n] == s) & (self.pending[:n] == 0))
+
+    def _node_a2(self, i: int, bo: float) -> float:
+        s = self.sig_of[i]
+        val = self.sig_mu[s] + float(self.sig_pi[s] @ np.maximum(self.sig_muc[s], bo))
+        if self.pending[i] > 0 and self.sig_mu[s] > 0:
+            val *= self.index(i) / self.sig_mu[s]
+        return val
+
+    def select_lookahead(self) -> int:
+        """argmax of A_2 without scoring every node: nodes of one signature share a
+        score (except the top-index node, whose best other is the runner-up), so
+        the scan runs over signatures plus the few pending nodes."""
+        (b1, top), (b2, _) = self._top_two()
+        if top < 0:
+            return -1
+        b2 = b2 if b2 > NEG else 0.0
+        k = self.n_sig
+        open_ = self._open[:k] > 0
+        sc = self.sig_mu[:k] + np.einsum("ij,ij->i", self.sig_pi[:k], np.maximum(self.sig_muc[:k], b1))
+        sc[~open_] = NEG
+        cands = []
+        top_sig = int(self.sig_of[top])
+        if self.pending[top] == 0 and self._open[top_sig] == 1:
+            sc[top_sig] = NEG                 # its only member is the top node, scored below
+        for _ in range(2):
+            s = int(np.argmax(sc))
+            if sc[s] == NEG:
+                break
+            cands.append((float(sc[s]), -int(self._open_members(s)[0])))
+            sc[s] = NEG
+            if len(cands) == 2 and cands[1][0] < cands[0][0]:
+                break
+        cands.append((self._node_a2(top, b2), -top))
+        for i in self._pending_ids():
+            if self.active[i] and i != top:
+                cands.append((self._node_a2(int(i), b1), -int(i)))
+        best = max(cands)
+        return -best[1] if best[0] > NEG else -1
+
+    def select_greedy(self) -> int:
+        (b1, top), _ = self._top_two()
+        return top if b1 > NEG else -1
 
     def best_greedy(self) -> int:
         """N = 1: the active node with the largest parallel index (lowest id on ties); -1 if none."""

@@ -94,7 +94,7 @@ class Searcher:
             raise ValueError(f"propose(k) needs a positive integer k, got {k!r}")
         props = self._propose(int(k))
         if self.store is not None:
-            self.store.log_propose(int(k), props)
+            self.store.log_propose(int(k), props, [self._digest(p.terminal) for p in props])
         return props
 
     def observe(self, proposal_id: int, outcome: Outcome):
@@ -108,6 +108,11 @@ class Searcher:
         cat = self._observe(proposal_id, outcome)
         if self.store is not None:
             self.store.log_observe(proposal_id, outcome, cat, self.evaluations)
+
+    def _digest(self, node) -> str:
+        # the space's stable id survives a new process even where its keys hold interned ids
+        f = getattr(self.space, "stable_id", None)
+        return f(node) if f else key_digest(node.key)
 
     @property
     def phase(self) -> str:
@@ -192,7 +197,7 @@ class Searcher:
         for seq, kind, ev in store.events():
             if kind == "propose":
                 props = self._propose(int(ev["k"]))
-                got = [key_digest(p.terminal.key) for p in props]
+                got = [self._digest(p.terminal) for p in props]
                 if got != ev["digests"] or [p.id for p in props] != ev["ids"]:
                     raise RuntimeError(f"{store.path}: replay diverged at event {seq}; "
                                        "the space or the code changed since the search was stored")
@@ -256,7 +261,7 @@ class BassSearcher(_PosteriorSearcher):
         super().__init__(*a, **kw)
 
     def _select(self):
-        return self.table.best_lookahead() if self.lookahead == 2 else self.table.best_greedy()
+        return self.table.select_lookahead() if self.lookahead == 2 else self.table.select_greedy()
 
 
 class ThompsonSearcher(_PosteriorSearcher):

@@ -67,15 +67,14 @@ class SearchStore:
         for seq, kind, payload in self.db.execute("SELECT seq, kind, payload FROM events ORDER BY seq"):
             yield seq, kind, json.loads(payload)
 
-    def log_propose(self, k: int, proposals):
-        digests = [key_digest(p.terminal.key) for p in proposals]
+    def log_propose(self, k: int, proposals, digests):
         self.db.execute("BEGIN IMMEDIATE")
         try:
             cur = self.db.execute("INSERT INTO events (kind, payload) VALUES ('propose', ?)",
                                   (json.dumps({"k": k, "ids": [p.id for p in proposals], "digests": digests}),))
             seq = cur.lastrowid
             self.db.executemany("INSERT INTO proposals VALUES (?, ?, ?, ?, ?)",
-                                [(p.id, p.phase, d, repr(p.terminal.key), seq) for p, d in zip(proposals, digests)])
+                                [(p.id, p.phase, d, repr(p.terminal.key)[:2000], seq) for p, d in zip(proposals, digests)])
             self.db.execute("COMMIT")
         except BaseException:
             self.db.execute("ROLLBACK")

@@ -1,0 +1,219 @@
+"""`hot bench search TASK`: first-success index (FSI) of BASS and the baselines
+on one design space with an outcome oracle; the calibration x lookahead
+ablation (paper Table 2a); and the per-proposal cost at a large frontier.
+
+Random search's FSI is drawn exactly rather than simulated when the oracle
+knows its success count: the FSI of uniform sampling without replacement is
+the rank of the earliest of the S successes in a uniform random order, so we
+draw S distinct ranks out of T (Floyd's method) and take the smallest.
+"""
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import time
+
+import numpy as np
+
+from hot_core.search import METHODS
+from hot_core.search.config import search_config, stages_for
+from hot_core.search.oracles import ReplayOracle, SyntheticOracle, random_fsi_median
+from hot_core.search.runner import run_to_success
+
+
+def register(sub):
+    cfg = search_config()["bench"]
+    p = sub.add_parser("search", help="BASS vs baselines: first-success index on a design space")
+    p.add_argument("task", help="task name (config/tasks/<task>.yaml), or 'toy' for the built-in toy DAG")
+    p.add_argument("--oracle", choices=("synthetic", "replay"), default="synthetic")
+    p.add_argument("--csv", help="evaluation records for --oracle replay")
+    p.add_argument("--methods", default=",".join(cfg["methods"]),
+                   help=f"comma-separated, from {', '.join(METHODS)}")
+    p.add_argument("--seeds", type=int, default=int(cfg["seeds"]), help="seeds 0..K-1")
+    p.add_argument("--seed-offset", type=int, default=0)
+    p.add_argument("--budget", type=int, default=int(cfg["budget"]), help="evaluations before a run gives up")
+    p.add_argument("--calibration-budget", type=int, default=int(cfg["calibration_budget"]))
+    p.add_argument("--batch", type=int, default=1, help="proposals per round (parallel workers)")
+    p.add_argument("--success-density", type=float, help="override the synthetic oracle's density")
+    p.add_argument("--ablation", action="store_true", help="calibration budget x lookahead table (BASS only)")
+    p.add_argument("--proposal-cost", action="store_true", help="time proposals at a large frontier")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=main)
+
+
+def _space(task):
+    if task == "toy":
+        from hot_core.search.toy import ToySpace
+        return ToySpace(n_items=14, max_links=4)
+    from hot_core.space import Space
+    return Space.for_task(task)
+
+
+def _oracle(args, space, seed, stages):
+    if args.oracle == "replay":
+        if not args.csv:
+            raise ValueError("--oracle replay needs --csv PATH")
+        return ReplayOracle(space, args.csv, stages)
+    return SyntheticOracle(space, seed, stages, success_density=args.success_density)
+
+
+def _summary(fsis, budget):
+    vals = [f if f is not None else float("inf") for f in fsis]
+    med = statistics.median(vals)
+    fmt = lambda v: None if v == float("inf") else (int(v) if float(v).is_integer() else float(v))
+    return {"fsi_median": fmt(med), "fsi_min": fmt(min(vals)), "fsi_max": fmt(max(vals)),
+            "fsi": fsis, "failed": sum(f is None for f in fsis), "budget": budget}
+
+
+def _log(msg):
+    print(msg, file=sys.stderr, flush=True)
+
+
+def main(args) -> int:
+    if args.seeds < 1 or args.budget < 1 or args.calibration_budget < 0 or args.batch < 1:
+        raise ValueError("--seeds, --budget and --batch must be positive, --calibration-budget non-negative")
+    if args.proposal_cost:
+        return proposal_cost(args)
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+    bad = [m for m in methods if m not in METHODS]
+    if bad:
+        raise ValueError(f"unknown method(s) {bad}; choose from {', '.join(METHODS)}")
+    t0 = time.time()
+    space = _space(args.task)
+    task = None if args.task == "toy" else args.task
+    stages = stages_for(task, search_config())
+    T = int(space.terminal_count())
+    _log(f"space {args.task}: {T} terminals ({time.time() - t0:.1f}s)")
+    seeds = list(range(args.seed_offset, args.seed_offset + args.seeds))
+    oracles = {s: _oracle(args, space, s, stages) for s in seeds}
+    succ = sorted({o.successes for o in oracles.values()})
+    opts = {"task": task} if task else {}
+    if args.ablation:
+        return ablation(args, space, oracles, seeds, opts, T, succ)
+    out = {"task": args.task, "oracle": args.oracle, "terminals": T,
+           "successes": succ[0] if len(succ) == 1 else succ,
+           "calibration_budget": args.calibration_budget, "budget": args.budget, "batch": args.batch,
+           "seeds": seeds, "methods": {}}
+    for m in methods:
+        fsis, t1 = [], time.time()
+        for s in seeds:
+            o = oracles[s]
+            if m == "random" and isinstance(o, SyntheticOracle):
+                f = o.random_fsi(np.random.default_rng([s, 1]))
+                fsis.append(f if f <= args.budget else None)
+            else:
+                f, _ = run_to_success(m, space, o, args.calibration_budget, s, args.budget, args.batch, **opts)
+                fsis.append(f)
+            _log(f"{m} seed {s}: FSI {fsis[-1]}  ({time.time() - t1:.0f}s)")
+        out["methods"][m] = dict(_summary(fsis, args.budget), seconds=round(time.time() - t1, 1))
+        if m == "random" and isinstance(oracles[seeds[0]], SyntheticOracle):
+            out["methods"][m]["shortcut"] = "exact draw of the first success's rank in a uniform order"
+    if isinstance(oracles[seeds[0]], SyntheticOracle) and len(succ) == 1:
+        out["random_fsi_median_exact"] = random_fsi_median(T, succ[0])
+    rnd = out["methods"].get("random", {}).get("fsi_median")
+    for m, r in out["methods"].items():
+        r["ratio_to_random"] = (round(rnd / r["fsi_median"], 2) if rnd and r["fsi_median"] else None)
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    print(f"{args.task}: {T} terminals, successes {out['successes']}, oracle {args.oracle}, "
+          f"calibration {args.calibration_budget}, budget {args.budget}, seeds {len(seeds)}, batch {args.batch}")
+    print(f"{'method':<10}{'median FSI':>12}{'min':>10}{'max':>10}{'random/method':>15}")
+    for m, r in out["methods"].items():
+        show = lambda v: f">{args.budget}" if v is None else str(v)
+        ratio = "" if r["ratio_to_random"] is None else f"{r['ratio_to_random']:.1f}x"
+        print(f"{m:<10}{show(r['fsi_median']):>12}{show(r['fsi_min']):>10}{show(r['fsi_max']):>10}{ratio:>15}")
+    if "random_fsi_median_exact" in out:
+        print(f"random, exact median over all orders: {out['random_fsi_median_exact']}")
+    return 0
+
+
+def ablation(args, space, oracles, seeds, opts, T, succ) -> int:
+    cfg = search_config()["bench"]["ablation"]
+    budget = args.budget
+    rows = {}
+    for look in cfg["lookahead"]:
+        for cb in cfg["calibration_budgets"]:
+            fsis = []
+            for s in seeds:
+                f, _ = run_to_success(f"bass{look}", space, oracles[s], int(cb), s, budget, args.batch, **opts)
+                fsis.append(f)
+                _log(f"N={look} calibration {cb} seed {s}: FSI {f}")
+            rows[f"N={look},cal={cb}"] = _summary(fsis, budget)
+    out = {"task": args.task, "terminals": T, "successes": succ[0] if len(succ) == 1 else succ,
+           "budget": budget, "seeds": seeds, "ablation": rows}
+    if args.json:
+        print(json.dumps(out))
+        return 0
+    cbs = cfg["calibration_budgets"]
+    print(f"BASS ablation on {args.task} (median FSI over {len(seeds)} seeds, limit {budget})")
+    print(f"{'lookahead':<12}" + "".join(f"{'cal ' + str(c):>14}" for c in cbs))
+    for look in cfg["lookahead"]:
+        cells = []
+        for c in cbs:
+            v = rows[f"N={look},cal={c}"]["fsi_median"]
+            cells.append(f">{budget}" if v is None else str(v))
+        print(f"{'N=' + str(look):<12}" + "".join(f"{x:>14}" for x in cells))
+    return 0
+
+
+def proposal_cost(args) -> int:
+    """Per-proposal cost of the searcher itself (selection by A_2 over the whole
+    frontier, pending bookkeeping, materializing the new suffix nodes and the
+    posterior update) on a frontier of `frontier_nodes` nodes whose evidence is
+    shaped like a real run's: a few nodes near the root with thousands of
+    outcomes, most with one to three. The space's own child expansion is not
+    included (it is the space's cost, and is timed separately on the task)."""
+    from hot_core.search.posterior import PosteriorTable
+    cfg = search_config()["bench"]["proposal_cost"]
+    n_nodes, n_props = int(cfg["frontier_nodes"]), int(cfg["proposals"])
+    rng = np.random.default_rng(args.seed_offset)
+    L = 7
+    means = np.array([0.66015, 0.50381, 0.01399, 0.63953, 0.51786, 0.03333, 0.5])  # reference torque prior
+    t = PosteriorTable(2 * (1 - means), 2 * means)
+    parent = np.zeros(n_nodes, np.int64)
+    for i in range(n_nodes):
+        t.add_node()
+        parent[i] = 0 if i == 0 else int(rng.integers(max(1, i // 4), i)) if i > 4 else 0
+    depth_path = lambda i: _ancestors(parent, i)
+    cats = rng.choice(L + 1, size=3 * n_nodes, p=np.array([3103, 2991, 2995, 15, 13, 14, 0, 1]) / 9132)
+    t0 = time.perf_counter()
+    for j, leaf in enumerate(rng.integers(n_nodes // 2, n_nodes, size=n_nodes // 3)):
+        t.observe(depth_path(int(leaf)), int(cats[j]))
+    build = time.perf_counter() - t0
+    sel, full, cpu = [], [], time.process_time()
+    for j in range(n_props):
+        a = time.perf_counter()
+        v = t.select_lookahead()
+        b = time.perf_counter()
+        new = [t.add_node() for _ in range(4)]
+        path = depth_path(v) + new
+        t.add_pending(path, 1)
+        t.add_pending(path, -1)
+        t.observe(path, int(cats[j]))
+        c = time.perf_counter()
+        sel.append(b - a)
+        full.append(c - a)
+    cpu = (time.process_time() - cpu) / n_props
+    out = {"frontier_nodes": int(t.active[: t.n].sum()), "signatures": int(t.n_sig - len(t._free)),
+           "proposals": n_props, "select_ms_mean": 1e3 * float(np.mean(sel)),
+           "select_ms_p95": 1e3 * float(np.percentile(sel, 95)),
+           "proposal_ms_mean": 1e3 * float(np.mean(full)), "proposal_ms_p95": 1e3 * float(np.percentile(full, 95)),
+           "proposal_cpu_ms_mean": 1e3 * cpu, "build_s": round(build, 1)}
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"frontier {out['frontier_nodes']} nodes ({out['signatures']} distinct posteriors): "
+              f"A_2 selection {out['select_ms_mean']:.3f} ms mean ({out['select_ms_p95']:.3f} p95), "
+              f"whole proposal {out['proposal_ms_mean']:.3f} ms mean ({out['proposal_ms_p95']:.3f} p95), "
+              f"{out['proposal_cpu_ms_mean']:.3f} ms CPU")
+    return 0
+
+
+def _ancestors(parent, i):
+    out = [i]
+    while i:
+        i = int(parent[i])
+        out.append(i)
+    return out
