@@ -8,17 +8,18 @@ function markers with the deformation, re-optimizes the action with the
 stage-1 optimizer starting from `action_init`, and scores the result.
 
 The loss is the sum of the task's stage losses of the returned action, scored
-on the model that holds the deformed tool. Head primitives are mesh geoms even
-when undeformed, so the stage-2 baseline (the undeformed tool) and every
-proposal meet the same collider; MuJoCo's box-box and mesh collisions differ,
-so this baseline is not the number stage 1 stored for a box-built tool.
+on the model that holds the deformed tool. A primitive that is still an
+axis-aligned box stays a box geom, so the undeformed tool is exactly stage 1's
+model; any other deformed primitive becomes a convex mesh geom. MuJoCo's box
+and mesh colliders do not give identical contacts, so the first deformation of
+a part also changes its collider; the acceptance rule judges that too.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from hot_core.geometry import ToolGeometry
-from hot_core.shape.cage import ToolShape
+from hot_core.shape.cage import SIGNS, ToolShape
 
 
 def _set_shape(spec, shape: ToolShape) -> None:
@@ -27,6 +28,14 @@ def _set_shape(spec, shape: ToolShape) -> None:
         g = spec.geom(f"head_{c.body}")
         if g is None:
             raise ValueError(f"the task scene has no geom head_{c.body} to deform")
+        p = shape.corners(c.body)
+        lo, hi = p.min(axis=0), p.max(axis=0)
+        if np.abs(p - ((lo + hi) / 2 + SIGNS * (hi - lo) / 2)).max() <= 1e-12:
+            # still an axis-aligned box (undeformed, or carried by a translation):
+            # keep MuJoCo's box collider, which stage 1 used, so the baseline is stage 1's model
+            g.size = (hi - lo) / 2
+            g.pos = (lo + hi) / 2
+            continue
         v, f = shape.hull(c.body)
         mesh = spec.add_mesh()
         mesh.name = f"head_{c.body}_cage"
@@ -54,7 +63,10 @@ def build_shaped(task: str, shape: ToolShape, optimizer_seed: int = 0):
     built = index_model(model, task, shape.geometry, info)
     cfg = built_cfg(task)
     a = cfg["action"]
+    # TODO(sim): mirrors hot_core.evaluate._setup; a hook there to edit the MjSpec
+    # before compiling would let stage 2 share one construction path
     sim = Simulator(built, float(a["horizon_s"]), int(a["knots"]), a["bounds"], nthread=0,
+                    max_speed=float(cfg["sim"].get("max_speed", 500.0)),
                     timeout_s=float(cfg["sim"].get("timeout_s", 60.0)))
     return built, sim, task_class(task)(cfg, built, sim, shape.geometry)
 
