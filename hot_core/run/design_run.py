@@ -26,7 +26,7 @@ from hot_core.run.worker import invalid_result, load_evaluator
 
 BEST_NAME = "best_design.json"
 SUMMARY_NAME = "summary.json"
-PERSISTED = ("task", "method", "calibration", "seed", "evaluator", "evaluator_options", "stop_on_success")
+PERSISTED = ("task", "method", "calibration", "seed", "evaluator", "evaluator_options", "stop_on_success", "grammar")
 
 
 def _write_atomic(path: Path, text: str):
@@ -71,7 +71,9 @@ class DesignRun:
     # -- construction ---------------------------------------------------------
     @classmethod
     def create(cls, task: str, out_dir, *, method=None, calibration=None, seed=None, evaluator=None,
-               evaluator_options=None, stop_on_success=None, config=None, **kw) -> "DesignRun":
+               evaluator_options=None, stop_on_success=None, grammar=None, config=None, **kw) -> "DesignRun":
+        """A new run. grammar: overrides of the task grammar's limits (e.g. {"max_head_links": 2})
+        for a smaller space, as Space.for_task takes them."""
         cfg = run_config(config)
         d = cfg["defaults"]
         from hot_core.tasks import TASKS
@@ -84,7 +86,8 @@ class DesignRun:
                     "calibration": int(calibration if calibration is not None else d["calibration"]),
                     "seed": int(seed if seed is not None else d["seed"]),
                     "evaluator": evaluator or d["evaluator"], "evaluator_options": dict(evaluator_options or {}),
-                    "stop_on_success": bool(d["stop_on_success"] if stop_on_success is None else stop_on_success)}
+                    "stop_on_success": bool(d["stop_on_success"] if stop_on_success is None else stop_on_success),
+                    "grammar": dict(grammar or {})}
         if settings["calibration"] < 0:
             raise ValueError(f"calibration must be a non-negative integer, got {settings['calibration']}")
         return cls(out_dir, settings, config=config, **kw)
@@ -99,7 +102,8 @@ class DesignRun:
             store.close()
         if not stored:
             raise ValueError(f"{out_dir}: the run store has no settings; it was never started")
-        settings = {k: stored[k] for k in PERSISTED}
+        settings = {k: stored.get(k) for k in PERSISTED}
+        settings["grammar"] = settings["grammar"] or {}
         kw.setdefault("budget", stored.get("budget"))
         return cls(out_dir, settings, **kw)
 
@@ -117,7 +121,10 @@ class DesignRun:
         self.out_dir.mkdir(parents=True, exist_ok=True)
         self.store = store = RunStore(self.out_dir)
         store.init_settings(s)
-        self.space = space = Space.for_task(s["task"])
+        try:
+            self.space = space = Space.for_task(s["task"], **s["grammar"])
+        except TypeError as exc:
+            raise ValueError(f"grammar overrides {s['grammar']}: {exc}") from None
         searcher = make_searcher(s["method"], space, s["calibration"], s["seed"], store=str(store.path))
         self.searcher = searcher
         self.stages = searcher.stages
@@ -163,12 +170,8 @@ class DesignRun:
                     for p in todo:
                         backend.submit(self._job(p))
                         dispatched[p.id] = time.monotonic()
-                if not backend.in_flight:
-                    if starved and not searcher.pending:
-                        status = "exhausted"
-                        break
-                    if not searcher.pending:
-                        status = "exhausted"
+                    if not todo and not backend.in_flight and not searcher.pending:
+                        status = "exhausted"  # the searcher has nothing left to propose
                         break
                 results = backend.wait(0.5)
                 for res in results:

@@ -1,0 +1,96 @@
+"""`hot design TASK`: design a tool from scratch (calibration, then guided BASS search)
+with real stage-1 evaluations on all cores, a Ray cluster, or serially.
+
+Exit status: 0 a successful tool was found, 1 the budget ran out without one,
+2 bad arguments or config, 130 interrupted (resume with --resume DIR)."""
+import json
+import sys
+import time
+
+
+def register(sub):
+    p = sub.add_parser("design", help="design a tool for a task from scratch (BASS over stage-1 evaluations)")
+    p.add_argument("task", nargs="?", help="task name (config/tasks/TASK.yaml); not needed with --resume")
+    p.add_argument("--budget", type=int, metavar="N", help="evaluations in all, calibration included (config/run.yaml)")
+    p.add_argument("--workers", type=int, metavar="W", help="parallel evaluations (0 = one per core)")
+    p.add_argument("--backend", choices=("serial", "local", "ray"), help="where evaluations run (default: local)")
+    p.add_argument("--seed", type=int, metavar="S", help="seed of the search and of every evaluation")
+    p.add_argument("--calibration", type=int, metavar="N", help="uniform random evaluations before guided search")
+    p.add_argument("--method", help="searcher: bass2 (default), bass1, thompson, uct, random")
+    p.add_argument("--out", metavar="DIR", help="run directory (default: runs/TASK-sSEED)")
+    p.add_argument("--resume", metavar="DIR", help="continue the run in DIR (after a crash or kill -9)")
+    p.add_argument("--timeout", type=float, metavar="SECONDS", help="wall time per evaluation before its worker is killed")
+    p.add_argument("--keep-going", action="store_true", help="spend the whole budget instead of stopping at the first success")
+    p.add_argument("--evaluator", metavar="MODULE:FUNCTION",
+                   help="test hook: evaluate with this callable instead of hot_core.evaluate:evaluate "
+                        "(e.g. hot_core.run.evaluators:synthetic or :faulty)")
+    p.add_argument("--evaluator-option", action="append", default=[], metavar="KEY=VALUE",
+                   help="keyword argument for the evaluator; VALUE is parsed as JSON when it can be (repeatable)")
+    p.add_argument("--grammar", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a task grammar limit for a smaller space, e.g. max_head_links=2 (repeatable)")
+    p.add_argument("--no-progress", action="store_true", help="no live progress bar on stderr")
+    p.add_argument("--json", action="store_true", help="print one JSON summary object on stdout")
+    p.set_defaults(func=run)
+
+
+def _options(pairs, flag="--evaluator-option"):
+    out = {}
+    for item in pairs:
+        if "=" not in item:
+            raise ValueError(f"{flag} needs KEY=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = json.loads(v)
+        except json.JSONDecodeError:
+            out[k.strip()] = v
+    return out
+
+
+def run(args):
+    from hot_core.run import DesignRun
+
+    for name in ("budget", "calibration"):
+        v = getattr(args, name)
+        if v is not None and v < (1 if name == "budget" else 0):
+            raise ValueError(f"--{name} must be {'at least 1' if name == 'budget' else 'non-negative'}, got {v}")
+    if args.workers is not None and args.workers < 0:
+        raise ValueError(f"--workers must be 0 (all cores) or positive, got {args.workers}")
+    common = dict(budget=args.budget, workers=args.workers, backend=args.backend, timeout_s=args.timeout,
+                  progress=not args.no_progress)
+    if args.resume:
+        if args.task or args.seed is not None or args.calibration is not None or args.evaluator or args.method \
+                or args.grammar or args.evaluator_option:
+            raise ValueError("--resume DIR continues a stored run: give no TASK, --seed, --calibration, --method "
+                             "or --evaluator (they are read from the run)")
+        dr = DesignRun.resume(args.resume, **common)
+    else:
+        if not args.task:
+            raise ValueError("give a TASK (e.g. torque_bolt) or --resume DIR")
+        out = args.out or f"runs/{args.task}-s{args.seed if args.seed is not None else 0}"
+        dr = DesignRun.create(args.task, out, method=args.method, calibration=args.calibration, seed=args.seed,
+                              evaluator=args.evaluator, evaluator_options=_options(args.evaluator_option),
+                              stop_on_success=False if args.keep_going else None,
+                              grammar=_options(args.grammar, "--grammar"), **common)
+    t0 = time.monotonic()
+    summary = dr.run()
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        _print_summary(summary, time.monotonic() - t0)
+    if summary["status"] == "interrupted":
+        return 130
+    return 0 if summary["successes"] else 1
+
+
+def _print_summary(s, wall):
+    first = s["first_success_index"]
+    print(f"{s['task']}: {s['evaluations']} evaluations ({s['calibration']} calibration), "
+          f"{s['successes']} successful, {s['invalid']} invalid, {wall:.1f} s, status {s['status']}")
+    print(f"  first success: {'none' if first is None else f'evaluation {first}'}")
+    print(f"  best: {s['best_milestones']}/{s['stages']} milestones (progress {s['best_progress']:.3f}) -> {s['best_design']}")
+    if s["invalid_reasons"]:
+        print("  invalid: " + ", ".join(f"{k} x{v}" for k, v in sorted(s["invalid_reasons"].items())))
+    u = s["worker_utilization"]
+    print(f"  {s['workers']} {s['backend']} worker(s), utilization {'n/a' if u is None else f'{u * 100:.1f} %'}, "
+          f"{s['evaluations_per_s'] or 0:.2f} evaluations/s")
+    print(f"  run directory: {s['run_dir']} (hot plot {s['run_dir']}; hot design --resume {s['run_dir']})")
