@@ -38,8 +38,8 @@ oracle:
     success_density: 7.7e-7  # planted successes = max(1, round(density x terminals))
     invalid_rate: 0.05       # evaluations that crash: no evidence
     infeasible_rate: 0.02    # hard-constraint violations: category 0
-    align_radius_m: 0.012    # stage 0: function marker within this distance of a planted one
-    engage_shared_boxes: 2   # stage 1: at least this many of the planted tool's head boxes
+    similarity_radius_m: 0.03  # a box or marker this far from the prototype's counts for nothing
+    stage_thresholds: [0.55, 0.8]  # resemblance needed for the first and the last-but-one stage
     quantum_m: 1.0e-6        # box coordinates compared on this grid
   replay:
     missing: invalid         # terminals absent from the CSV: 'invalid' or 'failure'

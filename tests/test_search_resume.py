@@ -20,7 +20,7 @@ DRIVER = textwrap.dedent("""
 
     def world():
         sp = ToySpace(n_items=8, max_links=3)
-        return sp, SyntheticOracle(sp, 11, 3, success_density=0.002, align_radius_m=0.02)
+        return sp, SyntheticOracle(sp, 11, 3, success_density=0.002)
 
     def step(s, oracle):
         props = s.propose(3)

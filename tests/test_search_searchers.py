@@ -15,7 +15,7 @@ def small():
 
 @pytest.fixture(scope="module")
 def oracle(small):
-    return SyntheticOracle(small, 3, 3, success_density=0.01, align_radius_m=0.02)
+    return SyntheticOracle(small, 3, 3, success_density=0.01)
 
 
 @pytest.mark.parametrize("method", METHODS)
@@ -102,7 +102,7 @@ def test_guided_search_beats_random_on_planted_toy():
     sp = ToySpace(n_items=14, max_links=4)
     fsi = {m: [] for m in ("bass2", "random")}
     for seed in range(5):
-        o = SyntheticOracle(sp, seed, 3, success_density=1e-4, align_radius_m=0.015)
+        o = SyntheticOracle(sp, seed, 3, success_density=1e-4)
         for m in fsi:
             got, _ = run_to_success(m, sp, o, 100, seed, sp.terminal_count())
             fsi[m].append(got)

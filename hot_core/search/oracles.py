@@ -3,14 +3,18 @@
 SyntheticOracle plants a few prototype tools (uniform random terminals, fixed
 by the seed); they are the only successes, so the success count is exact.
 Milestones reward structural and geometric resemblance to a prototype, the
-way real milestones need the right sub-assemblies in the right places:
-  stage 0 (align):  same rotation mode and the function marker within
-                    align_radius of the prototype's marker;
-  stage 1..m-2:     at least k of the prototype's head boxes present
-                    (k = engage_shared_boxes, then one more per stage);
-  stage m-1:        the prototype itself (same canonical key).
-Progress inside the first unpassed stage follows the reference's "limit /
-value" style: radius / distance, or shared boxes / boxes needed.
+way real milestones need the right sub-assemblies in the right places. The
+resemblance of a tool t to a prototype p (same rotation mode, else 0) is
+
+    sigma = (g(marker distance) + sum over p's head boxes of g(distance to
+             t's nearest head box)) / (1 + number of p's head boxes),
+    g(d) = max(0, 1 - d / similarity_radius_m),
+
+with box distance = |centre difference| + |half-extent difference| (so a
+different primitive or orientation in the same place is close, not equal).
+Stage j < m-1 is passed when sigma reaches stage_thresholds[j]; the last
+stage is passed only by the prototype itself. Progress inside the first
+unpassed stage is sigma's position between the bracketing thresholds.
 
 ReplayOracle reads recorded evaluations from a CSV so the same benchmark
 runs on simulator outcomes.
@@ -41,38 +45,41 @@ def _unit(seed: int, text: str) -> float:
 
 
 class _Features:
-    __slots__ = ("mode", "boxes", "marker")
+    """Head boxes as rows (centre xyz, half-extents xyz) in metres, the function
+    point, and an exact-box set for identity."""
+    __slots__ = ("mode", "boxes", "rows", "marker")
 
-    def __init__(self, geom, quantum):
-        self.mode = geom.rotation_mode
-        self.boxes = frozenset(
-            tuple(np.rint(np.concatenate([b.center, b.half_extents]) / quantum).astype(np.int64).tolist())
-            for b in geom.heads)
-        self.marker = np.asarray(geom.groups[0].marker, float) if geom.groups else np.zeros(3)
-
-
-class _KeyFeatures(_Features):
-    """Features from a terminal key ("T", mode, head box ids, leaf box ids per group):
-    boxes as (centre, half-extent) on the oracle's grid, and the function point
-    as the mean centre of the first group's leaves."""
-
-    def __init__(self, key, boxes, unit_m, quantum):
-        _, mode, heads, leaves = key
+    def __init__(self, mode, rows, marker, quantum):
         self.mode = mode
+        self.rows = np.asarray(rows, float).reshape(-1, 6)
+        self.boxes = frozenset(tuple(np.rint(r / quantum).astype(np.int64).tolist()) for r in self.rows)
+        self.marker = np.asarray(marker, float)
 
-        def centre_half(b):
+    @classmethod
+    def from_geometry(cls, geom, quantum):
+        rows = [np.concatenate([b.center, b.half_extents]) for b in geom.heads]
+        marker = geom.groups[0].marker if geom.groups else np.zeros(3)
+        return cls(geom.rotation_mode, rows, marker, quantum)
+
+    @classmethod
+    def from_key(cls, key, boxes, unit_m, quantum):
+        """From a terminal key ("T", mode, head box ids, leaf box ids per group); the
+        function point is the mean centre of the first group's leaves."""
+        _, mode, heads, leaves = key
+
+        def row(b):
             lo, hi = np.asarray(boxes[b][:3], float), np.asarray(boxes[b][3:], float)
-            return (lo + hi) * 0.5 * unit_m, (hi - lo) * 0.5 * unit_m
+            return np.concatenate([(lo + hi) * 0.5, (hi - lo) * 0.5]) * unit_m
 
-        self.boxes = frozenset(
-            tuple(np.rint(np.concatenate(centre_half(b)) / quantum).astype(np.int64).tolist()) for b in heads)
+        rows = [row(b) for b in heads]
         first = leaves[0] if leaves else heads
-        self.marker = np.mean([centre_half(b)[0] for b in first], axis=0) if first else np.zeros(3)
+        marker = np.mean([row(b)[:3] for b in first], axis=0) if first else np.zeros(3)
+        return cls(mode, rows, marker, quantum)
 
 
 class SyntheticOracle:
     def __init__(self, space, seed: int, stages: int, success_density=None, invalid_rate=None,
-                 infeasible_rate=None, align_radius_m=None, engage_shared_boxes=None, quantum_m=None,
+                 infeasible_rate=None, similarity_radius_m=None, stage_thresholds=None, quantum_m=None,
                  config=None):
         cfg = search_config(config)["oracle"]["synthetic"]
         pick = lambda v, k: float(cfg[k]) if v is None else float(v)
@@ -80,9 +87,13 @@ class SyntheticOracle:
         self.success_density = pick(success_density, "success_density")
         self.invalid_rate = pick(invalid_rate, "invalid_rate")
         self.infeasible_rate = pick(infeasible_rate, "infeasible_rate")
-        self.radius = pick(align_radius_m, "align_radius_m")
-        self.engage = int(pick(engage_shared_boxes, "engage_shared_boxes"))
+        self.radius = pick(similarity_radius_m, "similarity_radius_m")
         self.quantum = pick(quantum_m, "quantum_m")
+        th = list(cfg["stage_thresholds"] if stage_thresholds is None else stage_thresholds)
+        if len(th) != 2 or not 0 < th[0] <= th[1] < 1:
+            raise ValueError("stage_thresholds must be [first, last] with 0 < first <= last < 1")
+        # stages 0..m-2 pass at evenly spaced resemblance levels; the last needs the prototype
+        self.thresholds = [float(x) for x in np.linspace(th[0], th[1], max(self.stages - 1, 1))][: self.stages - 1]
         if self.stages < 1:
             raise ValueError("the oracle needs at least one stage")
         if not 0 < self.success_density < 1:
@@ -112,27 +123,30 @@ class SyntheticOracle:
         if boxes is not None and isinstance(key, tuple) and len(key) == 4 and key[0] == "T":
             # the terminal key already names its head boxes and group leaves; reading them
             # directly skips building a Design, and stays the same geometry
-            return _KeyFeatures(key, boxes, grammar.lib.quantum_m, self.quantum)
-        return _Features(self.space.design(t).geometry(), self.quantum)
+            return _Features.from_key(key, boxes, grammar.lib.quantum_m, self.quantum)
+        return _Features.from_geometry(self.space.design(t).geometry(), self.quantum)
 
-    def _score(self, f: _Features, p: _Features, key_match: bool):
-        """(milestones, progress) of a terminal with features f against prototype p."""
-        m = self.stages
-        if m == 1:
-            return (1, 1.0) if key_match else (0, len(f.boxes & p.boxes) / max(1, len(p.boxes)))
+    def resemblance(self, f: _Features, p: _Features) -> float:
         if f.mode != p.mode:
-            return 0, 0.0
-        d = float(np.linalg.norm(f.marker - p.marker))
-        if d > self.radius:
-            return 0, self.radius / d
-        shared = len(f.boxes & p.boxes)
-        for j in range(1, m - 1):
-            need = min(len(p.boxes), self.engage + j - 1)
-            if shared < need:
-                return j, shared / need
-        if key_match:
-            return m, 1.0
-        return m - 1, shared / max(1, len(p.boxes)) * 0.999
+            return 0.0
+        g = lambda d: max(0.0, 1.0 - d / self.radius)
+        total = g(float(np.linalg.norm(f.marker - p.marker)))
+        if len(f.rows):
+            for row in p.rows:
+                d = (np.linalg.norm(f.rows[:, :3] - row[:3], axis=1)
+                     + np.linalg.norm(f.rows[:, 3:] - row[3:], axis=1))
+                total += g(float(d.min()))
+        return total / (1 + len(p.rows))
+
+    def _score(self, sigma: float):
+        """(milestones, progress) for a non-prototype with resemblance sigma."""
+        lo = 0.0
+        for j, th in enumerate(self.thresholds):
+            if sigma < th:
+                return j, (sigma - lo) / (th - lo)
+            lo = th
+        # every resemblance stage passed; only the prototype passes the last one
+        return self.stages - 1, min(sigma, 0.999)
 
     def __call__(self, terminal) -> Outcome:
         self.calls += 1
@@ -145,8 +159,7 @@ class SyntheticOracle:
         if u < self.invalid_rate + self.infeasible_rate:
             return Outcome(0, 0.0, False, True, False)
         f = self._features(terminal)
-        best = max(self._score(f, p, False) for p in self._proto_feats)
-        ms, prog = best
+        ms, prog = self._score(max(self.resemblance(f, p) for p in self._proto_feats))
         return Outcome(int(ms), float(min(prog, 1.0)), False, True, True)
 
     def random_fsi(self, rng: np.random.Generator) -> int:

@@ -1,0 +1,81 @@
+"""Synthetic and replay oracles, the exact random-FSI shortcut, and the bench CLI."""
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from hot_core.search.oracles import ReplayOracle, SyntheticOracle, random_fsi_median, terminal_id
+from hot_core.search.toy import ToySpace
+
+
+@pytest.fixture(scope="module")
+def space():
+    return ToySpace(n_items=10, max_links=3)
+
+
+def test_synthetic_oracle_is_deterministic_and_planted(space):
+    a = SyntheticOracle(space, 7, 3, success_density=0.003)
+    b = SyntheticOracle(space, 7, 3, success_density=0.003)
+    c = SyntheticOracle(space, 8, 3, success_density=0.003)
+    terms = space.terminals()
+    oa, ob = [a(t) for t in terms], [b(t) for t in terms]
+    assert oa == ob
+    assert oa != [c(t) for t in terms]
+    wins = [t.key for t, o in zip(terms, oa) if o.success]
+    assert sorted(wins) == sorted(p.key for p in a.prototypes)
+    assert len(wins) == a.successes == max(1, round(0.003 * space.terminal_count()))
+    # later milestones are rarer: planted structure, not noise
+    counts = np.bincount([o.milestones for o in oa if o.valid], minlength=4)
+    assert counts[0] > counts[1] > counts[2] > 0 and counts[3] == a.successes
+    invalid = sum(not o.valid for o in oa) / len(oa)
+    assert 0.01 < invalid < 0.12
+    # a terminal that shares the prototype's boxes progresses further than one that shares none
+    p = a.prototypes[0]
+    near = [o for t, o in zip(terms, oa) if t.key[1] == p.key[1] and set(t.key[2]) & set(p.key[2])]
+    far = [o for t, o in zip(terms, oa) if t.key[1] != p.key[1]]
+    assert np.mean([o.milestones for o in near]) > np.mean([o.milestones for o in far])
+
+
+def test_random_fsi_shortcut_matches_exact_median(space):
+    o = SyntheticOracle(space, 1, 3, success_density=0.002)
+    T, S = o.terminals, o.successes
+    rng = np.random.default_rng(0)
+    draws = [o.random_fsi(rng) for _ in range(4000)]
+    assert min(draws) >= 1 and max(draws) <= T - S + 1
+    assert np.median(draws) == pytest.approx(random_fsi_median(T, S), rel=0.08)
+    assert random_fsi_median(1000, 1) == 500          # one success: uniform rank
+    assert random_fsi_median(10, 10) == 1
+
+
+def test_replay_oracle_reads_records(tmp_path, space):
+    terms = space.terminals()[:3]
+    path = tmp_path / "evals.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["terminal", "milestones", "progress", "success", "valid", "feasible"])
+        w.writerow([terminal_id(space, terms[0]), 3, 1.0, 1, 1, 1])
+        w.writerow([terminal_id(space, terms[1]), 1, 0.25, "false", "true", "true"])
+    o = ReplayOracle(space, path, 3)
+    assert o(terms[0]).success and o.successes == 1
+    assert o(terms[1]).milestones == 1 and o(terms[1]).progress == 0.25
+    assert not o(terms[2]).valid
+    bad = tmp_path / "bad.csv"
+    bad.write_text("terminal,milestones\nx,1\n")
+    with pytest.raises(ValueError, match="missing columns"):
+        ReplayOracle(space, bad, 3)
+    with pytest.raises(FileNotFoundError):
+        ReplayOracle(space, tmp_path / "none.csv", 3)
+
+
+def test_bench_search_json_on_toy(capsys):
+    from hot_core.cli import main
+    rc = main(["bench", "search", "toy", "--methods", "bass2,random", "--seeds", "2", "--budget", "4000",
+               "--calibration-budget", "50", "--success-density", "4e-4", "--json"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["terminals"] == 4740 and out["successes"] == 2
+    for m in ("bass2", "random"):
+        r = out["methods"][m]
+        assert r["fsi_min"] <= r["fsi_median"] <= r["fsi_max"]
+    assert main(["bench", "search", "toy", "--methods", "annealing"]) == 2
