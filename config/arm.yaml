@@ -126,8 +126,9 @@ timing:
   min_segment_s: 0.06               # input points closer than this in time are decimated for IK and ruckig
   check_dt_s: 0.004                 # the timed plan is re-checked against the published limits at this spacing
   max_time_stretch: 4.0             # a design the arm can only follow 4x slower is limit-violating: refused
-  # input points further apart than this get interpolated poses in between
-  # (linear position, slerp), so the joint path follows the Cartesian one
+  # path points are kept at least this close (a fast motion keeps more input
+  # points), and input points further apart than this get interpolated poses
+  # in between (linear position, slerp), so the joint path follows the Cartesian one
   max_gap_m: 0.03
   max_gap_rad: 0.1
 

@@ -92,3 +92,20 @@ def test_intermediate_waypoints_of_the_cloud_api_are_never_used():
     # community ruckig sends intermediate_positions to a remote service
     src = inspect.getsource(timing)
     assert "intermediate_positions =" not in src and "intermediate_positions=" not in src
+
+
+def test_path_points_follow_fast_motion_without_interpolating_between_dense_input():
+    from hot_core.arm import synthetic
+    from hot_core.arm.plan import _decimate
+    from hot_core.arm.rotations import quat_angle
+    tr = synthetic.twist(angle_deg=360.0, push=0.0, duration=2.0)     # up to 5.9 rad/s in the middle
+    t, p, q = (np.asarray(tr[k]) for k in ("t", "position", "quaternion"))
+    keep = _decimate(t, 0.06, p, q, 0.03, 0.1)
+    assert keep[0] == 0 and keep[-1] == len(t) - 1
+    gaps = quat_angle(q[keep[1:]], q[keep[:-1]])
+    # kept points are never further apart than the gap (input steps here are 0.06 rad at most)
+    assert gaps.max() < 0.1 + 1e-9
+    # and never further apart in time than the spacing
+    assert np.diff(t[keep]).max() <= 0.06 + 1e-9
+    fast = np.diff(t[keep]) < 0.035
+    assert fast.sum() > 10      # the fast middle keeps more points than the slow ends

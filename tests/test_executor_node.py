@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-DOMAIN = 61
+DOMAIN = 67
 
 rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import Transform  # noqa: E402

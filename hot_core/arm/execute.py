@@ -31,11 +31,12 @@ Observer = Callable[[mujoco.MjModel, mujoco.MjData], None]
 @dataclass
 class ExecutionReport:
     success: bool
-    tracking_rms_m: float        # handle position error at the input points, executed vs. designed
+    tracking_rms_m: float        # handle position error at the input points, executed vs. designed (see _match_points)
     tracking_max_m: float
     orientation_rms_rad: float
     orientation_max_rad: float
     servo_rms_m: float           # handle error of the executed vs. the planned joint motion (controller only)
+    timing_offset_max_s: float   # how far a matched sample lies from the linear time map within its segment
     limit_violations: int        # plan samples + executed samples beyond a published limit
     violations: dict
     joint_position_margin_rad: list
@@ -171,15 +172,45 @@ def execute_plan(plan: ArmPlan, scene_hook: SceneHook | None = None, observer: O
     return _report(plan, grid, Q, QD, TAU, HP, HQ, q_ref, dt, execute_seconds, observer)
 
 
+def _match_points(plan: ArmPlan, HP: np.ndarray, HQ: np.ndarray, dt: float):
+    """Pose error of the executed handle at each input point.
+
+    The plan fixes when each path point is reached; the design's points in
+    between are matched to the executed sample, inside the time window of
+    their segment and its two neighbours, where the handle comes closest to them (position, plus
+    orientation weighted by ik.orientation_length_m). A linear time map
+    inside a segment that ruckig had to stretch would otherwise count the
+    arm's own (limit-respecting) pacing as a path error; the offset from
+    that map is reported separately as timing_offset_max_s."""
+    traj = plan.trajectory
+    L = float(plan.cfg.ik["orientation_length_m"])
+    T = plan.timed.times
+    seg = np.clip(np.searchsorted(plan.path_t, traj.t, side="right") - 1, 0, len(T) - 2)
+    n = len(HP)
+    err = np.empty(len(traj.t))
+    ang = np.empty(len(traj.t))
+    k_match = np.empty(len(traj.t), dtype=int)
+    bounds = np.flatnonzero(np.diff(seg)) + 1
+    for idx in np.split(np.arange(len(traj.t)), bounds):
+        s = seg[idx[0]]
+        # the segment and its neighbours: a design point may lie a little
+        # before or after the interpolated path point that bounds it
+        k0 = max(int(np.floor(T[max(s - 1, 0)] / dt)), 0)
+        k1 = min(int(np.ceil(T[min(s + 2, len(T) - 1)] / dt)) + 1, n)
+        d = np.linalg.norm(HP[None, k0:k1] - traj.position[idx, None], axis=2)
+        a = quat_angle(HQ[None, k0:k1], traj.quaternion[idx, None])
+        best = np.argmin(d + L * a, axis=1)
+        rows = np.arange(len(idx))
+        err[idx], ang[idx], k_match[idx] = d[rows, best], a[rows, best], k0 + best
+    return err, ang, k_match
+
+
 def _report(plan, grid, Q, QD, TAU, HP, HQ, q_ref, dt, execute_seconds, observer) -> ExecutionReport:
     cfg = plan.cfg
     ex = cfg.execution
     traj = plan.trajectory
-    # executed handle position at each input point's due time (linear between steps)
-    pos = np.column_stack([np.interp(plan.point_times, grid, HP[:, k]) for k in range(3)])
-    err = np.linalg.norm(pos - traj.position, axis=1)
-    k_near = np.clip(np.rint(plan.point_times / dt).astype(int), 0, len(grid) - 1)
-    ang = quat_angle(HQ[k_near], traj.quaternion)
+    err, ang, k_match = _match_points(plan, HP, HQ, dt)
+    timing_offset = np.abs(grid[k_match] - plan.point_times)
     servo = np.linalg.norm(HP - _handle_poses_of(plan, q_ref), axis=1)
     tol = float(ex["velocity_violation_tolerance"])
     exec_check = check_limits(Q, QD, None, dt, Limits.published(cfg), tol)
@@ -205,7 +236,7 @@ def _report(plan, grid, Q, QD, TAU, HP, HQ, q_ref, dt, execute_seconds, observer
     return ExecutionReport(
         success=not reasons, tracking_rms_m=rms, tracking_max_m=mx,
         orientation_rms_rad=float(np.sqrt(np.mean(ang ** 2))), orientation_max_rad=float(ang.max()),
-        servo_rms_m=float(np.sqrt(np.mean(servo ** 2))),
+        servo_rms_m=float(np.sqrt(np.mean(servo ** 2))), timing_offset_max_s=float(timing_offset.max()),
         limit_violations=n_viol, violations=violations,
         joint_position_margin_rad=np.minimum(pc.position_margin, exec_check.position_margin).tolist(),
         velocity_margin=np.minimum(pc.velocity_margin, exec_check.velocity_margin).tolist(),

@@ -42,20 +42,37 @@ class ArmPlan:
         return self.timed.duration
 
 
-def _decimate(t: np.ndarray, h: float) -> np.ndarray:
-    """Indices of points at least h apart in time, first and last kept."""
+def _decimate(t: np.ndarray, h: float, p: np.ndarray | None = None, q: np.ndarray | None = None,
+              gap_m: float = np.inf, gap_rad: float = np.inf) -> np.ndarray:
+    """Indices of the points kept as IK path points: one at least every h
+    seconds, and sooner wherever the handle has moved gap_m or turned gap_rad
+    since the last kept point (so fast motion is not cut across); first and
+    last kept."""
+    n = len(t)
     keep = [0]
-    last = t[0]
+    last = 0
     tl = t.tolist()
-    for i in range(1, len(tl) - 1):
-        if tl[i] - last >= h * (1 - 1e-9):   # time stamps carry rounding
+    h = h * (1 - 1e-9)             # time stamps carry rounding
+    cos_gap = np.cos(gap_rad / 2)
+
+    def too_far(i, j):
+        return p is not None and (np.linalg.norm(p[i] - p[j]) >= gap_m or abs(float(np.dot(q[i], q[j]))) <= cos_gap)
+
+    for i in range(1, n - 1):
+        if too_far(i, last) and i - 1 > last:
+            # the previous point was still within the gap: keep it, so that
+            # interpolated poses are only ever needed between input points
+            # that are far apart themselves
+            keep.append(i - 1)
+            last = i - 1
+        if tl[i] - tl[last] >= h or too_far(i, last):
             keep.append(i)
-            last = tl[i]
-    if len(tl) > 1:
-        if tl[-1] - last < 0.5 * h and len(keep) > 1:
-            keep[-1] = len(tl) - 1
+            last = i
+    if n > 1:
+        if tl[-1] - tl[last] < 0.5 * h and len(keep) > 1:
+            keep[-1] = n - 1
         else:
-            keep.append(len(tl) - 1)
+            keep.append(n - 1)
     return np.asarray(keep)
 
 
@@ -99,7 +116,8 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
     mount = ToolMount.from_config(cfg, tool_geometry)
     base = place_base(traj.position, traj.quaternion, mount, cfg, base_pose, base_z)
     tc = cfg.timing
-    keep = _decimate(traj.t, float(tc["min_segment_s"]))
+    keep = _decimate(traj.t, float(tc["min_segment_s"]), traj.position, traj.quaternion,
+                     float(tc["max_gap_m"]), float(tc["max_gap_rad"]))
     pt, pp, pq = _densify(traj.t[keep], traj.position[keep], traj.quaternion[keep],
                           float(tc["max_gap_m"]), float(tc["max_gap_rad"]))
     clock.lap("validate_place")
