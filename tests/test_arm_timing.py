@@ -105,7 +105,7 @@ def test_path_points_follow_fast_motion_without_interpolating_between_dense_inpu
     gaps = quat_angle(q[keep[1:]], q[keep[:-1]])
     # kept points are never further apart than the gap (input steps here are 0.06 rad at most)
     assert gaps.max() < 0.1 + 1e-9
-    # and never further apart in time than the spacing
-    assert np.diff(t[keep]).max() <= 0.06 + 1e-9
+    # and never further apart in time than the spacing (the last may absorb a short remainder)
+    assert np.diff(t[keep])[:-1].max() <= 0.06 + 1e-9 and np.diff(t[keep])[-1] <= 0.09 + 1e-9
     fast = np.diff(t[keep]) < 0.035
     assert fast.sum() > 10      # the fast middle keeps more points than the slow ends

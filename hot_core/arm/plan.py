@@ -69,7 +69,9 @@ def _decimate(t: np.ndarray, h: float, p: np.ndarray | None = None, q: np.ndarra
             keep.append(i)
             last = i
     if n > 1:
-        if tl[-1] - tl[last] < 0.5 * h and len(keep) > 1:
+        # a last segment much shorter than h is merged into the one before,
+        # unless that would span too much motion
+        if tl[-1] - tl[last] < 0.5 * h and len(keep) > 1 and not too_far(n - 1, keep[-2]):
             keep[-1] = n - 1
         else:
             keep.append(n - 1)
