@@ -71,6 +71,34 @@ def build_shaped(task: str, shape: ToolShape, optimizer_seed: int = 0):
     return built, sim, task_class(task)(cfg, built, sim, shape.geometry)
 
 
+def start_obstacles(task: str, shape: ToolShape, ground: bool = True):
+    """The task's collidable box geoms and the ground at the start, and the tool's start pose.
+
+    Returns (scene boxes in the world, [(R, p)] handle frame -> world), what
+    validity.check_shape needs to reject a proposal that would start inside the
+    scene. Non-box scene geoms (balls) are left to the simulator's own start check.
+    """
+    import mujoco
+
+    from hot_core.shape.validity import SceneBox
+    built, _, _ = build_shaped(task, shape.zero())
+    m = built.model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    boxes = []
+    for gid in range(m.ngeom):
+        if m.geom_bodyid[gid] == built.tool_body or not (m.geom_contype[gid] or m.geom_conaffinity[gid]):
+            continue
+        if m.geom_type[gid] == mujoco.mjtGeom.mjGEOM_BOX:
+            boxes.append(SceneBox(d.geom_xpos[gid].copy(), m.geom_size[gid].copy(), d.geom_xmat[gid].reshape(3, 3).copy()))
+        elif ground and m.geom_type[gid] == mujoco.mjtGeom.mjGEOM_PLANE:
+            # the half-space under the plane as a thick box, 1 m deep and 20 m wide
+            rot = d.geom_xmat[gid].reshape(3, 3).copy()
+            boxes.append(SceneBox(d.geom_xpos[gid] - rot[:, 2] * 1.0, np.array([10.0, 10.0, 1.0]), rot))
+    pose = (d.xmat[built.tool_body].reshape(3, 3).copy(), d.xpos[built.tool_body].copy())
+    return boxes, [pose]
+
+
 def score_action(tk, sim, action) -> tuple[bool, float]:
     """(every stage gate passes, summed stage loss) of a fixed action, without optimizing.
 
@@ -146,6 +174,7 @@ def refine_design(design, seed: int = 0, budget_s: float | None = None, progress
     import time
 
     from hot_core.evaluate import action_doc, evaluate
+    from hot_core.shape.config import load_shape_settings
     from hot_core.shape.refine import refine
 
     t0 = time.process_time()
@@ -161,7 +190,9 @@ def refine_design(design, seed: int = 0, budget_s: float | None = None, progress
         action, evaluation, ran_stage1 = ev.action, ev.to_dict(), True
     x0 = np.asarray(action["values"], dtype=float)
     rollout = task_rollout(design.task, geometry, seed=seed, budget_s=budget_s)
-    res = refine(shape0, x0, rollout, seed=seed, progress=progress)
+    ground = design.task not in load_shape_settings().validity_ground_exempt
+    boxes, poses = start_obstacles(design.task, shape0, ground=ground)
+    res = refine(shape0, x0, rollout, seed=seed, scene_boxes=boxes, poses=poses, progress=progress)
     _, sim, tk = build_shaped(design.task, res.shape, seed)
     tr = sim.rollout_action(np.asarray(res.action, dtype=float)[None])
     every = max(1, int(round(0.01 / sim.dt)))
