@@ -59,7 +59,7 @@ def test_child_stays_attached_to_deformed_parent():
     n /= np.linalg.norm(n)
     assert abs(n[1]) < 0.999                     # the face really tilted
     for prong in (2, 3):
-        c = s._by_body[prong]
+        c = s.cage(prong)
         p = s.corners(prong)
         # every attach corner of the prong lies in the cube's deformed face plane
         assert np.max(np.abs((p[list(c.anchors)] - q[0]) @ n)) < 1e-12

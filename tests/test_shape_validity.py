@@ -28,7 +28,7 @@ def test_rest_tools_are_valid(geometry):
 
 def test_inverted_part_is_rejected():
     s0 = ToolShape(examples.side_paddle())
-    panel = s0._by_body[2]
+    panel = s0.cage(2)
     far = face_corners(0, 1).ravel()                   # the panel's outer broad face (+X), 2 mm thick
     s = move(s0, 2, far, [-0.003, 0, 0])               # 3 mm inward: 0.075 of 40 mm, under the 0.125 cap
     assert s.max_normalized_displacement() <= 0.125
@@ -59,7 +59,7 @@ def test_scene_penetration_is_rejected():
 
 def test_self_penetration_is_rejected():
     s0 = ToolShape(examples.touching_prongs())
-    inner = [k for k in face_corners(0, -1).ravel() if k in s0._by_body[2].free]   # prong 2 faces prong 3
+    inner = [k for k in face_corners(0, -1).ravel() if k in s0.cage(2).free]   # prong 2 faces prong 3
     s = move(s0, 2, inner, [-0.0003, 0, 0])
     assert kinds(check_shape(s)) == {"self_penetration"}
     s_out = move(s0, 2, inner, [0.0003, 0, 0])           # moving away is fine

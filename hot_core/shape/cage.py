@@ -309,6 +309,12 @@ class ToolShape:
                 out[i] = self.carry(i, out[c.parent]).apply(local)
         return out
 
+    def cage(self, body: int) -> Cage:
+        """Rest data (anchors, reference length, connected faces) of a head body."""
+        if body not in self._by_body:
+            raise ShapeError(f"body {body} is not a head primitive")
+        return self._by_body[body]
+
     def corners(self, body: int) -> np.ndarray:
         """Deformed cage corners of a head body, (8, 3) metres, handle frame."""
         if body not in self._by_body:

@@ -67,7 +67,7 @@ def _handle_solid(shape: ToolShape, segments: int) -> Manifold:
 
 
 def _fused_corners(shape: ToolShape, body: int, overlap: float) -> np.ndarray:
-    c = shape._by_body[body]
+    c = shape.cage(body)
     pts = shape.corners(body)
     anchors = list(c.anchors)
     normal = np.zeros(3)
@@ -80,7 +80,7 @@ def _fused_corners(shape: ToolShape, body: int, overlap: float) -> np.ndarray:
 
 def _side_pad(shape: ToolShape, body: int) -> Manifold | None:
     """Fill between the cylinder and the flat face of a part hung on the handle's side."""
-    c = shape._by_body[body]
+    c = shape.cage(body)
     if c.parent != 0 or c.attach_axis == 1:
         return None
     h = shape.geometry.bodies[0]

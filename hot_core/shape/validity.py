@@ -135,7 +135,7 @@ def _ccw_quad(pts3: np.ndarray, origin, e1, e2) -> np.ndarray:
 
 def contact_area(shape: ToolShape, body: int, rest: bool = False) -> float:
     """Area shared by a child's attach face and its parent's face (in the common plane)."""
-    c = shape._by_body[body]
+    c = shape.cage(body)
     if c.parent == 0:
         raise ShapeError("contact with the rigid handle does not change with the shape")
     src = shape.zero() if rest else shape
