@@ -104,7 +104,8 @@ class DesignRun:
             raise ValueError(f"{out_dir}: the run store has no settings; it was never started")
         settings = {k: stored.get(k) for k in PERSISTED}
         settings["grammar"] = settings["grammar"] or {}
-        kw.setdefault("budget", stored.get("budget"))
+        if kw.get("budget") is None:
+            kw["budget"] = stored.get("budget")
         return cls(out_dir, settings, **kw)
 
     def stop(self):

@@ -57,6 +57,10 @@ def _finite(x) -> bool:
 def normalize(job: dict, raw, wall_s: float, started: float) -> dict:
     """The evaluator's Evaluation (or a dict of its fields) -> a result dict, or an invalid one."""
     who = worker_name()
+    # Evaluation.to_dict() turns any non-finite loss into null: look for a NaN before it does.
+    raw_loss = getattr(raw, "loss", None)
+    if isinstance(raw_loss, float) and math.isnan(raw_loss):
+        return invalid_result(job, "evaluator returned a NaN loss", wall_s, who, started)
     d = raw.to_dict() if hasattr(raw, "to_dict") else raw
     if not isinstance(d, dict):
         return invalid_result(job, f"evaluator returned {type(raw).__name__}, not an Evaluation", wall_s, who, started)
