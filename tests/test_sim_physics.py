@@ -73,3 +73,12 @@ def test_water_callback_runs_in_c_when_a_compiler_exists():
     if shutil.which("gcc") is None:
         return
     assert water.install() == "c"
+
+
+def test_self_overlapping_tool_is_infeasible():
+    handle = Body("handle", np.zeros(3), np.array([0.0045, 0.04, 0.0045]), np.eye(3), -1, None, False)
+    a = Body("cube", np.array([0.0, -0.0505, 0.0]), np.full(3, 0.0105), np.eye(3), 0, None, False)
+    b = Body("cube", np.array([0.0, -0.0505, 0.01]), np.full(3, 0.0105), np.eye(3), 0, 0, True)   # half inside a
+    g = ToolGeometry("roll", (handle, a, b), (Group("torque", 2, (2,), np.array([0.0, -0.061, 0.01])),))
+    ev = evaluate("torque_bolt", g)
+    assert not ev.feasible and "self-overlap" in ev.reason

@@ -15,7 +15,8 @@ def register(sub):
     p.add_argument("task")
     p.add_argument("--random", type=int, default=50, metavar="N", help="number of structures")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--optimizer", choices=["cma", "trust_region"], default=None)
+    p.add_argument("--optimizer", choices=["cma", "trust_region", "both"], default=None,
+                   help="stage-1 optimizer (default: the task's); 'both' runs each on the same structures")
     p.add_argument("--budget", type=float, default=None, metavar="CORE_S")
     p.add_argument("--sampler", choices=["uniform", "walk"], default="uniform",
                    help="uniform over terminals (exact count first; minutes on the 3-head spaces) or a uniform random walk over actions")
@@ -54,13 +55,25 @@ def summarize(evs, total):
 
 
 def run(args):
-    from hot_core.evaluate import evaluate
     t0 = time.time()
     designs = sample_designs(args.task, args.random, args.seed, args.sampler)
     t_sample = time.time() - t0
+    methods = ["cma", "trust_region"] if args.optimizer == "both" else [args.optimizer]
+    results = [bench_one(args, designs, m, t_sample) for m in methods]
+    if args.json:
+        print(json.dumps(results[0] if len(results) == 1 else {"task": args.task, "results": results}))
+    else:
+        for out in results:
+            for k, v in out.items():
+                print(f"{k:>22}: {v}")
+    return 0
+
+
+def bench_one(args, designs, optimizer, t_sample):
+    from hot_core.evaluate import evaluate
     evs = []
     for i, d in enumerate(designs):
-        ev = evaluate(args.task, d, optimizer=args.optimizer, seed=args.seed + i, budget_s=args.budget)
+        ev = evaluate(args.task, d, optimizer=optimizer, seed=args.seed + i, budget_s=args.budget)
         evs.append(ev)
         if not args.json:
             print(f"\r  {i + 1}/{len(designs)}  last: {ev.milestones}/{ev.milestones_total} {ev.core_seconds:.2f} core-s"
@@ -78,12 +91,7 @@ def run(args):
     out["reasons"] = reasons
     if args.reference:
         from hot_core.design import reference_design
-        refs = [evaluate(args.task, reference_design(args.task), optimizer=args.optimizer, seed=args.seed + k,
+        refs = [evaluate(args.task, reference_design(args.task), optimizer=optimizer, seed=args.seed + k,
                          budget_s=args.budget) for k in range(args.reference)]
         out["reference"] = summarize(refs, total)
-    if args.json:
-        print(json.dumps(out))
-    else:
-        for k, v in out.items():
-            print(f"{k:>22}: {v}")
-    return 0
+    return out
