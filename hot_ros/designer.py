@@ -1,0 +1,254 @@
+"""The HOT designer node: a design run (hot_core.run) behind ROS 2 topics.
+
+Publishes (all latched, TRANSIENT_LOCAL, so a late subscriber gets the latest)
+  hot/progress        diagnostic_msgs/DiagnosticStatus: one per finished evaluation; key/values
+                      evaluation, budget, milestones, best_milestones, successes, invalid, phase, ...
+  hot/design          std_msgs/String: the best Design so far as JSON (hot.design v1)
+  hot/design_markers  visualization_msgs/MarkerArray: its boxes and function markers
+  hot/trajectory      trajectory_msgs/MultiDOFJointTrajectory: its timed SE(3) handle trajectory
+  hot/path            nav_msgs/Path: the same poses, for RViz
+
+With reference:=true (or design_file:=FILE) it publishes that one tool, with the
+trajectory stage 1 finds for it, instead of searching. All the work is in
+hot_core; this file declares parameters and converts results to messages.
+"""
+import json
+import math
+import threading
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PoseStamped, Transform, Twist
+from nav_msgs.msg import Path as PathMsg
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+from visualization_msgs.msg import Marker, MarkerArray
+
+# Every parameter of the node, with its default and meaning (empty / -1 / 0: config/run.yaml).
+PARAMETERS = {
+    "task": ("torque_bolt", "task to design a tool for (config/tasks/TASK.yaml)"),
+    "budget": (0, "evaluations in all, calibration included; 0: config/run.yaml"),
+    "workers": (0, "parallel evaluations; 0: one per core"),
+    "backend": ("local", "serial, local or ray"),
+    "seed": (0, "seed of the search and of every evaluation"),
+    "output_dir": ("", "run directory; empty: runs/TASK-sSEED"),
+    "calibration": (-1, "uniform random evaluations before guided search; -1: config/run.yaml"),
+    "resume": (False, "continue the run stored in output_dir"),
+    "reference": (False, "publish the task's reference tool instead of searching"),
+    "design_file": ("", "publish this Design JSON instead of searching"),
+    "evaluator": ("", "test hook: MODULE:FUNCTION replacing hot_core.evaluate:evaluate"),
+    "evaluator_options": ("{}", "JSON object of keyword arguments for the evaluator"),
+    "grammar": ("{}", "JSON object of task-grammar overrides, e.g. {\"max_head_links\": 2}"),
+    "timeout_s": (0.0, "wall seconds per evaluation before its worker is killed; 0: config/run.yaml"),
+    "frame_id": ("world", "frame of the task world, for message headers"),
+}
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+def _stamp_from(t: float):
+    from builtin_interfaces.msg import Duration
+    sec = int(math.floor(t))
+    return Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def progress_msg(ev: dict) -> DiagnosticStatus:
+    """A finished evaluation (DesignRun event or reference result) as a readable status."""
+    st = DiagnosticStatus(name="hot designer", hardware_id=str(ev.get("task", "")))
+    st.level = DiagnosticStatus.OK if ev.get("valid", True) else DiagnosticStatus.WARN
+    total = ev.get("milestones_total") or ev.get("stages") or 0
+    st.message = (f"evaluation {ev.get('evaluations')}/{ev.get('budget')} ({ev.get('phase')}): "
+                  f"{ev.get('milestones')}/{total} milestones; best {ev.get('best_milestones')}/{total}; "
+                  f"{ev.get('successes')} successes, {ev.get('invalid')} invalid")
+    for key in ("task", "phase", "evaluations", "budget", "eval_index", "milestones", "milestones_total",
+                "progress", "success", "valid", "reason", "best_milestones", "best_progress", "successes",
+                "first_success_index", "invalid", "status"):
+        if key in ev:
+            st.values.append(KeyValue(key=key, value=json.dumps(ev[key]) if not isinstance(ev[key], str) else ev[key]))
+    return st
+
+
+def _world_pose(traj):
+    """First handle pose of a trajectory (position, rotation matrix), or the identity."""
+    import numpy as np
+    from hot_core.arm.rotations import quat_to_mat
+    if not traj or not traj.get("t"):
+        return np.zeros(3), np.eye(3), None
+    return np.asarray(traj["position"][0], float), quat_to_mat(np.asarray(traj["quaternion"][0], float)), traj["quaternion"][0]
+
+
+def markers_msg(design, frame_id: str, stamp) -> MarkerArray:
+    """Boxes of the tool (axis-aligned in the handle frame), placed at the trajectory's first pose."""
+    geometry = design.geometry()
+    p0, R0, q0 = _world_pose(design.trajectory)
+    frame = frame_id if q0 is not None else "hot_tool"
+    q = q0 if q0 is not None else [1.0, 0.0, 0.0, 0.0]
+    arr = MarkerArray()
+    arr.markers.append(Marker(action=Marker.DELETEALL, ns="hot_design"))
+    for i, b in enumerate(geometry.bodies):
+        m = Marker(ns="hot_design", id=i, type=Marker.CUBE, action=Marker.ADD)
+        m.header.frame_id, m.header.stamp = frame, stamp
+        c = p0 + R0 @ b.center
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in c)
+        m.pose.orientation.w, m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z = (float(v) for v in q)
+        m.scale.x, m.scale.y, m.scale.z = (float(2 * h) for h in b.half_extents)
+        grey = 0.55 if i == 0 else 0.85
+        m.color.r, m.color.g, m.color.b, m.color.a = grey, grey, 0.9 if b.group is not None else grey, 1.0
+        arr.markers.append(m)
+    for j, g in enumerate(geometry.groups):
+        m = Marker(ns="hot_design_function", id=j, type=Marker.SPHERE, action=Marker.ADD)
+        m.header.frame_id, m.header.stamp = frame, stamp
+        c = p0 + R0 @ g.marker
+        m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in c)
+        m.pose.orientation.w = 1.0
+        m.scale.x = m.scale.y = m.scale.z = 0.004
+        m.color.r, m.color.a = 1.0, 1.0
+        arr.markers.append(m)
+    return arr
+
+
+def trajectory_msgs(traj: dict, frame_id: str, stamp):
+    """Design['trajectory'] -> (MultiDOFJointTrajectory of the handle, nav_msgs/Path)."""
+    mdof = MultiDOFJointTrajectory(joint_names=["handle"])
+    mdof.header.frame_id, mdof.header.stamp = frame_id, stamp
+    path = PathMsg()
+    path.header.frame_id, path.header.stamp = frame_id, stamp
+    for t, p, q in zip(traj["t"], traj["position"], traj["quaternion"]):
+        tf = Transform()
+        tf.translation.x, tf.translation.y, tf.translation.z = (float(v) for v in p)
+        tf.rotation.w, tf.rotation.x, tf.rotation.y, tf.rotation.z = (float(v) for v in q)
+        mdof.points.append(MultiDOFJointTrajectoryPoint(transforms=[tf], velocities=[Twist()], accelerations=[Twist()],
+                                                        time_from_start=_stamp_from(float(t))))
+        ps = PoseStamped()
+        ps.header.frame_id, ps.header.stamp = frame_id, stamp
+        ps.pose.position.x, ps.pose.position.y, ps.pose.position.z = tf.translation.x, tf.translation.y, tf.translation.z
+        ps.pose.orientation = tf.rotation
+        path.poses.append(ps)
+    return mdof, path
+
+
+class DesignerNode(Node):
+    def __init__(self):
+        super().__init__("hot_designer")
+        for name, (default, _text) in PARAMETERS.items():
+            self.declare_parameter(name, default)
+        self.pub_progress = self.create_publisher(DiagnosticStatus, "hot/progress", LATCHED)
+        self.pub_design = self.create_publisher(String, "hot/design", LATCHED)
+        self.pub_markers = self.create_publisher(MarkerArray, "hot/design_markers", LATCHED)
+        self.pub_traj = self.create_publisher(MultiDOFJointTrajectory, "hot/trajectory", LATCHED)
+        self.pub_path = self.create_publisher(PathMsg, "hot/path", LATCHED)
+        self.run = None
+        self.summary = None
+        self.worker = threading.Thread(target=self._work, daemon=True)
+        self.worker.start()
+
+    def param(self, name):
+        return self.get_parameter(name).value
+
+    def close(self):
+        if self.run is not None:
+            self.run.stop()
+        self.worker.join(timeout=30.0)
+
+    # -- the work (a thread, so the node keeps spinning and serving its latched topics) --
+    def _work(self):
+        try:
+            if self.param("reference") or self.param("design_file"):
+                self._publish_one()
+            else:
+                self._design()
+        except Exception as exc:  # a bad parameter must end in a clear status, not a silent thread
+            self.get_logger().error(f"{type(exc).__name__}: {exc}")
+            st = DiagnosticStatus(name="hot designer", level=DiagnosticStatus.ERROR,
+                                  message=f"failed: {type(exc).__name__}: {exc}")
+            self.pub_progress.publish(st)
+
+    def _design(self):
+        from hot_core.run import DesignRun
+        task, seed = self.param("task"), int(self.param("seed"))
+        out = self.param("output_dir") or f"runs/{task}-s{seed}"
+        common = dict(budget=int(self.param("budget")) or None, workers=int(self.param("workers")),
+                      backend=self.param("backend"), timeout_s=float(self.param("timeout_s")) or None,
+                      progress=False, on_evaluation=self._on_evaluation)
+        if self.param("resume"):
+            self.run = DesignRun.resume(out, **common)
+        else:
+            cal = int(self.param("calibration"))
+            self.run = DesignRun.create(task, out, seed=seed, calibration=None if cal < 0 else cal,
+                                        evaluator=self.param("evaluator") or None,
+                                        evaluator_options=json.loads(self.param("evaluator_options") or "{}"),
+                                        grammar=json.loads(self.param("grammar") or "{}"), **common)
+        self.get_logger().info(f"design run for {task} in {out}: budget {self.run.budget}, "
+                               f"{self.run.workers} {self.run.backend_name} worker(s)")
+        s = self.summary = self.run.run()
+        final = dict(self.run.state(), status=s["status"], phase=s["status"], milestones=s["best_milestones"],
+                     milestones_total=s["stages"], valid=True)
+        self.pub_progress.publish(progress_msg(final))
+        self.get_logger().info(f"{s['status']}: {s['evaluations']} evaluations, {s['successes']} successes, "
+                               f"first success {s['first_success_index']}, {s['invalid']} invalid, "
+                               f"{s['wall_seconds']:.1f} s; best design {s['best_design']}")
+
+    def _on_evaluation(self, event, design):
+        ev = dict(event, phase=event["phase"])
+        self.pub_progress.publish(progress_msg(ev))
+        if design is not None:
+            from hot_core.design import Design
+            self._publish_design(Design.from_dict(design))
+            self.get_logger().info(f"evaluation {event['eval_index']}: new best, {event['milestones']}/"
+                                   f"{event['milestones_total']} milestones"
+                                   + (" (success)" if event["success"] else ""))
+
+    def _publish_one(self):
+        from hot_core.design import Design, reference_design
+        from hot_core.evaluate import evaluate
+        task = self.param("task")
+        design = Design.from_json(self.param("design_file")) if self.param("design_file") else reference_design(task)
+        ev = None
+        if design.trajectory is None:
+            self.get_logger().info(f"stage 1 for the {'reference' if self.param('reference') else 'given'} "
+                                   f"{design.task} tool (finds its trajectory)")
+            ev = evaluate(design.task, design, seed=int(self.param("seed")))
+            design.action, design.trajectory = ev.action, ev.trajectory
+            design.evaluation = {k: v for k, v in ev.to_dict().items() if k not in ("action", "trajectory", "details")}
+        e = design.evaluation or {}
+        total = e.get("milestones_total") or 0
+        status = {"task": design.task, "phase": "reference" if self.param("reference") else "design_file",
+                  "evaluations": 1 if ev else 0, "budget": 1, "milestones": e.get("milestones"),
+                  "milestones_total": total, "success": e.get("success"), "valid": e.get("valid", True),
+                  "best_milestones": e.get("milestones"), "successes": int(bool(e.get("success"))), "invalid": 0,
+                  "status": "finished"}
+        self._publish_design(design)
+        self.pub_progress.publish(progress_msg(status))
+        self.get_logger().info(f"published the {design.task} tool: {e.get('milestones')}/{total} milestones, "
+                               f"success {e.get('success')}")
+
+    def _publish_design(self, design):
+        stamp = self.get_clock().now().to_msg()
+        frame = self.param("frame_id")
+        self.pub_design.publish(String(data=design.to_json(indent=None)))
+        self.pub_markers.publish(markers_msg(design, frame, stamp))
+        if design.trajectory and design.trajectory.get("t"):
+            mdof, path = trajectory_msgs(design.trajectory, frame, stamp)
+            self.pub_traj.publish(mdof)
+            self.pub_path.publish(path)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = DesignerNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
