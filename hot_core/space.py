@@ -17,6 +17,7 @@ The rotation mode is the first action and never changes geometry or legality
 """
 from __future__ import annotations
 
+import gc
 import hashlib
 import json
 import os
@@ -98,6 +99,18 @@ def _rss_mb() -> float:
 
 def count_space(g: Grammar, progress=None) -> SpaceCount:
     """Exact sweep of one rotation mode's DAG; see the module docstring."""
+    # Millions of live key tuples make every cyclic-GC pass walk them all; keys hold
+    # no cycles, so collection is paused for the sweep (it dominated the run time).
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        return _count_space(g, progress)
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
+def _count_space(g: Grammar, progress) -> SpaceCount:
     t0 = time.perf_counter()
     mode = g.tg.rotation_modes[0]
     layer_states = [g.initial_state(mode)]
