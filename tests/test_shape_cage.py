@@ -112,3 +112,20 @@ def test_round_trip_and_bad_input():
         ToolShape(g, {1: np.zeros((7, 3))})
     with pytest.raises(ShapeError, match="version"):
         ToolShape.from_dict(g, {"version": 99, "offsets": {}})
+
+
+def test_config_errors_name_the_key(tmp_path):
+    import yaml
+
+    from hot_core.errors import ConfigError
+    from hot_core.shape.config import load_shape_settings
+    good = yaml.safe_load(open(load_shape_settings().path))
+    bad = dict(good, refine=dict(good["refine"], shrink=1.5))
+    p = tmp_path / "shape.yaml"
+    p.write_text(yaml.safe_dump(bad))
+    with pytest.raises(ConfigError, match="refine.grow/shrink"):
+        load_shape_settings(p)
+    missing = dict(good, validity={k: v for k, v in good["validity"].items() if k != "min_edge"})
+    p.write_text(yaml.safe_dump(missing))
+    with pytest.raises(ConfigError, match="validity.min_edge"):
+        load_shape_settings(p)
