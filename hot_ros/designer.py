@@ -41,7 +41,8 @@ PARAMETERS = {
     "reference": (False, "publish the task's reference tool instead of searching"),
     "design_file": ("", "publish this Design JSON instead of searching"),
     "evaluator": ("", "test hook: MODULE:FUNCTION replacing hot_core.evaluate:evaluate"),
-    "evaluator_options": ("{}", "JSON object of keyword arguments for the evaluator"),
+    "evaluator_options": ("{}", "JSON object of keyword arguments for the evaluator (quote it on the command "
+                                "line: -p evaluator_options:=\'{\"sleep_s\": 0.1}\')"),
     "grammar": ("{}", "JSON object of task-grammar overrides, e.g. {\"max_head_links\": 2}"),
     "timeout_s": (0.0, "wall seconds per evaluation before its worker is killed; 0: config/run.yaml"),
     "frame_id": ("world", "frame of the task world, for message headers"),
