@@ -22,7 +22,7 @@ kinematics:
     - [0.0,  90.0, 144.0]
   flange_height_zero_pose_mm: 850.5    # [RM] used as a self-check of the model
   working_radius_mm: 610               # [RM]
-  tcp_speed_max_m_s: 1.8               # [RM] refusal threshold for the handle's linear speed
+  tcp_speed_max_m_s: 1.8               # [RM] the handle (our TCP) is slowed to this; refused beyond max_time_stretch x
 
 joints:
   names: [joint1, joint2, joint3, joint4, joint5, joint6, joint7]
@@ -82,6 +82,9 @@ base_placement:
   fallback_azimuth_deg: 180     # arm on the world's -X side when the tool points straight up or down
   shoulder_wrist_min_m: 0.20    # cheap pre-check of reachability, inside the 0.183 m geometric bound
   shoulder_wrist_max_m: 0.455   # keeps q4 away from its 0 singularity
+  comfort_margin_m: 0.06        # below this margin to either bound, search for a better placement
+  base_clearance_m: 0.2         # searched placements keep the base this far (horizontally) from the handle's path
+  search_azimuth_offsets_deg: [0, -20, 20, -40, 40, -60, 60, -90, 90]
 
 ik:
   # damped least squares on MuJoCo's site Jacobian, with the 7th DOF spent in
@@ -124,13 +127,18 @@ timing:
   jerk_fraction: 1.0
   follow_input_timing: true         # never faster than the design's own timing
   min_segment_s: 0.06               # input points closer than this in time are decimated for IK and ruckig
-  check_dt_s: 0.004                 # the timed plan is re-checked against the published limits at this spacing
-  max_time_stretch: 4.0             # a design the arm can only follow 4x slower is limit-violating: refused
+  check_dt_s: 0.01                  # the timed plan is re-checked against the published limits at this spacing
+  max_time_stretch: 8.0             # a design the arm can only follow 8x slower (or 8x over the TCP speed) is refused as limit-violating
   # path points are kept at least this close (a fast motion keeps more input
   # points), and input points further apart than this get interpolated poses
   # in between (linear position, slerp), so the joint path follows the Cartesian one
   max_gap_m: 0.03
   max_gap_rad: 0.1
+  # and a point is kept where skipping it would cut a corner of the design's
+  # path by more than this, at the handle centre or at a probe this far out
+  # along the head end (so turning is seen too)
+  max_deviation_m: 5.0e-4
+  deviation_probe_m: 0.06
 
 execution:
   timestep_s: 0.002                 # the task scenes' step (DESIGN: contact tuned at 2 ms)

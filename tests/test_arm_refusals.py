@@ -80,9 +80,19 @@ def test_pose_out_of_reach_is_refused():
         plan_trajectory(_line(length=1.0, duration=5.0))
 
 
-def test_handle_faster_than_the_tcp_limit_is_refused():
-    with pytest.raises(LimitViolationError, match="TCP speed limit is 1.8 m/s"):
-        plan_trajectory(_line(length=0.5, duration=0.2))
+def test_handle_far_faster_than_the_tcp_limit_is_refused():
+    # 0.5 m in 50 ms: about 19 m/s at its fastest, far beyond 4 x 1.8 m/s
+    with pytest.raises(LimitViolationError, match="TCP speed limit of 1.8 m/s"):
+        plan_trajectory(_line(length=0.5, duration=0.05))
+
+
+def test_handle_somewhat_faster_than_the_tcp_limit_is_slowed_down():
+    # 0.3 m in 0.3 s peaks at 1.9 m/s: executed at no more than the TCP limit, not refused
+    plan = plan_trajectory(_line(length=0.3, duration=0.3))
+    grid = np.linspace(0.0, plan.duration, 400)
+    speeds = np.linalg.norm(np.diff(plan.path_position, axis=0), axis=1) / np.diff(plan.timed.times)
+    assert speeds.max() <= 1.8 * 0.9 + 1e-6
+    assert plan.timed.time_stretch > 1.0
 
 
 def test_rolling_past_joint7_range_is_refused():
@@ -93,13 +103,13 @@ def test_rolling_past_joint7_range_is_refused():
 
 
 def test_motion_the_arm_can_only_follow_much_slower_is_refused():
-    with pytest.raises(LimitViolationError, match="more than the 4.0x allowed"):
+    with pytest.raises(LimitViolationError, match=r"x allowed\): the motion is beyond"):
         plan_trajectory(synthetic.twist(angle_deg=360, push=0.0, duration=0.3))
 
 
 def test_refusal_as_dict_is_json_ready():
     try:
-        plan_trajectory(_line(length=0.5, duration=0.2))
+        plan_trajectory(_line(length=0.5, duration=0.05))
     except TrajectoryRefused as exc:
         d = json.loads(json.dumps(exc.as_dict()))
         assert d["reason"] == "limit_violation" and "m/s" in d["message"] and d["index"] >= 0

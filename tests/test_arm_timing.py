@@ -100,12 +100,20 @@ def test_path_points_follow_fast_motion_without_interpolating_between_dense_inpu
     from hot_core.arm.rotations import quat_angle
     tr = synthetic.twist(angle_deg=360.0, push=0.0, duration=2.0)     # up to 5.9 rad/s in the middle
     t, p, q = (np.asarray(tr[k]) for k in ("t", "position", "quaternion"))
-    keep = _decimate(t, 0.06, p, q, 0.03, 0.1)
+    keep = _decimate(t, 0.06, p, q, 0.03, 0.1, 5e-4, 0.06)
     assert keep[0] == 0 and keep[-1] == len(t) - 1
     gaps = quat_angle(q[keep[1:]], q[keep[:-1]])
     # kept points are never further apart than the gap (input steps here are 0.06 rad at most)
     assert gaps.max() < 0.1 + 1e-9
-    # and never further apart in time than the spacing (the last may absorb a short remainder)
-    assert np.diff(t[keep])[:-1].max() <= 0.06 + 1e-9 and np.diff(t[keep])[-1] <= 0.09 + 1e-9
+    # and never further apart in time than the spacing
+    assert np.diff(t[keep]).max() <= 0.06 + 1e-9
     fast = np.diff(t[keep]) < 0.035
     assert fast.sum() > 10      # the fast middle keeps more points than the slow ends
+    # a kink (the path turns a corner mid-segment) is kept as a path point
+    p2 = np.zeros((13, 3))
+    p2[:7, 0] = np.linspace(0, 0.006, 7)
+    p2[6:, 0] = 0.006
+    p2[6:, 1] = np.linspace(0, 0.006, 7)
+    q2 = np.tile([1.0, 0, 0, 0], (13, 1))
+    k2 = _decimate(np.arange(13) * 0.01, 0.12, p2, q2, 0.03, 0.1, 5e-4, 0.06)
+    assert 6 in k2.tolist()

@@ -51,9 +51,9 @@ def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, c
     Rule (config/arm.yaml base_placement): stand the arm on the side the
     gripper comes from (the mean horizontal direction from handle to wrist
     centre), with the wrist centroid `wrist_distance_m` from the shoulder and
-    `wrist_below_shoulder_m` below it; joint 1 faces the centroid. If a path is
-    too long for that, a small grid over distance and height looks for a
-    placement that keeps every wrist centre within the shoulder's reach.
+    `wrist_below_shoulder_m` below it; joint 1 faces the centroid. If that
+    leaves less than `comfort_margin_m` to either reach bound, a grid over
+    azimuth, distance and height looks for the placement with the widest one.
     """
     bp = cfg.base_placement
     d1 = float(cfg.mdh[0, 2])
@@ -79,22 +79,41 @@ def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, c
     if base_z is not None:
         drop = base_z + d1 - wc[2]          # the shoulder height is given
 
-    def shoulder_at(r_h, dz):
-        return np.array([wc[0] + u[0] * r_h, wc[1] + u[1] * r_h, wc[2] + dz])
+    def shoulder_at(r_h, dz, uu=u):
+        return np.array([wc[0] + uu[0] * r_h, wc[1] + uu[1] * r_h, wc[2] + dz])
 
     best = shoulder_at(np.sqrt(max(reach ** 2 - drop ** 2, 0.0)), drop)
     dist = _distances(w, best)
-    if dist.min() < dmin or dist.max() > dmax:
-        # a path too long for the centroid rule: search distance (and height,
-        # unless it is given) for the widest margin to both reach bounds
-        heights = np.array([drop]) if base_z is not None else np.linspace(-0.3, 0.3, 25)
-        r_h, dz = np.meshgrid(np.linspace(0.0, dmax, 31), heights, indexing="ij")
-        cands = np.stack([wc[0] + u[0] * r_h, wc[1] + u[1] * r_h, wc[2] + dz], -1).reshape(-1, 3)
-        dists = np.linalg.norm(w[None, :, :] - cands[:, None, :], axis=-1)
-        margin = np.minimum(dists.min(1) - dmin, dmax - dists.max(1))
-        k = int(np.argmax(margin))
-        best = cands[k]
-        dist = dists[k]
+    margin = min(dist.min() - dmin, dmax - dist.max())
+    if margin < float(bp["comfort_margin_m"]):
+        # the path's wrist centres spread too far for the centroid rule (long
+        # paths, or large tool rotations: the wrist is ~0.3 m from the handle):
+        # search azimuth, distance and height (unless given) for the widest
+        # margin to both reach bounds, on a subsample of the path
+        ws = w[:: max(1, len(w) // 256)]
+        offs = np.radians(np.asarray(bp["search_azimuth_offsets_deg"], float))
+        heights = np.array([drop]) if base_z is not None else np.linspace(-0.3, 0.3, 13)
+        r_hs = np.linspace(0.0, dmax, 16)
+        cands, dirs = [], []
+        for off in offs:
+            c, s_ = np.cos(off), np.sin(off)
+            uu = np.array([c * u[0] - s_ * u[1], s_ * u[0] + c * u[1]])
+            for dz in heights:
+                for r_h in r_hs:
+                    cands.append(shoulder_at(r_h, dz, uu))
+                    dirs.append(uu)
+        cands = np.asarray(cands)
+        dists = np.linalg.norm(ws[None, :, :] - cands[:, None, :], axis=-1)
+        score = np.minimum(dists.min(1) - dmin, dmax - dists.max(1))
+        # the arm stands beside the work, not under it: a base closer than
+        # the clearance to the handle's path (horizontally) is not a candidate
+        hs = position[:: max(1, len(position) // 256), :2]
+        horiz = np.linalg.norm(hs[None, :, :] - cands[:, None, :2], axis=-1).min(1)
+        score = np.where(horiz >= float(bp["base_clearance_m"]), score, -np.inf)
+        k = int(np.argmax(score))
+        if np.isfinite(score[k]) and score[k] > margin:
+            best, u = cands[k], dirs[k]
+            dist = _distances(w, best)
     yaw = float(np.arctan2(-u[1], -u[0]))
     out = BasePlacement(best - [0.0, 0.0, d1], _yaw_quat(yaw), yaw, (float(dist.min()), float(dist.max())), True)
     _check(dist, dmin, dmax, out)

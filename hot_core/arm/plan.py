@@ -12,7 +12,7 @@ from hot_core.arm.errors import LimitViolationError, UnreachableError
 from hot_core.arm.ik import IKResult, PathIK
 from hot_core.arm.model import ArmIndex, ToolMount, build_arm_spec
 from hot_core.arm.placement import BasePlacement, place_base
-from hot_core.arm.rotations import quat_angle, slerp
+from hot_core.arm.rotations import quat_angle, quat_to_mat, slerp
 from hot_core.arm.timing import LimitCheck, Limits, TimedPlan, check_limits, parameterize
 from hot_core.arm.validate import HandleTrajectory, validate_trajectory
 from hot_core.geometry import ToolGeometry
@@ -43,38 +43,50 @@ class ArmPlan:
 
 
 def _decimate(t: np.ndarray, h: float, p: np.ndarray | None = None, q: np.ndarray | None = None,
-              gap_m: float = np.inf, gap_rad: float = np.inf) -> np.ndarray:
-    """Indices of the points kept as IK path points: one at least every h
-    seconds, and sooner wherever the handle has moved gap_m or turned gap_rad
-    since the last kept point (so fast motion is not cut across); first and
-    last kept."""
+              gap_m: float = np.inf, gap_rad: float = np.inf, dev_m: float = np.inf,
+              reach_m: float = 0.0) -> np.ndarray:
+    """Indices of the points kept as IK path points, first and last included.
+
+    From each kept point the next is the furthest one that is at most h
+    seconds later, has moved less than gap_m and turned less than gap_rad,
+    and whose skipped points stray at most dev_m from the straight
+    interpolation in between (a kink in the design's path). The deviation is
+    checked at the handle centre and at a probe reach_m out along the head
+    end, so that turning counts too. Each step looks at one window of points
+    at once (vectorized), which keeps long inputs cheap.
+    """
     n = len(t)
-    keep = [0]
-    last = 0
-    tl = t.tolist()
-    h = h * (1 - 1e-9)             # time stamps carry rounding
+    h = h * (1 + 1e-9)             # time stamps carry rounding
     cos_gap = np.cos(gap_rad / 2)
-
-    def too_far(i, j):
-        return p is not None and (np.linalg.norm(p[i] - p[j]) >= gap_m or abs(float(np.dot(q[i], q[j]))) <= cos_gap)
-
-    for i in range(1, n - 1):
-        if too_far(i, last) and i - 1 > last:
-            # the previous point was still within the gap: keep it, so that
-            # interpolated poses are only ever needed between input points
-            # that are far apart themselves
-            keep.append(i - 1)
-            last = i - 1
-        if tl[i] - tl[last] >= h or too_far(i, last):
-            keep.append(i)
-            last = i
-    if n > 1:
-        # a last segment much shorter than h is merged into the one before,
-        # unless that would span too much motion
-        if tl[-1] - tl[last] < 0.5 * h and len(keep) > 1 and not too_far(n - 1, keep[-2]):
-            keep[-1] = n - 1
-        else:
-            keep.append(n - 1)
+    probe = None
+    if p is not None and np.isfinite(dev_m):
+        head = quat_to_mat(q)[:, :, 1] * -reach_m       # the handle's -Y (head) end
+        probe = np.concatenate([p, p + head], axis=1)   # (N, 6)
+    ends = np.minimum(np.maximum(np.searchsorted(t, t + h, side="right") - 1, np.arange(n) + 1), n - 1)
+    below = {}                     # window size -> mask of (skipped point, end) pairs that count
+    keep = [0]
+    j = 0
+    while j < n - 1:
+        a, b = j + 1, int(ends[j]) + 1
+        w = b - a
+        if p is None:
+            j = b - 1
+            keep.append(j)
+            continue
+        ok = (np.sum((p[a:b] - p[j]) ** 2, axis=1) < gap_m ** 2) & (np.abs(q[a:b] @ q[j]) > cos_gap)
+        if probe is not None and w > 1:
+            # rows: skipped point, columns: candidate end (a row counts only before its column)
+            tc = t[a:b] - t[j]
+            pc = probe[a:b] - probe[j]
+            dev = pc[:, None, :] - (tc[:, None] / tc[None, :])[:, :, None] * pc[None, :, :]
+            worst = (dev * dev).reshape(w, w, 2, 3).sum(-1).max(-1)
+            if w not in below:
+                below[w] = np.tri(w, w, -1, dtype=bool).T
+            ok &= ~np.any(below[w] & (worst > dev_m ** 2), axis=0)
+        bad = np.flatnonzero(~ok)
+        # the furthest end with every earlier end acceptable too; at least one step
+        j = a + (w if not bad.size else max(int(bad[0]), 1)) - 1
+        keep.append(j)
     return np.asarray(keep)
 
 
@@ -119,7 +131,8 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
     base = place_base(traj.position, traj.quaternion, mount, cfg, base_pose, base_z)
     tc = cfg.timing
     keep = _decimate(traj.t, float(tc["min_segment_s"]), traj.position, traj.quaternion,
-                     float(tc["max_gap_m"]), float(tc["max_gap_rad"]))
+                     float(tc["max_gap_m"]), float(tc["max_gap_rad"]), float(tc["max_deviation_m"]),
+                     float(tc["deviation_probe_m"]))
     pt, pp, pq = _densify(traj.t[keep], traj.position[keep], traj.quaternion[keep],
                           float(tc["max_gap_m"]), float(tc["max_gap_rad"]))
     clock.lap("validate_place")
@@ -130,7 +143,10 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
     ik = solver.solve_path(pp, pq, pt)
     _check_reach(ik, cfg, pt)
     clock.lap("ik")
-    timed = parameterize(ik.q, pt, cfg, follow_timing)
+    # the handle is the tool centre point: keep it under the TCP speed limit
+    tcp = float(cfg.kinematics["tcp_speed_max_m_s"]) * float(tc["velocity_fraction"])
+    timed = parameterize(ik.q, pt, cfg, follow_timing,
+                         min_durations=np.linalg.norm(np.diff(pp, axis=0), axis=1) / tcp)
     # each input point is due when the plan passes its nominal time
     point_times = np.interp(traj.t, pt, timed.times)
     clock.lap("ruckig")

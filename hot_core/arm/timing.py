@@ -130,7 +130,8 @@ def spline_timing(q: np.ndarray, dt: np.ndarray, lim: Limits, iterations: int = 
     return dt, S
 
 
-def parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, follow_timing: bool | None = None) -> TimedPlan:
+def parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, follow_timing: bool | None = None,
+                 min_durations: np.ndarray | None = None) -> TimedPlan:
     """Time a joint path (M, 7) with ruckig under the planning limits.
 
     With `follow_timing` (default from config), no segment is faster than the
@@ -141,6 +142,8 @@ def parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, fo
     time-optimal path parameterization. Pass-through states come from a cubic spline
     timed within the limits (spline_timing), so each ruckig segment is a
     small correction of a feasible motion, not a detour.
+    min_durations (M-1,): lower bounds per segment from outside the joint
+    space (the handle's TCP speed limit).
     Raises LimitViolationError if following the design would make the arm
     more than `max_time_stretch` slower than the design overall.
     """
@@ -157,6 +160,8 @@ def parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, fo
         # the fastest *uniform* scaling of that timing: speed scales with 1/s,
         # acceleration 1/s^2, jerk 1/s^3, so the tightest segment sets s exactly
         dt0 = dt0 * uniform_scale(q, dt0, lim)
+    if min_durations is not None:
+        dt0 = np.maximum(dt0, min_durations)
     dt, S = spline_timing(q, dt0, lim)
     t_knots = np.concatenate([[0.0], np.cumsum(dt)])
     v = np.clip(S(t_knots, 1), -0.98 * lim.v, 0.98 * lim.v)

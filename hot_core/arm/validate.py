@@ -52,8 +52,9 @@ def _array(traj: dict, key: str, width: int | None, n_max: int) -> np.ndarray:
 
 
 def validate_trajectory(traj, cfg: ArmConfig) -> HandleTrajectory:
-    """Raise InvalidTrajectoryError (or LimitViolationError for a handle faster
-    than the arm's published TCP speed) unless `traj` is a usable trajectory."""
+    """Raise InvalidTrajectoryError (or LimitViolationError for a handle more
+    than max_time_stretch times faster than the arm's published TCP speed)
+    unless `traj` is a usable trajectory."""
     v = cfg.validation
     if not isinstance(traj, dict):
         raise InvalidTrajectoryError(f"trajectory must be a mapping with keys {', '.join(KEYS)}, "
@@ -91,9 +92,13 @@ def validate_trajectory(traj, cfg: ArmConfig) -> HandleTrajectory:
         raise InvalidTrajectoryError(f"quaternion at point {i} has norm {norms[i]:.3g}, not a rotation", index=i)
     q = make_continuous(q / norms[:, None])
     speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / dt
+    # Faster than the arm's TCP speed is slowed down by the timing; only a
+    # design that would need more than the allowed time stretch is refused.
     vmax = float(cfg.kinematics["tcp_speed_max_m_s"])
-    if np.any(speed > vmax):
-        i = int(np.argmax(speed > vmax))
-        raise LimitViolationError(f"handle moves at {speed[i]:.2f} m/s between points {i} and {i + 1}; "
-                                  f"the RM75-B's TCP speed limit is {vmax} m/s", index=i, speed_m_s=float(speed[i]))
+    stretch = float(cfg.timing["max_time_stretch"])
+    if np.any(speed > vmax * stretch):
+        i = int(np.argmax(speed > vmax * stretch))
+        raise LimitViolationError(f"handle moves at {speed[i]:.2f} m/s between points {i} and {i + 1}: more than "
+                                  f"{stretch:g}x the RM75-B's TCP speed limit of {vmax} m/s", index=i,
+                                  speed_m_s=float(speed[i]))
     return HandleTrajectory(t=t - t[0], position=p, quaternion=q, t0=float(t[0]))
