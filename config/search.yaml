@@ -38,8 +38,7 @@ oracle:
     success_density: 7.7e-7  # planted successes = max(1, round(density x terminals))
     invalid_rate: 0.05       # evaluations that crash: no evidence
     infeasible_rate: 0.02    # hard-constraint violations: category 0
-    similarity_radius_m: 0.03  # a box or marker this far from the prototype's counts for nothing
-    stage_thresholds: [0.55, 0.8]  # resemblance needed for the first and the last-but-one stage
+    similarity_radius_m: 0.03  # progress: a box this far from a missing prototype box earns nothing
     quantum_m: 1.0e-6        # box coordinates compared on this grid
   replay:
     missing: invalid         # terminals absent from the CSV: 'invalid' or 'failure'

@@ -42,7 +42,17 @@ def register(sub):
     p.set_defaults(func=main)
 
 
+_SPACES: dict = {}  # spaces built in this process, reused across calls (counting one is slow)
+
+
 def _space(task):
+    if task in _SPACES:
+        return _SPACES[task]
+    _SPACES[task] = _build_space(task)
+    return _SPACES[task]
+
+
+def _build_space(task):
     if task == "toy":
         from hot_core.search.toy import ToySpace
         return ToySpace(n_items=14, max_links=4)

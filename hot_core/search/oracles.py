@@ -2,19 +2,16 @@
 
 SyntheticOracle plants a few prototype tools (uniform random terminals, fixed
 by the seed); they are the only successes, so the success count is exact.
-Milestones reward structural and geometric resemblance to a prototype, the
-way real milestones need the right sub-assemblies in the right places. The
-resemblance of a tool t to a prototype p (same rotation mode, else 0) is
-
-    sigma = (g(marker distance) + sum over p's head boxes of g(distance to
-             t's nearest head box)) / (1 + number of p's head boxes),
-    g(d) = max(0, 1 - d / similarity_radius_m),
-
-with box distance = |centre difference| + |half-extent difference| (so a
-different primitive or orientation in the same place is close, not equal).
-Stage j < m-1 is passed when sigma reaches stage_thresholds[j]; the last
-stage is passed only by the prototype itself. Progress inside the first
-unpassed stage is sigma's position between the bracketing thresholds.
+Milestones need the prototype's sub-assemblies in the right places, the way
+real milestones need the right parts where the task touches the tool:
+  stage j < m-1: passed when the tool (same rotation mode as the prototype)
+                 holds at least j+1 of the prototype's head boxes exactly
+                 (same place, size and orientation);
+  stage m-1:     passed only by the prototype itself.
+Progress inside the first unpassed stage is graded geometry: how close the
+tool's nearest head box comes to a prototype box it still lacks,
+g(d) = max(0, 1 - d / similarity_radius_m), with box distance = |centre
+difference| + |half-extent difference|; a wrong rotation mode gives 0.
 
 ReplayOracle reads recorded evaluations from a CSV so the same benchmark
 runs on simulator outcomes.
@@ -47,12 +44,13 @@ def _unit(seed: int, text: str) -> float:
 class _Features:
     """Head boxes as rows (centre xyz, half-extents xyz) in metres, the function
     point, and an exact-box set for identity."""
-    __slots__ = ("mode", "boxes", "rows", "marker")
+    __slots__ = ("mode", "boxes", "box_list", "rows", "marker")
 
     def __init__(self, mode, rows, marker, quantum):
         self.mode = mode
         self.rows = np.asarray(rows, float).reshape(-1, 6)
-        self.boxes = frozenset(tuple(np.rint(r / quantum).astype(np.int64).tolist()) for r in self.rows)
+        self.box_list = [tuple(np.rint(r / quantum).astype(np.int64).tolist()) for r in self.rows]
+        self.boxes = frozenset(self.box_list)
         self.marker = np.asarray(marker, float)
 
     @classmethod
@@ -79,8 +77,7 @@ class _Features:
 
 class SyntheticOracle:
     def __init__(self, space, seed: int, stages: int, success_density=None, invalid_rate=None,
-                 infeasible_rate=None, similarity_radius_m=None, stage_thresholds=None, quantum_m=None,
-                 config=None):
+                 infeasible_rate=None, similarity_radius_m=None, quantum_m=None, config=None):
         cfg = search_config(config)["oracle"]["synthetic"]
         pick = lambda v, k: float(cfg[k]) if v is None else float(v)
         self.space, self.seed, self.stages = space, int(seed), int(stages)
@@ -89,11 +86,7 @@ class SyntheticOracle:
         self.infeasible_rate = pick(infeasible_rate, "infeasible_rate")
         self.radius = pick(similarity_radius_m, "similarity_radius_m")
         self.quantum = pick(quantum_m, "quantum_m")
-        th = list(cfg["stage_thresholds"] if stage_thresholds is None else stage_thresholds)
-        if len(th) != 2 or not 0 < th[0] <= th[1] < 1:
-            raise ValueError("stage_thresholds must be [first, last] with 0 < first <= last < 1")
-        # stages 0..m-2 pass at evenly spaced resemblance levels; the last needs the prototype
-        self.thresholds = [float(x) for x in np.linspace(th[0], th[1], max(self.stages - 1, 1))][: self.stages - 1]
+
         if self.stages < 1:
             raise ValueError("the oracle needs at least one stage")
         if not 0 < self.success_density < 1:
@@ -126,27 +119,23 @@ class SyntheticOracle:
             return _Features.from_key(key, boxes, grammar.lib.quantum_m, self.quantum)
         return _Features.from_geometry(self.space.design(t).geometry(), self.quantum)
 
-    def resemblance(self, f: _Features, p: _Features) -> float:
+    def progress_against(self, f: _Features, p: _Features):
+        """(milestones, progress) of a non-prototype tool f against prototype p."""
         if f.mode != p.mode:
-            return 0.0
-        g = lambda d: max(0.0, 1.0 - d / self.radius)
-        total = g(float(np.linalg.norm(f.marker - p.marker)))
+            return 0, 0.0
+        shared = sum(1 for box in p.box_list if box in f.boxes)
+        near = 0.0
         if len(f.rows):
-            for row in p.rows:
+            for row, box in zip(p.rows, p.box_list):
+                if box in f.boxes:
+                    continue
                 d = (np.linalg.norm(f.rows[:, :3] - row[:3], axis=1)
                      + np.linalg.norm(f.rows[:, 3:] - row[3:], axis=1))
-                total += g(float(d.min()))
-        return total / (1 + len(p.rows))
-
-    def _score(self, sigma: float):
-        """(milestones, progress) for a non-prototype with resemblance sigma."""
-        lo = 0.0
-        for j, th in enumerate(self.thresholds):
-            if sigma < th:
-                return j, (sigma - lo) / (th - lo)
-            lo = th
-        # every resemblance stage passed; only the prototype passes the last one
-        return self.stages - 1, min(sigma, 0.999)
+                near = max(near, 1.0 - float(d.min()) / self.radius)
+        m = self.stages
+        # all of a small prototype's boxes (plus extras) counts as every stage but the last
+        passed = m - 1 if shared == len(p.box_list) else min(shared, m - 1)
+        return passed, min(max(near, 0.0), 0.999)
 
     def __call__(self, terminal) -> Outcome:
         self.calls += 1
@@ -159,7 +148,7 @@ class SyntheticOracle:
         if u < self.invalid_rate + self.infeasible_rate:
             return Outcome(0, 0.0, False, True, False)
         f = self._features(terminal)
-        ms, prog = self._score(max(self.resemblance(f, p) for p in self._proto_feats))
+        ms, prog = max(self.progress_against(f, p) for p in self._proto_feats)
         return Outcome(int(ms), float(min(prog, 1.0)), False, True, True)
 
     def random_fsi(self, rng: np.random.Generator) -> int:
