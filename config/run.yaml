@@ -20,6 +20,8 @@ timeouts:
   kill_grace_s: 1.0          # SIGTERM first, SIGKILL after this
 local:
   start_method: forkserver   # never fork: the parent may hold rclpy, Ray or MuJoCo threads
+  prefetch: 1                # jobs queued per worker behind the running one: no idle gap while
+                             # the coordinator stores, observes and proposes (measured: 0.6 s a job)
   preload: [numpy, mujoco, hot_core.evaluate, hot_core.optimize.stage1, hot_core.sim.scene, hot_core.sim.rollout]
 ray:
   address: null              # null: a private local instance; "auto" or host:port: a cluster

@@ -45,6 +45,10 @@ class Backend:
     def submit(self, job: dict):
         raise NotImplementedError
 
+    def running_seconds(self) -> float:
+        """Seconds the jobs now running have run: their share of busy time if cut short."""
+        return 0.0
+
     def wait(self, timeout_s: float) -> list[dict]:
         raise NotImplementedError
 
@@ -86,29 +90,37 @@ class _Slot:
         self.proc, self.conn = proc, conn
         self.ready = False
         self.name = ""
-        self.job: dict | None = None
+        self.jobs: list[dict] = []   # sent, in order; jobs[0] runs once `running` is set
+        self.running = False
         self.t_start = 0.0
         self.t_spawn = time.monotonic()
 
 
 class LocalBackend(Backend):
     """One OS process per worker, each with its own pipe, so that a hung worker can be
-    killed and replaced without touching the others (a ProcessPoolExecutor cannot)."""
+    killed and replaced without touching the others (a ProcessPoolExecutor cannot).
+
+    prefetch: jobs queued in a worker's pipe behind the one it runs, so it starts the
+    next evaluation without waiting for the coordinator to store, observe and propose."""
     name = "local"
 
     def __init__(self, workers: int, timeout_s: float, start_method: str = "forkserver",
-                 start_timeout_s: float = 120.0, kill_grace_s: float = 1.0, preload=()):
+                 start_timeout_s: float = 120.0, kill_grace_s: float = 1.0, preload=(), prefetch: int = 1):
         super().__init__(workers, timeout_s)
         if start_method not in mp.get_all_start_methods():
             raise ValueError(f"start method {start_method!r} is not available here; "
                              f"choose one of {', '.join(mp.get_all_start_methods())}")
+        if int(prefetch) != prefetch or prefetch < 0:
+            raise ValueError(f"prefetch must be a non-negative integer, got {prefetch!r}")
         self.ctx = mp.get_context(start_method)
         if start_method == "forkserver":
             self.ctx.set_forkserver_preload(["hot_core.run.worker"])
         self.start_timeout_s = float(start_timeout_s)
         self.kill_grace_s = float(kill_grace_s)
         self.preload = list(preload)
+        self.depth = 1 + int(prefetch)
         self.slots: list[_Slot] = []
+        self.backlog: list[dict] = []  # queued behind a worker that was lost: sent again, not failed
 
     def _spawn(self) -> _Slot:
         parent, child = self.ctx.Pipe(duplex=True)
@@ -129,16 +141,22 @@ class LocalBackend(Backend):
             self._collect(min(left, 0.5), [])
 
     def free(self):
-        return sum(1 for s in self.slots if s.ready and s.job is None)
+        room = sum(self.depth - len(s.jobs) for s in self.slots if s.ready)
+        return max(0, room - len(self.backlog))
+
+    def _place(self, job) -> bool:
+        ready = [s for s in self.slots if s.ready and len(s.jobs) < self.depth]
+        if not ready:
+            return False
+        s = min(ready, key=lambda x: len(x.jobs))  # an idle worker first
+        s.conn.send(job)
+        s.jobs.append(job)
+        return True
 
     def submit(self, job):
-        for s in self.slots:
-            if s.ready and s.job is None:
-                s.conn.send(job)
-                s.job, s.t_start = job, time.monotonic()
-                self.in_flight[job["proposal_id"]] = job
-                return
-        raise RuntimeError("no free local worker")
+        if self.free() < 1 or not self._place(job):
+            raise RuntimeError("no free local worker")
+        self.in_flight[job["proposal_id"]] = job
 
     def _kill(self, slot: _Slot):
         try:
@@ -154,11 +172,13 @@ class LocalBackend(Backend):
 
     def _replace(self, i: int, out: list, reason: str):
         slot = self.slots[i]
-        if slot.job is not None:
-            wall = time.monotonic() - slot.t_start
-            out.append(invalid_result(slot.job, reason, wall, slot.name))
-            self.in_flight.pop(slot.job["proposal_id"], None)
-            slot.job = None
+        jobs = list(slot.jobs)
+        if jobs and slot.running:
+            # Only the job it was running is to blame; the ones queued behind it go again.
+            culprit = jobs.pop(0)
+            out.append(invalid_result(culprit, reason, time.monotonic() - slot.t_start, slot.name))
+            self.in_flight.pop(culprit["proposal_id"], None)
+        self.backlog.extend(jobs)
         self._kill(slot)
         self.slots[i] = self._spawn()
         self.replaced += 1
@@ -167,7 +187,7 @@ class LocalBackend(Backend):
         now = time.monotonic()
         # Wake no later than the nearest deadline so a hang is noticed on time.
         for s in self.slots:
-            if s.job is not None:
+            if s.running:
                 timeout_s = min(timeout_s, max(0.0, s.t_start + self.timeout_s - now))
             elif not s.ready:
                 timeout_s = min(timeout_s, max(0.0, s.t_spawn + self.start_timeout_s - now))
@@ -176,42 +196,44 @@ class LocalBackend(Backend):
             waitables[s.conn] = i
             waitables[s.proc.sentinel] = i
         ready = mp_wait(list(waitables), timeout=timeout_s)
-        seen = set()
-        for r in ready:
-            i = waitables[r]
-            if i in seen:
-                continue
-            seen.add(i)
+        for i in sorted({waitables[r] for r in ready}):
             s = self.slots[i]
             try:
-                if not s.conn.poll():
+                # Drain everything first: a 'started' or result sent just before dying counts.
+                while s.conn.poll():
+                    kind, payload = s.conn.recv()
+                    if kind == "ready":
+                        s.ready, s.name = True, payload
+                    elif kind == "started":
+                        s.running, s.t_start = True, time.monotonic()
+                    elif kind == "result":
+                        done = s.jobs.pop(0) if s.jobs else None
+                        if done is not None:
+                            self.in_flight.pop(done["proposal_id"], None)
+                        s.running = False
+                        out.append(payload)
+                if not s.proc.is_alive():
                     raise EOFError
-                kind, payload = s.conn.recv()
             except (EOFError, OSError):
-                code = s.proc.exitcode
                 s.proc.join(0.1)
-                self._replace(i, out, f"worker process died (exit code {s.proc.exitcode if code is None else code})")
-                continue
-            if kind == "ready":
-                s.ready, s.name = True, payload
-            elif kind == "result":
-                if s.job is not None:
-                    self.in_flight.pop(s.job["proposal_id"], None)
-                s.job = None
-                out.append(payload)
+                self._replace(i, out, f"worker process died (exit code {s.proc.exitcode})")
         now = time.monotonic()
         for i, s in enumerate(self.slots):
-            if s.job is not None and now - s.t_start > self.timeout_s:
+            if s.running and now - s.t_start > self.timeout_s:
                 self._replace(i, out, f"timed out after {self.timeout_s:g} s; worker killed and replaced")
-            elif not s.ready and s.job is None and now - s.t_spawn > self.start_timeout_s:
-                self._kill(s)
-                self.slots[i] = self._spawn()
-                self.replaced += 1
+            elif not s.ready and now - s.t_spawn > self.start_timeout_s:
+                self._replace(i, out, "worker did not start")
+        while self.backlog and self._place(self.backlog[0]):
+            self.backlog.pop(0)
 
     def wait(self, timeout_s):
         out: list[dict] = []
         self._collect(timeout_s, out)
         return out
+
+    def running_seconds(self):
+        now = time.monotonic()
+        return sum(now - s.t_start for s in self.slots if s.running)
 
     def close(self):
         for s in self.slots:
@@ -220,10 +242,11 @@ class LocalBackend(Backend):
             except (OSError, ValueError):
                 pass
         for s in self.slots:
-            if s.job is None:
+            if not s.jobs:
                 s.proc.join(self.kill_grace_s)
             self._kill(s)
         self.slots = []
+        self.backlog = []
         self.in_flight.clear()
 
 
@@ -300,6 +323,10 @@ class RayBackend(Backend):
                 self.replaced += 1
         return out
 
+    def running_seconds(self):
+        now = time.monotonic()
+        return sum(now - t for _, t in self.refs.values())
+
     def close(self):
         ray = getattr(self, "ray", None)
         if ray is None:
@@ -324,7 +351,8 @@ def make_backend(name: str, workers: int, timeout_s: float, cfg: dict) -> Backen
         t = cfg.get("timeouts", {})
         return LocalBackend(workers, timeout_s, start_method=loc.get("start_method", "forkserver"),
                             start_timeout_s=float(t.get("worker_start_s", 120.0)),
-                            kill_grace_s=float(t.get("kill_grace_s", 1.0)), preload=loc.get("preload", ()))
+                            kill_grace_s=float(t.get("kill_grace_s", 1.0)), preload=loc.get("preload", ()),
+                            prefetch=int(loc.get("prefetch", 1)))
     if name == "ray":
         r = cfg.get("ray", {})
         address = r.get("address") or os.environ.get("HOT_RAY_ADDRESS")

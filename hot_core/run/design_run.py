@@ -145,7 +145,7 @@ class DesignRun:
                 recovered += 1
         session = store.begin_session(self.backend_name, self.workers, searcher.evaluations)
         backend = make_backend(self.backend_name, self.workers, self.timeout_s, self.cfg)
-        dispatched: dict[int, float] = {}
+        self._designs: dict[int, dict] = {}
         busy = 0.0
         status = "finished"
         bar = self._bar(searcher)
@@ -170,13 +170,11 @@ class DesignRun:
                         todo += new
                     for p in todo:
                         backend.submit(self._job(p))
-                        dispatched[p.id] = time.monotonic()
                     if not todo and not backend.in_flight and not searcher.pending:
                         status = "exhausted"  # the searcher has nothing left to propose
                         break
                 results = backend.wait(0.5)
                 for res in results:
-                    dispatched.pop(res["proposal_id"], None)
                     busy += float(res.get("wall_s") or 0.0)
                     self._finish(res, session, bar)
                     starved = False
@@ -186,8 +184,8 @@ class DesignRun:
         except KeyboardInterrupt:
             status = "interrupted"
         finally:
+            busy += backend.running_seconds()  # jobs cut short still occupied their workers
             now = time.monotonic()
-            busy += sum(now - t for t in dispatched.values())  # jobs cut short still occupied a worker
             loop_s = max(1e-9, now - t_loop0)
             backend.close()
             if bar is not None:
@@ -209,7 +207,8 @@ class DesignRun:
         seed = (s["seed"] * int(self.cfg["seeds"]["stride"]) + p.id) % (2 ** 31 - 1)
         design = self.space.design(p.terminal, proposal_id=p.id, phase=p.phase, run_seed=s["seed"],
                                    method=s["method"], seed=seed)
-        return {"proposal_id": p.id, "phase": p.phase, "task": s["task"], "design": design.to_dict(),
+        self._designs[p.id] = design.to_dict()
+        return {"proposal_id": p.id, "phase": p.phase, "task": s["task"], "design": self._designs[p.id],
                 "seed": seed, "evaluator": s["evaluator"], "options": s["evaluator_options"]}
 
     def _outcome(self, r: dict):
@@ -239,7 +238,8 @@ class DesignRun:
             res = dict(invalid_result({"proposal_id": pid}, why, res.get("wall_s", 0.0), res.get("worker", "")),
                        started_at=res.get("started_at"), finished_at=res.get("finished_at"))
         index = searcher.evaluations + 1
-        design = self.space.design(p.terminal).to_dict()
+        design = self._designs.pop(pid, None) or self.space.design(p.terminal).to_dict()
+        design = json.loads(json.dumps(design))  # the stored copy must not share lists with the job
         job_seed = (s["seed"] * int(self.cfg["seeds"]["stride"]) + pid) % (2 ** 31 - 1)
         evaluation = {k: res.get(k) for k in ("valid", "feasible", "success", "milestones", "milestones_total",
                                               "progress", "loss", "reason", "core_seconds", "optimizer")}

@@ -132,6 +132,8 @@ def serve(conn, preload_modules=()) -> None:
                 return  # the coordinator is gone (e.g. kill -9): stop quietly
             if job is None:
                 return
+            # Jobs may queue in the pipe behind this one: the timeout counts from here.
+            conn.send(("started", job.get("proposal_id")))
             res = run_job(job)
             try:
                 conn.send(("result", res))
