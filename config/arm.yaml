@@ -83,6 +83,7 @@ base_placement:
   shoulder_wrist_min_m: 0.20    # cheap pre-check of reachability, inside the 0.183 m geometric bound
   shoulder_wrist_max_m: 0.455   # keeps q4 away from its 0 singularity
   comfort_margin_m: 0.06        # below this margin to either bound, search for a better placement
+  max_candidates: 3             # placements planning tries in turn when IK fails from one
   base_clearance_m: 0.2         # searched placements keep the base this far (horizontally) from the handle's path
   search_azimuth_offsets_deg: [0, -20, 20, -40, 40, -60, 60, -90, 90]
 
@@ -110,6 +111,9 @@ ik:
   null_speed_near_limit_rad_s: 1.0  # and at most this fast when a joint is inside the limit zone
   limit_margin_deg: 2.0             # the solver keeps every joint this far inside its limits
   limit_zone_deg: 15.0              # inside this band the null space pushes away from the limit
+  singular_at_zero: [4, 6]          # [RM] joints whose zero is a singularity (elbow q4, wrist q6)
+  clear_enough: 0.5                 # a path keeping half of both zones clear ends the search over base placements
+  singular_zone_deg: 20.0           # inside this band around zero the null space pushes them away
   # Preferred posture: mid-range for J1, J3, J5, J7, and bent (off the q4 = 0
   # elbow and q6 = 0 wrist singularities) for J2, J4, J6. Pure mid-range would
   # pull the elbow and wrist straight, onto the singularities.

@@ -71,6 +71,8 @@ class PathIK:
         self.lo = cfg.q_min + margin
         self.hi = cfg.q_max - margin
         self.zone = np.radians(float(c["limit_zone_deg"]))
+        self.sing = np.asarray(c["singular_at_zero"], int) - 1
+        self.sing_zone = np.radians(float(c["singular_zone_deg"]))
         self.q_pref = np.radians(np.asarray(c["preferred_posture_deg"], float))
         self.w_pref = np.asarray(c["posture_weights"], float)
         rng = cfg.q_max - cfg.q_min
@@ -91,9 +93,14 @@ class PathIK:
         return self.d.site_xpos[self.ix.handle_site].copy(), quat
 
     def _null_target(self, q: np.ndarray) -> np.ndarray:
-        # posture pull, plus a push that grows linearly inside the limit zone
+        # posture pull, plus pushes that grow linearly inside the limit zone
+        # and inside the zone around the elbow and wrist singularities
+        # (q4 = 0, q6 = 0), away from them on the side the joint is on
         push = np.maximum(self.zone - (q - self.lo), 0.0) - np.maximum(self.zone - (self.hi - q), 0.0)
-        return self.w_pref * (self.q_pref - q) + (2.0 / self.zone) * push
+        out = self.w_pref * (self.q_pref - q) + (2.0 / self.zone) * push
+        qs = q[self.sing]
+        out[self.sing] += (2.0 / self.sing_zone) * np.where(qs >= 0, 1.0, -1.0) * np.maximum(self.sing_zone - np.abs(qs), 0.0)
+        return out
 
     def solve(self, q: np.ndarray, p_t: np.ndarray, quat_t: np.ndarray, max_iter: int | None = None,
               null_cap: float | None = None):
@@ -149,7 +156,8 @@ class PathIK:
                     # along a path: first-order in *time* (so uneven point
                     # spacing does not make the swivel speed uneven), with a
                     # smooth speed cap, higher near a joint limit
-                    near = bool(np.any(np.minimum(q - self.lo, self.hi - q) < self.zone))
+                    near = bool(np.any(np.minimum(q - self.lo, self.hi - q) < self.zone)
+                                or np.any(np.abs(q[self.sing]) < self.sing_zone))
                     c = null_cap * (self._cap_near_limit if near else 1.0)
                     dn = c * math.tanh(self.null_rate * self._dt * g / c)
                 null_step = abs(dn)
@@ -214,9 +222,17 @@ class PathIK:
                     out.append(c)
         return out
 
+    def clearance(self, Q: np.ndarray) -> float:
+        """Worst distance along a joint path (N, 7) to a limit or to the q4/q6
+        singularities, each as a fraction of its zone (1 = fully clear)."""
+        lim = np.min(np.minimum(Q - self.lo, self.hi - Q)[:, :6]) / self.zone
+        sing = np.min(np.abs(Q[:, self.sing])) / self.sing_zone
+        return float(min(lim, sing, 1.0))
+
     def _score(self, q: np.ndarray) -> tuple:
-        margin = float(np.min(np.minimum(q - self.lo, self.hi - q)[:6]))
-        return (min(margin, self.zone), -float(np.sum(self.w_pref * (q - self.q_pref) ** 2)))
+        margin = min(float(np.min(np.minimum(q - self.lo, self.hi - q)[:6])) / self.zone,
+                     float(np.min(np.abs(q[self.sing]))) / self.sing_zone)
+        return (min(margin, 1.0), -float(np.sum(self.w_pref * (q - self.q_pref) ** 2)))
 
     def first_pose(self, p_t: np.ndarray, quat_t: np.ndarray, seeds: list[np.ndarray]) -> tuple:
         """Solve the first path point from several seeds, then pick among all

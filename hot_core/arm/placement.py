@@ -42,7 +42,15 @@ def _distances(w: np.ndarray, shoulder: np.ndarray) -> np.ndarray:
 
 def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, cfg: ArmConfig,
                base_pose: tuple | None = None, base_z: float | None = None) -> BasePlacement:
-    """Choose the base pose (or check a given `base_pose` = (pos, yaw_rad)).
+    """The preferred base placement (see base_candidates)."""
+    return base_candidates(position, quaternion, mount, cfg, base_pose, base_z)[0]
+
+
+def base_candidates(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, cfg: ArmConfig,
+                    base_pose: tuple | None = None, base_z: float | None = None) -> list[BasePlacement]:
+    """Base placements to try, best first (or just the given `base_pose` =
+    (pos, yaw_rad), checked). Raises UnreachableError if the path's wrist
+    centres cannot all be within the shoulder's reach from any of them.
 
     base_z: the height of the surface the arm stands on (a table or the
     scene's ground); the placement then only chooses where on it. Default
@@ -51,9 +59,12 @@ def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, c
     Rule (config/arm.yaml base_placement): stand the arm on the side the
     gripper comes from (the mean horizontal direction from handle to wrist
     centre), with the wrist centroid `wrist_distance_m` from the shoulder and
-    `wrist_below_shoulder_m` below it; joint 1 faces the centroid. If that
-    leaves less than `comfort_margin_m` to either reach bound, a grid over
-    azimuth, distance and height looks for the placement with the widest one.
+    `wrist_below_shoulder_m` below it; joint 1 faces the centroid. That comes
+    first if it leaves `comfort_margin_m` to both reach bounds. Then come the
+    best of a grid over azimuth, distance and height (unless given), ranked
+    by that margin, one per azimuth, keeping the base `base_clearance_m` away
+    from the handle's path: reach alone does not promise dexterity (a
+    singular wrist, a joint limit), so planning tries them in turn.
     """
     bp = cfg.base_placement
     d1 = float(cfg.mdh[0, 2])
@@ -65,7 +76,7 @@ def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, c
         dist = _distances(w, pos + [0.0, 0.0, d1])
         out = BasePlacement(pos, _yaw_quat(yaw), yaw, (float(dist.min()), float(dist.max())), False)
         _check(dist, dmin, dmax, out)
-        return out
+        return [out]
     wc = w.mean(axis=0)
     u = (w - position).mean(axis=0)[:2]
     if np.linalg.norm(u) < 1e-3:
@@ -79,44 +90,52 @@ def place_base(position: np.ndarray, quaternion: np.ndarray, mount: ToolMount, c
     if base_z is not None:
         drop = base_z + d1 - wc[2]          # the shoulder height is given
 
-    def shoulder_at(r_h, dz, uu=u):
-        return np.array([wc[0] + uu[0] * r_h, wc[1] + uu[1] * r_h, wc[2] + dz])
+    def placed(shoulder, uu):
+        dist = _distances(w, shoulder)
+        yaw = float(np.arctan2(-uu[1], -uu[0]))
+        return BasePlacement(shoulder - [0.0, 0.0, d1], _yaw_quat(yaw), yaw,
+                             (float(dist.min()), float(dist.max())), True), dist
 
-    best = shoulder_at(np.sqrt(max(reach ** 2 - drop ** 2, 0.0)), drop)
-    dist = _distances(w, best)
-    margin = min(dist.min() - dmin, dmax - dist.max())
-    if margin < float(bp["comfort_margin_m"]):
-        # the path's wrist centres spread too far for the centroid rule (long
-        # paths, or large tool rotations: the wrist is ~0.3 m from the handle):
-        # search azimuth, distance and height (unless given) for the widest
-        # margin to both reach bounds, on a subsample of the path
-        ws = w[:: max(1, len(w) // 256)]
-        offs = np.radians(np.asarray(bp["search_azimuth_offsets_deg"], float))
-        heights = np.array([drop]) if base_z is not None else np.linspace(-0.3, 0.3, 13)
-        r_hs = np.linspace(0.0, dmax, 16)
-        cands, dirs = [], []
-        for off in offs:
-            c, s_ = np.cos(off), np.sin(off)
-            uu = np.array([c * u[0] - s_ * u[1], s_ * u[0] + c * u[1]])
-            for dz in heights:
-                for r_h in r_hs:
-                    cands.append(shoulder_at(r_h, dz, uu))
-                    dirs.append(uu)
-        cands = np.asarray(cands)
-        dists = np.linalg.norm(ws[None, :, :] - cands[:, None, :], axis=-1)
-        score = np.minimum(dists.min(1) - dmin, dmax - dists.max(1))
-        # the arm stands beside the work, not under it: a base closer than
-        # the clearance to the handle's path (horizontally) is not a candidate
-        hs = position[:: max(1, len(position) // 256), :2]
-        horiz = np.linalg.norm(hs[None, :, :] - cands[:, None, :2], axis=-1).min(1)
-        score = np.where(horiz >= float(bp["base_clearance_m"]), score, -np.inf)
-        k = int(np.argmax(score))
-        if np.isfinite(score[k]) and score[k] > margin:
-            best, u = cands[k], dirs[k]
-            dist = _distances(w, best)
-    yaw = float(np.arctan2(-u[1], -u[0]))
-    out = BasePlacement(best - [0.0, 0.0, d1], _yaw_quat(yaw), yaw, (float(dist.min()), float(dist.max())), True)
-    _check(dist, dmin, dmax, out)
+    default, dist0 = placed(np.array([wc[0], wc[1], wc[2] + drop]) + np.r_[u, 0.0] * np.sqrt(max(reach ** 2 - drop ** 2, 0.0)), u)
+    margin0 = min(dist0.min() - dmin, dmax - dist0.max())
+    # the grid, on a subsample of the path
+    ws = w[:: max(1, len(w) // 64)]
+    hs = position[:: max(1, len(position) // 64), :2]
+    offs = np.radians(np.asarray(bp["search_azimuth_offsets_deg"], float))
+    heights = np.array([drop]) if base_z is not None else np.linspace(-0.3, 0.3, 9)
+    r_hs = np.linspace(0.0, dmax, 12)
+    cands, dirs, az_of = [], [], []
+    for a, off in enumerate(offs):
+        c, s_ = np.cos(off), np.sin(off)
+        uu = np.array([c * u[0] - s_ * u[1], s_ * u[0] + c * u[1]])
+        for dz in heights:
+            for r_h in r_hs:
+                cands.append([wc[0] + uu[0] * r_h, wc[1] + uu[1] * r_h, wc[2] + dz])
+                dirs.append(uu)
+                az_of.append(a)
+    cands = np.asarray(cands)
+    dists = np.linalg.norm(ws[None, :, :] - cands[:, None, :], axis=-1)
+    score = np.minimum(dists.min(1) - dmin, dmax - dists.max(1))
+    # the arm stands beside the work, not under it
+    horiz = np.linalg.norm(hs[None, :, :] - cands[:, None, :2], axis=-1).min(1)
+    score = np.where(horiz >= float(bp["base_clearance_m"]), score, -np.inf)
+    out = []
+    if margin0 >= float(bp["comfort_margin_m"]):
+        out.append(default)
+    seen = set()
+    for k in np.argsort(-score):
+        if not np.isfinite(score[k]) or score[k] <= 0 or len(out) >= int(bp["max_candidates"]):
+            break
+        if az_of[k] in seen:
+            continue
+        seen.add(az_of[k])
+        cand, dist = placed(cands[k], dirs[k])
+        if dist.min() >= dmin and dist.max() <= dmax:
+            out.append(cand)
+    if margin0 >= 0 and not any(c is default for c in out):
+        out.append(default)
+    if not out:
+        _check(dist0, dmin, dmax, default)      # raises, naming the worst pose
     return out
 
 

@@ -11,7 +11,7 @@ from hot_core.arm.config import ArmConfig, load_arm_config
 from hot_core.arm.errors import LimitViolationError, UnreachableError
 from hot_core.arm.ik import IKResult, PathIK
 from hot_core.arm.model import ArmIndex, ToolMount, build_arm_spec
-from hot_core.arm.placement import BasePlacement, place_base
+from hot_core.arm.placement import BasePlacement, base_candidates
 from hot_core.arm.rotations import quat_angle, quat_to_mat, slerp
 from hot_core.arm.timing import LimitCheck, Limits, TimedPlan, check_limits, parameterize
 from hot_core.arm.validate import HandleTrajectory, validate_trajectory
@@ -128,7 +128,7 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
     clock = _Stopwatch()
     traj = validate_trajectory(trajectory, cfg)
     mount = ToolMount.from_config(cfg, tool_geometry)
-    base = place_base(traj.position, traj.quaternion, mount, cfg, base_pose, base_z)
+    bases = base_candidates(traj.position, traj.quaternion, mount, cfg, base_pose, base_z)
     tc = cfg.timing
     keep = _decimate(traj.t, float(tc["min_segment_s"]), traj.position, traj.quaternion,
                      float(tc["max_gap_m"]), float(tc["max_gap_rad"]), float(tc["max_deviation_m"]),
@@ -136,13 +136,29 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
     pt, pp, pq = _densify(traj.t[keep], traj.position[keep], traj.quaternion[keep],
                           float(tc["max_gap_m"]), float(tc["max_gap_rad"]))
     clock.lap("validate_place")
-    model = build_arm_spec(cfg, tool_geometry, base.pos, base.quat).compile()
-    index = ArmIndex.of(model, cfg)
-    clock.lap("model")
-    solver = PathIK(model, index, cfg)
-    ik = solver.solve_path(pp, pq, pt)
-    _check_reach(ik, cfg, pt)
-    clock.lap("ik")
+    # Try the placements in turn; one whose path stays clear of limits and
+    # singularities ends the search, else the clearest of those that worked.
+    first_error, best = None, None
+    for base in bases:
+        model = build_arm_spec(cfg, tool_geometry, base.pos, base.quat).compile()
+        index = ArmIndex.of(model, cfg)
+        clock.lap("model")
+        solver = PathIK(model, index, cfg)
+        ik = solver.solve_path(pp, pq, pt)
+        clock.lap("ik")
+        try:
+            _check_reach(ik, cfg, pt)
+        except (UnreachableError, LimitViolationError) as exc:
+            first_error = first_error or exc
+            continue
+        clear = solver.clearance(ik.q)
+        if best is None or clear > best[0]:
+            best = (clear, base, model, index, ik)
+        if clear >= float(cfg.ik["clear_enough"]):
+            break
+    if best is None:
+        raise first_error
+    _, base, model, index, ik = best
     # the handle is the tool centre point: keep it under the TCP speed limit
     tcp = float(cfg.kinematics["tcp_speed_max_m_s"]) * float(tc["velocity_fraction"])
     timed = parameterize(ik.q, pt, cfg, follow_timing,
@@ -170,7 +186,7 @@ class _Stopwatch:
 
     def lap(self, name):
         now = time.perf_counter()
-        self.laps[name] = now - self.t
+        self.laps[name] = self.laps.get(name, 0.0) + now - self.t
         self.t = now
 
     def total(self):

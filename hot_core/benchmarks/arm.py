@@ -12,24 +12,37 @@ CASES = {"line": None, "circle": None, "twist": "torque_bolt", "sweep": "sweep_b
 def register(sub):
     p = sub.add_parser("arm", help="RM75-B executor: planning time, tracking RMS and limit margins")
     p.add_argument("--repeat", type=int, default=3, help="plans per trajectory (the median time is reported)")
+    p.add_argument("--design", action="append", default=[], metavar="DESIGN_JSON",
+                   help="also run a Design file's trajectory with its tool (repeatable), e.g. the output of "
+                        "`hot evaluate TASK --design reference`")
+    p.add_argument("--base-z", type=float, default=None, metavar="Z",
+                   help="for --design runs: the arm stands on a surface at this height (the task's ground)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
 
-def bench(repeat: int = 3) -> list:
-    from hot_core.arm import execute_plan, plan_trajectory, synthetic
+def bench(repeat: int = 3, designs=(), base_z=None) -> list:
+    from hot_core.arm import TrajectoryRefused, execute_plan, plan_trajectory, synthetic
+    from hot_core.arm.design_io import design_from_file
     from hot_core.design import reference_design
 
+    cases = [(name, synthetic.CATALOG[name](), reference_design(task).geometry() if task else None,
+              task or "handle", None) for name, task in CASES.items()]
+    for path in designs:
+        traj, tool, task = design_from_file(path)
+        cases.append(("design", traj, tool, task or "?", base_z))
     rows = []
-    for name, task in CASES.items():
-        traj = synthetic.CATALOG[name]()
-        tool = reference_design(task).geometry() if task else None
+    for name, traj, tool, tool_name, bz in cases:
         times = []
-        for _ in range(max(1, repeat)):
-            plan = plan_trajectory(traj, tool)
-            times.append(plan.plan_seconds)
+        try:
+            for _ in range(max(1, repeat)):
+                plan = plan_trajectory(traj, tool, base_z=bz)
+                times.append(plan.plan_seconds)
+        except TrajectoryRefused as exc:
+            rows.append({"trajectory": name, "tool": tool_name, "success": False, "refused": exc.as_dict()})
+            continue
         r = execute_plan(plan)
-        rows.append({"trajectory": name, "tool": task or "handle", "points": r.n_points,
+        rows.append({"trajectory": name, "tool": tool_name, "points": r.n_points,
                      "plan_seconds": statistics.median(times), "plan_seconds_max": max(times),
                      "tracking_rms_m": r.tracking_rms_m, "tracking_max_m": r.tracking_max_m,
                      "orientation_max_rad": r.orientation_max_rad, "limit_violations": r.limit_violations,
@@ -40,7 +53,7 @@ def bench(repeat: int = 3) -> list:
 
 
 def run(args):
-    rows = bench(args.repeat)
+    rows = bench(args.repeat, args.design, args.base_z)
     if args.json:
         print(json.dumps({"benchmark": "arm", "repeat": args.repeat, "rows": rows}))
         return 0
@@ -49,6 +62,9 @@ def run(args):
     print(head)
     print("-" * len(head))
     for r in rows:
+        if "refused" in r:
+            print(f"{r['trajectory']:<8} {r['tool']:<20} refused ({r['refused']['reason']}): {r['refused']['message']}")
+            continue
         print(f"{r['trajectory']:<8} {r['tool']:<20} {r['points']:>5} {r['plan_seconds'] * 1e3:>8.1f} "
               f"{r['tracking_rms_m'] * 1e3:>7.3f} {r['tracking_max_m'] * 1e3:>7.3f} {r['limit_violations']:>4} "
               f"{r['duration_s']:>6.2f} {r['time_stretch']:>7.2f} {r['min_velocity_margin']:>6.2f} "

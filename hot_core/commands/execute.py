@@ -19,6 +19,8 @@ def register(sub):
                         "instead of at the design's timing")
     p.add_argument("--base", nargs=4, type=float, metavar=("X", "Y", "Z", "YAW_DEG"),
                    help="place the arm base here in the task world instead of automatically")
+    p.add_argument("--base-z", type=float, default=None, metavar="Z",
+                   help="automatic placement, with the base standing on a surface at this height (m)")
     p.set_defaults(func=run)
 
 
@@ -29,7 +31,8 @@ def run(args):
     try:
         traj, tool, task = design_from_file(args.design)
         base = None if args.base is None else (args.base[:3], math.radians(args.base[3]))
-        report = plan_and_execute(traj, tool, base_pose=base, follow_timing=False if args.fastest else None)
+        report = plan_and_execute(traj, tool, base_pose=base, base_z=args.base_z,
+                                  follow_timing=False if args.fastest else None)
     except TrajectoryRefused as exc:
         out = {"success": False, "refused": True, **exc.as_dict()}
         if args.json:
