@@ -146,6 +146,7 @@ class DesignRun:
         session = store.begin_session(self.backend_name, self.workers, searcher.evaluations)
         backend = make_backend(self.backend_name, self.workers, self.timeout_s, self.cfg)
         self._designs: dict[int, dict] = {}
+        self._t_run0, self._t_success = t_run0, None
         busy = 0.0
         status = "finished"
         bar = self._bar(searcher)
@@ -183,6 +184,9 @@ class DesignRun:
                 status = "exhausted"
         except KeyboardInterrupt:
             status = "interrupted"
+        except BaseException:
+            status = "error"
+            raise
         finally:
             busy += backend.running_seconds()  # jobs cut short still occupied their workers
             now = time.monotonic()
@@ -192,6 +196,7 @@ class DesignRun:
                 bar.close()
             store.end_session(session, searcher.evaluations, loop_s, busy, status)
         summary = self.summary(status=status, wall_seconds=time.monotonic() - t_run0, loop_seconds=loop_s,
+                               startup_seconds=t_loop0 - t_run0, first_success_seconds=self._t_success,
                                busy_seconds=busy, replaced_workers=backend.replaced, recovered=recovered)
         _write_atomic(self.out_dir / SUMMARY_NAME, json.dumps(summary, indent=1) + "\n")
         store.close()
@@ -265,6 +270,8 @@ class DesignRun:
         if not row["valid"]:
             self.invalid += 1
             self._count_reason(row["reason"])
+        if row["success"] and self._t_success is None:
+            self._t_success = round(time.monotonic() - self._t_run0, 3)  # this session's time to a working tool
         improved = self.best is None or _rank(row) > _rank(self.best)
         if improved:
             self.best = row
@@ -312,6 +319,8 @@ class DesignRun:
                "first_success_index": sr.first_success_index, "successes": sr.successes,
                "invalid": self.invalid, "invalid_reasons": dict(self.reasons),
                "wall_seconds": round(extra["wall_seconds"], 3),
+               "first_success_seconds": extra.get("first_success_seconds"),
+               "startup_seconds": round(extra.get("startup_seconds") or 0.0, 3),
                "first_success_proposal": first_row["proposal_id"] if first_row else None,
                "best_design": st["best_design"], "best_milestones": st["best_milestones"],
                "best_progress": st["best_progress"], "stages": self.stages,
