@@ -65,7 +65,8 @@ tool_mount:
   # tool about its handle is then joint 7, the joint with the widest range.
   # Handle-frame +X is flange +X, so handle +Z is flange +Y.
   grip_inset_m: 0.015     # the grasp centre sits this far in from the handle's +Y end
-  # Printed PLA, the same material as config/assets.yaml (material_density_kg_m3).
+  # The tool's mass comes from its volume and config/assets.yaml's
+  # material_density_kg_m3 (printed PLA).
   default_handle_half_length_m: 0.04   # config/assets.yaml handle, used when no tool is given
   default_handle_radius_m: 0.0045
 
@@ -112,8 +113,8 @@ ik:
   limit_margin_deg: 2.0             # the solver keeps every joint this far inside its limits
   limit_zone_deg: 15.0              # inside this band the null space pushes away from the limit
   singular_at_zero: [4, 6]          # [RM] joints whose zero is a singularity (elbow q4, wrist q6)
-  clear_enough: 0.5                 # a path keeping half of both zones clear ends the search over base placements
   singular_zone_deg: 20.0           # inside this band around zero the null space pushes them away
+  clear_enough: 0.5                 # a path keeping half of both zones clear ends the search over base placements
   # Preferred posture: mid-range for J1, J3, J5, J7, and bent (off the q4 = 0
   # elbow and q6 = 0 wrist singularities) for J2, J4, J6. Pure mid-range would
   # pull the elbow and wrist straight, onto the singularities.
@@ -150,6 +151,10 @@ execution:
   # Computed-torque feed-forward (mj_inverse of the plan on the arm and tool
   # alone) plus joint PD, clipped at the effort limits. The PD is what resists
   # contact; the feed-forward is what makes free-space tracking tight.
+  # [EST] gains: stiff (1 mrad of error at J2 pushes back with 4 N m) yet
+  # well inside explicit-step stability at 2 ms with the armature above
+  # (sqrt(kp / armature) * dt <= 0.3 for every joint); kd near 2 sqrt(kp * armature),
+  # critical damping of the armature alone (the links add inertia, so less).
   kp_n_m_rad: [4000, 4000, 2000, 2000, 800, 800, 400]
   kd_n_m_s_rad: [60, 60, 30, 30, 10, 10, 6]
   tracking_rms_tolerance_m: 0.002   # issue 7 target (goal 0.001)

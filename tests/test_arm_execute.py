@@ -102,3 +102,16 @@ def test_explicit_base_pose_is_used():
     assert not plan.base.auto and np.allclose(plan.base.pos, pos) and abs(plan.base.yaw - 0.1) < 1e-12
     r = execute_plan(plan)
     assert r.success and r.base["auto"] is False
+
+
+def test_planning_moves_the_base_when_the_first_placement_is_near_a_singularity():
+    # this sweep, from the default placement, drives the wrist through q6 = 0;
+    # planning keeps the clearest of its candidate placements instead
+    from hot_core.arm import ArmIndex
+    from hot_core.arm.ik import PathIK
+    plan = plan_trajectory(synthetic.sweep(), reference_design("sweep_balls").geometry())
+    solver = PathIK(plan.model, ArmIndex.of(plan.model, plan.cfg), plan.cfg)
+    assert solver.clearance(plan.ik.q) > 0.3
+    assert np.min(np.abs(plan.ik.q[:, 5])) > np.radians(6)
+    r = execute_plan(plan)
+    assert r.success and r.tracking_max_m < 1e-3
