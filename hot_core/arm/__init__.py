@@ -5,8 +5,17 @@ Call these (nothing else here is a contract):
     plan_trajectory(trajectory, tool_geometry=None, ...) -> ArmPlan
     execute_plan(plan, scene_hook=None, observer=None) -> ExecutionReport
     build_arm_spec(cfg, tool, base_pos, base_quat) -> mujoco.MjSpec
+    hot_core.arm.design_io.design_from_text / design_from_file -> (trajectory, ToolGeometry | None, task)
     ToolMount, load_arm_config, and the refusals TrajectoryRefused
     (InvalidTrajectoryError, UnreachableError, LimitViolationError).
+
+A task scene joins through the two hooks: scene_hook(spec) adds the scene's
+bodies to the arm's MjSpec (world frame = task world; the tool's heads carry
+contype 2, arm links do not collide) and may change spec.option (the
+execution follows model.opt.timestep); observer(model, data) runs after each
+step and, if it has summary() -> dict, that dict is report.task and a False
+"success" in it fails the execution. Pass base_z = the scene's ground or
+table height so that the arm stands on it.
 
 A trajectory is the handle's pose in the task world:
 {"t": [N] s, "position": [N][3] m, "quaternion": [N][4] (w, x, y, z)},
