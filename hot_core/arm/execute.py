@@ -46,6 +46,7 @@ class ExecutionReport:
     effort_margin: list          # fraction of each joint's effort limit left at its hardest
     effort_saturated_steps: int
     plan_seconds: float
+    plan_cpu_seconds: float      # CPU time of planning (plan_seconds is wall time)
     plan_breakdown: dict         # seconds per planning stage (validate_place, model, ik, ruckig, check)
     execute_seconds: float
     duration_s: float
@@ -243,7 +244,8 @@ def _report(plan, grid, Q, QD, TAU, HP, HQ, q_ref, dt, execute_seconds, observer
         acceleration_margin=pc.acceleration_margin.tolist(), jerk_margin=pc.jerk_margin.tolist(),
         effort_margin=(1.0 - np.abs(TAU).max(axis=0) / cfg.effort).tolist(),
         effort_saturated_steps=int(np.sum(np.any(sat, axis=1))),
-        plan_seconds=plan.plan_seconds, plan_breakdown=dict(plan.plan_breakdown), execute_seconds=execute_seconds, duration_s=plan.duration,
+        plan_seconds=plan.plan_seconds, plan_cpu_seconds=plan.plan_cpu_seconds,
+        plan_breakdown=dict(plan.plan_breakdown), execute_seconds=execute_seconds, duration_s=plan.duration,
         nominal_duration_s=plan.timed.nominal_duration, time_stretch=plan.timed.time_stretch,
         n_points=len(traj.t), n_path_points=len(plan.path_t), ik_iterations=plan.ik.iterations,
         ik_max_joint_step_rad=plan.ik.max_joint_step, base=plan.base.as_dict(), timestep_s=dt,

@@ -36,6 +36,7 @@ class ArmPlan:
     plan_seconds: float
     model: mujoco.MjModel = field(repr=False)   # arm and tool only, base placed: IK and feed-forward
     plan_breakdown: dict = field(default_factory=dict)   # seconds per planning stage
+    plan_cpu_seconds: float = 0.0                        # CPU time of this process while planning
 
     @property
     def duration(self) -> float:
@@ -175,13 +176,15 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
                                   by_kind=lc.by_kind)
     clock.lap("check")
     plan_seconds = clock.total()
+    plan_cpu_seconds = clock.cpu()
     return ArmPlan(cfg, traj, tool_geometry, mount, base, pt, pp, pq, ik, timed, point_times, lc,
-                   plan_seconds, model, clock.laps)
+                   plan_seconds, model, clock.laps, plan_cpu_seconds)
 
 
 class _Stopwatch:
     def __init__(self):
         self.t0 = self.t = time.perf_counter()
+        self.cpu0 = time.process_time()
         self.laps = {}
 
     def lap(self, name):
@@ -191,6 +194,11 @@ class _Stopwatch:
 
     def total(self):
         return time.perf_counter() - self.t0
+
+    def cpu(self):
+        # this process's CPU time: on a shared, loaded machine the wall time
+        # also counts the time other processes held the cores
+        return time.process_time() - self.cpu0
 
 
 def _check_reach(ik: IKResult, cfg: ArmConfig, t: np.ndarray) -> None:

@@ -1,6 +1,10 @@
 """`hot bench arm`: plan time and tracking of the RM75-B executor on
 representative synthetic handle trajectories (each with the reference tool of
-the task it imitates)."""
+the task it imitates), and on Design files given with --design.
+
+Plan time is the median wall time over --repeat plans; the CPU time of the
+planning process is shown beside it because on a shared machine the wall time
+also counts other processes' turns on the cores (`uptime` shows the load)."""
 import json
 import statistics
 
@@ -33,17 +37,19 @@ def bench(repeat: int = 3, designs=(), base_z=None) -> list:
         cases.append(("design", traj, tool, task or "?", base_z))
     rows = []
     for name, traj, tool, tool_name, bz in cases:
-        times = []
+        times, cpu = [], []
         try:
             for _ in range(max(1, repeat)):
                 plan = plan_trajectory(traj, tool, base_z=bz)
                 times.append(plan.plan_seconds)
+                cpu.append(plan.plan_cpu_seconds)
         except TrajectoryRefused as exc:
             rows.append({"trajectory": name, "tool": tool_name, "success": False, "refused": exc.as_dict()})
             continue
         r = execute_plan(plan)
         rows.append({"trajectory": name, "tool": tool_name, "points": r.n_points,
                      "plan_seconds": statistics.median(times), "plan_seconds_max": max(times),
+                     "plan_cpu_seconds": statistics.median(cpu),
                      "tracking_rms_m": r.tracking_rms_m, "tracking_max_m": r.tracking_max_m,
                      "orientation_max_rad": r.orientation_max_rad, "limit_violations": r.limit_violations,
                      "duration_s": r.duration_s, "time_stretch": r.time_stretch,
@@ -57,7 +63,7 @@ def run(args):
     if args.json:
         print(json.dumps({"benchmark": "arm", "repeat": args.repeat, "rows": rows}))
         return 0
-    head = f"{'trajectory':<8} {'tool':<20} {'pts':>5} {'plan ms':>8} {'RMS mm':>7} {'max mm':>7} {'viol':>4} " \
+    head = f"{'trajectory':<8} {'tool':<20} {'pts':>5} {'plan ms':>8} {'cpu ms':>7} {'RMS mm':>7} {'max mm':>7} {'viol':>4} " \
            f"{'dur s':>6} {'stretch':>7} {'v marg':>6} {'ok':>3}"
     print(head)
     print("-" * len(head))
@@ -66,6 +72,7 @@ def run(args):
             print(f"{r['trajectory']:<8} {r['tool']:<20} refused ({r['refused']['reason']}): {r['refused']['message']}")
             continue
         print(f"{r['trajectory']:<8} {r['tool']:<20} {r['points']:>5} {r['plan_seconds'] * 1e3:>8.1f} "
+              f"{r['plan_cpu_seconds'] * 1e3:>7.1f} "
               f"{r['tracking_rms_m'] * 1e3:>7.3f} {r['tracking_max_m'] * 1e3:>7.3f} {r['limit_violations']:>4} "
               f"{r['duration_s']:>6.2f} {r['time_stretch']:>7.2f} {r['min_velocity_margin']:>6.2f} "
               f"{'yes' if r['success'] else 'NO':>3}")
