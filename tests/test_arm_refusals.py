@@ -89,7 +89,6 @@ def test_handle_far_faster_than_the_tcp_limit_is_refused():
 def test_handle_somewhat_faster_than_the_tcp_limit_is_slowed_down():
     # 0.3 m in 0.3 s peaks at 1.9 m/s: executed at no more than the TCP limit, not refused
     plan = plan_trajectory(_line(length=0.3, duration=0.3))
-    grid = np.linspace(0.0, plan.duration, 400)
     speeds = np.linalg.norm(np.diff(plan.path_position, axis=0), axis=1) / np.diff(plan.timed.times)
     assert speeds.max() <= 1.8 * 0.9 + 1e-6
     assert plan.timed.time_stretch > 1.0
