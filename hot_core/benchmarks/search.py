@@ -110,8 +110,8 @@ def main(args) -> int:
         for s in seeds:
             o = oracles[s]
             if m == "random" and isinstance(o, SyntheticOracle):
-                f = o.random_fsi(np.random.default_rng([s, 1]))
-                fsis.append(f if f <= args.budget else None)
+                # the exact draw needs no simulated evaluations, so no budget applies
+                fsis.append(o.random_fsi(np.random.default_rng([s, 1])))
             else:
                 f, _ = run_to_success(m, space, o, args.calibration_budget, s, args.budget, args.batch, **opts)
                 fsis.append(f)
