@@ -14,12 +14,15 @@ All planning and simulation is hot_core.arm.plan_and_execute; this file only
 converts messages. Work runs on one worker thread so the node keeps spinning
 (and keeps receiving) while an execution plays back.
 """
+import collections
+import hashlib
 import json
 import math
 import queue
 import threading
 import time
 
+import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -38,6 +41,8 @@ PARAMETERS = {
     "base_pose": ([0.0], "arm base in the task world as [x, y, z, yaw_deg]; any other length: automatic"),
     "base_z": (float("nan"), "with automatic placement, height of the surface the arm stands on; NaN: free"),
     "frame_id": ("world", "frame of the task world, for message headers"),
+    "trajectory_grace_s": (1.0, "a hot/trajectory equal to a Design's trajectory received within this long "
+                                "is skipped: the Design (with its tool) is executed instead"),
 }
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
@@ -46,6 +51,16 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 def _duration(t: float) -> Duration:
     sec = int(math.floor(t))
     return Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
+
+
+def fingerprint(traj) -> str | None:
+    """A digest of a handle trajectory (to 1 um / 1 us), to recognise the same
+    motion arriving as a Design and as a MultiDOFJointTrajectory."""
+    try:
+        parts = [np.round(np.asarray(traj[k], dtype=float), 6).tobytes() for k in ("t", "position", "quaternion")]
+    except (KeyError, TypeError, ValueError):
+        return None
+    return hashlib.sha1(b"|".join(parts)).hexdigest()
 
 
 def trajectory_from_msg(msg: MultiDOFJointTrajectory) -> dict:
@@ -73,6 +88,7 @@ class ExecutorNode(Node):
         self.create_subscription(String, "hot/design", self.on_design, LATCHED)
         self.create_subscription(MultiDOFJointTrajectory, "hot/trajectory", self.on_trajectory, 10)
         self.jobs = queue.Queue()
+        self.design_prints = collections.deque(maxlen=16)   # trajectories of Designs received
         self.sequence = 0
         self.stopping = threading.Event()
         self.worker = threading.Thread(target=self._work, daemon=True)
@@ -84,10 +100,18 @@ class ExecutorNode(Node):
 
     # -- inputs: only queue the work ------------------------------------------
     def on_design(self, msg: String):
+        # The designer publishes each Design's motion on hot/trajectory as well;
+        # remember it so that copy is not executed a second time, tool-less.
+        try:
+            fp = fingerprint(json.loads(msg.data).get("trajectory") or {})
+        except (ValueError, AttributeError):
+            fp = None
+        if fp:
+            self.design_prints.append(fp)
         self.jobs.put(("design", msg.data))
 
     def on_trajectory(self, msg: MultiDOFJointTrajectory):
-        self.jobs.put(("trajectory", msg))
+        self.jobs.put(("trajectory", (msg, time.monotonic())))
 
     def close(self):
         self.stopping.set()
@@ -116,7 +140,14 @@ class ExecutorNode(Node):
             if source == "design":
                 traj, tool, task = design_from_text(payload, "hot/design")
             else:
-                traj, tool = trajectory_from_msg(payload), None
+                msg, received = payload
+                traj, tool = trajectory_from_msg(msg), None
+                # give the Design it may have come with time to arrive
+                time.sleep(max(0.0, received + float(self.param("trajectory_grace_s")) - time.monotonic()))
+                if fingerprint(traj) in self.design_prints:
+                    self.get_logger().info(f"trajectory #{self.sequence} is the motion of a Design received "
+                                           "on hot/design: executed with its tool there, skipped here")
+                    return
             bp = list(self.param("base_pose"))
             base = (bp[:3], math.radians(bp[3])) if len(bp) == 4 else None
             bz = float(self.param("base_z"))

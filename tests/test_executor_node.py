@@ -87,6 +87,8 @@ def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):
         # 1. a Design with the TorqueBolt reference tool and a bolt-turning motion
         design = reference_design("torque_bolt")
         design.trajectory = synthetic.twist(angle_deg=90.0, duration=2.0)
+        # as the designer does: the same motion also on hot/trajectory, which must not run twice
+        pub_traj.publish(_multidof(design.trajectory))
         pub_design.publish(String(data=design.to_json(indent=None)))
         assert spin_until(lambda: len(reports) >= 1, 60), "no execution report"
         r = reports[-1]
@@ -118,10 +120,14 @@ def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):
         r = reports[-1]
         assert r["source"] == "trajectory" and r["success"] is True, r
         assert r["tracking_rms_m"] <= 0.002
+        # the design's own copy on hot/trajectory was skipped: three reports, one per distinct input
+        spin_until(lambda: len(reports) > 3, 1.5)
+        assert [x["source"] for x in reports] == ["design", "design", "trajectory"], reports
     finally:
         rclpy.try_shutdown(context=ctx)
     # the node logged the refusal as a clear line and exits cleanly on SIGINT
     node_proc.send_signal(signal.SIGINT)
     out, _ = node_proc.communicate(timeout=15)
     assert "refused (invalid)" in out
+    assert "skipped here" in out
     assert node_proc.returncode in (0, -signal.SIGINT), out
