@@ -182,10 +182,18 @@ def proposal_cost(args) -> int:
     L = 7
     means = np.array([0.66015, 0.50381, 0.01399, 0.63953, 0.51786, 0.03333, 0.5])  # reference torque prior
     t = PosteriorTable(2 * (1 - means), 2 * means)
+    # a layered DAG-like tree as deep as the torque grammar's (root, rotation, three
+    # links and their Ends): rollout suffixes of at most seven nodes, as in real runs
     parent = np.zeros(n_nodes, np.int64)
+    bounds, size = [0, 1], 1
+    while bounds[-1] < n_nodes:
+        size = min(size * 10 if len(bounds) > 2 else 3, n_nodes - bounds[-1])
+        bounds.append(bounds[-1] + size)
+    for k in range(2, len(bounds)):
+        lo, hi = bounds[k - 1], bounds[k]
+        parent[lo:hi] = rng.integers(bounds[k - 2], lo, size=hi - lo)
     for i in range(n_nodes):
         t.add_node()
-        parent[i] = 0 if i == 0 else int(rng.integers(max(1, i // 4), i)) if i > 4 else 0
     depth_path = lambda i: _ancestors(parent, i)
     cats = rng.choice(L + 1, size=3 * n_nodes, p=np.array([3103, 2991, 2995, 15, 13, 14, 0, 1]) / 9132)
     t0 = time.perf_counter()
@@ -209,14 +217,15 @@ def proposal_cost(args) -> int:
     out = {"frontier_nodes": int(t.active[: t.n].sum()), "signatures": int(t.n_sig - len(t._free)),
            "proposals": n_props, "select_ms_mean": 1e3 * float(np.mean(sel)),
            "select_ms_p95": 1e3 * float(np.percentile(sel, 95)),
-           "proposal_ms_mean": 1e3 * float(np.mean(full)), "proposal_ms_p95": 1e3 * float(np.percentile(full, 95)),
+           "proposal_ms_mean": 1e3 * float(np.mean(full)), "proposal_ms_median": 1e3 * float(np.median(full)), "proposal_ms_p95": 1e3 * float(np.percentile(full, 95)),
            "proposal_cpu_ms_mean": 1e3 * cpu, "build_s": round(build, 1)}
     if args.json:
         print(json.dumps(out))
     else:
         print(f"frontier {out['frontier_nodes']} nodes ({out['signatures']} distinct posteriors): "
               f"A_2 selection {out['select_ms_mean']:.3f} ms mean ({out['select_ms_p95']:.3f} p95), "
-              f"whole proposal {out['proposal_ms_mean']:.3f} ms mean ({out['proposal_ms_p95']:.3f} p95), "
+              f"whole proposal {out['proposal_ms_mean']:.3f} ms mean, {out['proposal_ms_median']:.3f} median "
+              f"({out['proposal_ms_p95']:.3f} p95), "
               f"{out['proposal_cpu_ms_mean']:.3f} ms CPU")
     return 0
 
