@@ -22,7 +22,10 @@ local:
   start_method: forkserver   # never fork: the parent may hold rclpy, Ray or MuJoCo threads
   prefetch: 1                # jobs queued per worker behind the running one: no idle gap while
                              # the coordinator stores, observes and proposes (measured: 0.6 s a job)
-  preload: [numpy, mujoco, hot_core.evaluate, hot_core.optimize.stage1, hot_core.sim.scene, hot_core.sim.rollout]
+  # imported once per worker before its first job, by evaluator (cma alone pulls in
+  # scipy.stats and matplotlib: seconds); other evaluators preload nothing
+  preload:
+    hot_core.evaluate:evaluate: [numpy, mujoco, hot_core.evaluate, hot_core.optimize.stage1, hot_core.sim.scene, hot_core.sim.rollout]
 ray:
   address: null              # null: a private local instance; "auto" or host:port: a cluster
   num_cpus: null             # for a private instance; null: the number of workers

@@ -30,7 +30,7 @@ def test_local_backend_records_faults_invalid_and_finishes(tmp_path):
          "--evaluator-option", "sleep_s=0.05", "--evaluator-option", "success_rate=0",
          "--out", str(run_dir), "--json", "--no-progress"],
         cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=200)
-    assert out.returncode == 1, out.stderr
+    assert out.returncode == 1, out.stderr[-3000:]
     s = json.loads(out.stdout)
     assert s["evaluations"] == 16 and s["status"] == "finished"
     assert s["invalid"] == 5

@@ -149,8 +149,11 @@ class LocalBackend(Backend):
         if not ready:
             return False
         s = min(ready, key=lambda x: len(x.jobs))  # an idle worker first
-        s.conn.send(job)
         s.jobs.append(job)
+        try:
+            s.conn.send(job)
+        except OSError:
+            pass  # it died since the last look: _collect sees its sentinel and re-sends this job
         return True
 
     def submit(self, job):
@@ -183,6 +186,21 @@ class LocalBackend(Backend):
         self.slots[i] = self._spawn()
         self.replaced += 1
 
+    def _drain(self, s: _Slot, out: list):
+        """Every message waiting in a worker's pipe, in order."""
+        while s.conn.poll():
+            kind, payload = s.conn.recv()
+            if kind == "ready":
+                s.ready, s.name = True, payload
+            elif kind == "started":
+                s.running, s.t_start = True, time.monotonic()
+            elif kind == "result":
+                done = s.jobs.pop(0) if s.jobs else None
+                if done is not None:
+                    self.in_flight.pop(done["proposal_id"], None)
+                s.running = False
+                out.append(payload)
+
     def _collect(self, timeout_s, out):
         now = time.monotonic()
         # Wake no later than the nearest deadline so a hang is noticed on time.
@@ -199,20 +217,9 @@ class LocalBackend(Backend):
         for i in sorted({waitables[r] for r in ready}):
             s = self.slots[i]
             try:
-                # Drain everything first: a 'started' or result sent just before dying counts.
-                while s.conn.poll():
-                    kind, payload = s.conn.recv()
-                    if kind == "ready":
-                        s.ready, s.name = True, payload
-                    elif kind == "started":
-                        s.running, s.t_start = True, time.monotonic()
-                    elif kind == "result":
-                        done = s.jobs.pop(0) if s.jobs else None
-                        if done is not None:
-                            self.in_flight.pop(done["proposal_id"], None)
-                        s.running = False
-                        out.append(payload)
+                self._drain(s, out)
                 if not s.proc.is_alive():
+                    self._drain(s, out)  # what it sent between the last poll and its death
                     raise EOFError
             except (EOFError, OSError):
                 s.proc.join(0.1)
@@ -342,7 +349,7 @@ class RayBackend(Backend):
             ray.shutdown()
 
 
-def make_backend(name: str, workers: int, timeout_s: float, cfg: dict) -> Backend:
+def make_backend(name: str, workers: int, timeout_s: float, cfg: dict, evaluator: str | None = None) -> Backend:
     """A backend by name with its settings from config/run.yaml."""
     if name == "serial":
         return SerialBackend(1, timeout_s)
@@ -351,7 +358,7 @@ def make_backend(name: str, workers: int, timeout_s: float, cfg: dict) -> Backen
         t = cfg.get("timeouts", {})
         return LocalBackend(workers, timeout_s, start_method=loc.get("start_method", "forkserver"),
                             start_timeout_s=float(t.get("worker_start_s", 120.0)),
-                            kill_grace_s=float(t.get("kill_grace_s", 1.0)), preload=loc.get("preload", ()),
+                            kill_grace_s=float(t.get("kill_grace_s", 1.0)), preload=(loc.get("preload") or {}).get(evaluator, ()),
                             prefetch=int(loc.get("prefetch", 1)))
     if name == "ray":
         r = cfg.get("ray", {})

@@ -144,7 +144,7 @@ class DesignRun:
                 searcher.observe(pid, self._outcome(r)[0])
                 recovered += 1
         session = store.begin_session(self.backend_name, self.workers, searcher.evaluations)
-        backend = make_backend(self.backend_name, self.workers, self.timeout_s, self.cfg)
+        backend = make_backend(self.backend_name, self.workers, self.timeout_s, self.cfg, s["evaluator"])
         self._designs: dict[int, dict] = {}
         self._t_run0, self._t_success = t_run0, None
         busy = 0.0
