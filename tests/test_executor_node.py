@@ -88,6 +88,8 @@ def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):
         design = reference_design("torque_bolt")
         design.trajectory = synthetic.twist(angle_deg=90.0, duration=2.0)
         # as the designer does: the same motion also on hot/trajectory, which must not run twice
+        # (hot/trajectory is volatile: wait until the node's subscription is matched)
+        assert spin_until(lambda: pub_traj.get_subscription_count() > 0, 20)
         pub_traj.publish(_multidof(design.trajectory))
         pub_design.publish(String(data=design.to_json(indent=None)))
         assert spin_until(lambda: len(reports) >= 1, 60), "no execution report"
