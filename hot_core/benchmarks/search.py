@@ -37,6 +37,8 @@ def register(sub):
     p.add_argument("--batch", type=int, default=1, help="proposals per round (parallel workers)")
     p.add_argument("--success-density", type=float, help="override the synthetic oracle's density")
     p.add_argument("--ablation", action="store_true", help="calibration budget x lookahead table (BASS only)")
+    p.add_argument("--calibration-budgets", help="ablation columns, comma-separated (default from config/search.yaml)")
+    p.add_argument("--lookahead", help="ablation rows, comma-separated lookahead depths (default from config)")
     p.add_argument("--proposal-cost", action="store_true", help="time proposals at a large frontier")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=main)
@@ -140,7 +142,11 @@ def main(args) -> int:
 
 
 def ablation(args, space, oracles, seeds, opts, T, succ) -> int:
-    cfg = search_config()["bench"]["ablation"]
+    cfg = dict(search_config()["bench"]["ablation"])
+    if args.calibration_budgets:
+        cfg["calibration_budgets"] = [int(x) for x in args.calibration_budgets.split(",")]
+    if args.lookahead:
+        cfg["lookahead"] = [int(x) for x in args.lookahead.split(",")]
     budget = args.budget
     rows = {}
     for look in cfg["lookahead"]:
