@@ -26,7 +26,7 @@ class Proposal:
 @dataclass
 class _Record:
     proposal: Proposal
-    update_ids: list  # node ids (or keys, for UCT) that receive the outcome
+    update_ids: list  # node ids (keys for UCT) that receive the outcome; the root path for calibration
 
 
 class Searcher:
@@ -128,7 +128,9 @@ class Searcher:
                     self.exhausted = True
                     break
                 self._cal_proposed += 1
-                rec = _Record(Proposal(self._next_id, t, "calibration"), [])
+                # the representative path is read now, while the terminal is fresh from the
+                # sampler, so nodes other code discovers later cannot change where it replays
+                rec = _Record(Proposal(self._next_id, t, "calibration"), list(self.space.path_to(t)))
             else:
                 if self.calibration is None:
                     if len(self._cal_outcomes) < self.calibration_budget:
@@ -170,8 +172,8 @@ class Searcher:
                                      pr["threshold_samples"])
         self._start_guided()
         for pid, o in self._cal_outcomes:
-            t = self._records[pid].proposal.terminal
-            path = list(self.space.path_to(t))
+            rec = self._records[pid]
+            t, path = rec.proposal.terminal, rec.update_ids
             self.dag.reserve(t, path[:-1])
             cat = self.calibration.category(o)
             self._replay_calibration(path, cat)
