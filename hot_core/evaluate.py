@@ -93,8 +93,15 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
     from hot_core.optimize.stage1 import optimize
     from hot_core.sim.rollout import SimulationInvalid
     t0 = time.process_time()
-    geometry = _geometry(task_name, design_or_geometry)
     cfg = built_cfg(task_name, overrides)
+    try:
+        geometry = _geometry(task_name, design_or_geometry)
+    except (ValueError, KeyError, IndexError) as exc:
+        # a structure the grammar cannot rebuild gives no evidence; it must not stop a run
+        return Evaluation(task=task_name, valid=False, feasible=False, success=False, milestones=0,
+                          milestones_total=len(cfg["milestones"]), progress=0.0, loss=float("inf"),
+                          core_seconds=round(time.process_time() - t0, 4), reason=f"structure: {exc}",
+                          optimizer=optimizer or cfg["optimizer"].get("default", "cma"), seed=seed)
     method = optimizer or cfg["optimizer"].get("default", "cma")
     np.random.seed(seed)
 
