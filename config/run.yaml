@@ -36,7 +36,7 @@ progress:
 plot:
   window: 100                # rolling window of Fig. 3 (evaluations)
   dpi: 120
-  size_in: [8.0, 4.5]
+  size_in: [9.5, 4.5]
 seeds:
   # each evaluation's optimizer seed is derived from the run seed and the
   # proposal id, so a resumed run re-evaluates a pending proposal identically

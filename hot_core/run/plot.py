@@ -56,8 +56,9 @@ def plot_run(run_dir, out_png=None, window: int | None = None) -> Path:
     cal = int(settings.get("calibration", 0))
     if 0 < cal < x[-1]:
         ax.axvline(cal + 0.5, color="0.3", ls="--", lw=1.0)
-        ax.text(cal + 0.5, 1.02, " guided", transform=ax.get_xaxis_transform(), fontsize=8, va="bottom")
-        ax.text(cal + 0.5, 1.02, "calibration ", transform=ax.get_xaxis_transform(), fontsize=8, va="bottom", ha="right")
+        ax.text(cal + 0.5, 0.97, " guided \u2192", transform=ax.get_xaxis_transform(), fontsize=8, va="top", color="0.3")
+        ax.text(cal + 0.5, 0.97, "\u2190 calibration ", transform=ax.get_xaxis_transform(), fontsize=8, va="top",
+                ha="right", color="0.3")
     succ = x[np.array([bool(r["success"]) for r in rows])]
     if len(succ):
         ax.plot(succ, np.full(len(succ), -0.04), "|", color="crimson", ms=10, mew=1.5, clip_on=False,
@@ -67,7 +68,7 @@ def plot_run(run_dir, out_png=None, window: int | None = None) -> Path:
     ax.set_xlabel("evaluation")
     ax.set_ylabel(f"fraction reaching milestone ({window}-evaluation window)")
     ax.set_title(f"{settings['task']}: {len(rows)} evaluations, {settings.get('method', '')}, seed {settings.get('seed')}")
-    ax.legend(loc="upper left", fontsize=8, frameon=False)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
     ax.grid(alpha=0.25)
     fig.tight_layout()
     out = Path(out_png) if out_png else Path(run_dir) / "milestones.png"
