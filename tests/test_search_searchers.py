@@ -64,3 +64,29 @@ def test_pruning_removes_exhausted_nodes_from_frontier(small, oracle):
     assert t.active[: t.n].sum() > 0
     inactive = t.n - int(t.active[: t.n].sum())
     assert inactive > 0                          # something was pruned in 120 evaluations
+
+
+def test_rollout_policies_follow_their_rules(small):
+    from collections import Counter
+
+    from hot_core.search.dag import RolloutPolicy
+    node = small.children(small.children(small.root)[0].child)[2].child   # one item placed
+    edges = list(small.children(node))
+    kinds = Counter(e.action.kind for e in edges)
+    assert kinds["end"] == 1 and kinds["add"] >= 2
+    rng = np.random.default_rng(0)
+    never_add = RolloutPolicy("depth_biased", [0.0] * 6, [1.0] * 6)
+    assert all(never_add.choose(node, edges, rng).action.kind == "end" for _ in range(50))
+    always_add = RolloutPolicy("depth_biased", [1.0] * 6, [1e-9] * 6)
+    picks = [always_add.choose(node, edges, rng).action for _ in range(300)]
+    assert all(a.kind == "add" for a in picks)
+    fresh = [e for e in edges if e.action.kind == "add" and not e.action.reuses_face]
+    if fresh:   # a tiny reuse penalty keeps the walk off reused faces
+        assert sum(a.reuses_face for a in picks) <= 3
+    fac = RolloutPolicy("factorized")
+    share = Counter(fac.choose(node, edges, rng).action.kind for _ in range(2000))
+    assert abs(share["end"] / 2000 - 0.5) < 0.05     # classes first, then inside the class
+    uni = Counter(RolloutPolicy("uniform").choose(node, edges, rng).action.kind for _ in range(2000))
+    assert abs(uni["end"] / 2000 - 1 / len(edges)) < 0.05
+    with pytest.raises(ValueError, match="addlink_prob"):
+        RolloutPolicy("depth_biased")
