@@ -27,7 +27,7 @@ def test_real_torque_bolt_run_and_plot(tmp_path):
         [sys.executable, "-m", "hot_core.cli", "design", "torque_bolt", "--budget", "4", "--calibration", "2",
          "--workers", "2", "--grammar", "max_head_links=1", "--evaluator-option", "budget_s=1.5",
          "--out", str(run_dir), "--json"],
-        cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=300)
+        cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300)  # MuJoCo's warning log lands here
     assert out.returncode in (0, 1), out.stderr
     s = json.loads(out.stdout)
     for key in ("task", "evaluations", "first_success_index", "successes", "invalid", "wall_seconds",
