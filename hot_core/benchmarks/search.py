@@ -44,14 +44,16 @@ def register(sub):
     p.set_defaults(func=main)
 
 
-_SPACES: dict = {}  # spaces built in this process, reused across calls (counting one is slow)
+_SPACES: dict = {}  # spaces handed in by a caller that has one built already
 
 
 def _space(task):
+    """A space for one run. Every run gets a fresh one: the lazy space keeps the path by
+    which it first reached each node, and the calibration replays along those paths, so
+    sharing one space would let earlier runs shape later ones."""
     if task in _SPACES:
         return _SPACES[task]
-    _SPACES[task] = _build_space(task)
-    return _SPACES[task]
+    return _build_space(task)
 
 
 def _build_space(task):
@@ -101,8 +103,14 @@ def main(args) -> int:
     oracles = {s: _oracle(args, space, s, stages) for s in seeds}
     succ = sorted({o.successes for o in oracles.values()})
     opts = {"task": task} if task else {}
+
+    def world(seed):
+        """(space, oracle) for one run; the oracle must read keys of the run's own space."""
+        sp = _space(args.task)
+        return sp, (oracles[seed] if sp is space else _oracle(args, sp, seed, stages))
+
     if args.ablation:
-        return ablation(args, space, oracles, seeds, opts, T, succ)
+        return ablation(args, world, seeds, opts, T, succ)
     out = {"task": args.task, "oracle": args.oracle, "terminals": T,
            "successes": succ[0] if len(succ) == 1 else succ,
            "calibration_budget": args.calibration_budget, "budget": args.budget, "batch": args.batch,
@@ -115,7 +123,8 @@ def main(args) -> int:
                 # the exact draw needs no simulated evaluations, so no budget applies
                 fsis.append(o.random_fsi(np.random.default_rng([s, 1])))
             else:
-                f, _ = run_to_success(m, space, o, args.calibration_budget, s, args.budget, args.batch, **opts)
+                sp, o = world(s)
+                f, _ = run_to_success(m, sp, o, args.calibration_budget, s, args.budget, args.batch, **opts)
                 fsis.append(f)
             _log(f"{m} seed {s}: FSI {fsis[-1]}  ({time.time() - t1:.0f}s)")
         out["methods"][m] = dict(_summary(fsis, args.budget), seconds=round(time.time() - t1, 1))
@@ -141,7 +150,7 @@ def main(args) -> int:
     return 0
 
 
-def ablation(args, space, oracles, seeds, opts, T, succ) -> int:
+def ablation(args, world, seeds, opts, T, succ) -> int:
     cfg = dict(search_config()["bench"]["ablation"])
     if args.calibration_budgets:
         cfg["calibration_budgets"] = [int(x) for x in args.calibration_budgets.split(",")]
@@ -153,7 +162,8 @@ def ablation(args, space, oracles, seeds, opts, T, succ) -> int:
         for cb in cfg["calibration_budgets"]:
             fsis = []
             for s in seeds:
-                f, _ = run_to_success(f"bass{look}", space, oracles[s], int(cb), s, budget, args.batch, **opts)
+                sp, o = world(s)
+                f, _ = run_to_success(f"bass{look}", sp, o, int(cb), s, budget, args.batch, **opts)
                 fsis.append(f)
                 _log(f"N={look} calibration {cb} seed {s}: FSI {f}")
             rows[f"N={look},cal={cb}"] = _summary(fsis, budget)
