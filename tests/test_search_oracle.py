@@ -79,3 +79,14 @@ def test_bench_search_json_on_toy(capsys):
         r = out["methods"][m]
         assert r["fsi_min"] <= r["fsi_median"] <= r["fsi_max"]
     assert main(["bench", "search", "toy", "--methods", "annealing"]) == 2
+
+
+def test_bench_runs_do_not_depend_on_earlier_runs(capsys):
+    from hot_core.cli import main
+    common = ["bench", "search", "toy", "--methods", "bass2", "--budget", "3000", "--calibration-budget", "40",
+              "--success-density", "4e-4", "--json"]
+    assert main(common + ["--seeds", "2"]) == 0
+    both = json.loads(capsys.readouterr().out)["methods"]["bass2"]["fsi"]
+    assert main(common + ["--seeds", "1", "--seed-offset", "1"]) == 0
+    alone = json.loads(capsys.readouterr().out)["methods"]["bass2"]["fsi"]
+    assert alone == both[1:]
