@@ -9,6 +9,8 @@ import sys
 import time
 from pathlib import Path
 
+import pytest
+
 from hot_core.run import RunStore
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -112,3 +114,19 @@ def test_resume_refuses_changed_settings_and_missing_runs(tmp_path):
     out = subprocess.run(_cmd("--resume", str(tmp_path), "--seed", "4"), cwd=ROOT, env=_env(),
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "--resume DIR continues a stored run" in out.stderr
+
+
+def test_one_coordinator_per_run_dir(tmp_path):
+    import fcntl
+
+    from hot_core.run import DesignRun
+    run_dir = tmp_path / "r"
+    s = DesignRun.create("holding", run_dir, budget=3, calibration=2, backend="serial",
+                         evaluator="hot_core.run.evaluators:synthetic", progress=False).run()
+    assert s["evaluations"] == 3
+    with open(run_dir / "run.lock", "a+") as held:  # as a live coordinator holds it
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(ValueError, match="in use by a running design run"):
+            DesignRun.resume(run_dir, budget=5, backend="serial", progress=False).run()
+    s = DesignRun.resume(run_dir, budget=5, backend="serial", progress=False).run()
+    assert s["evaluations"] == 5 and s["sessions"] == 2

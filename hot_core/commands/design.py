@@ -4,8 +4,13 @@ with real stage-1 evaluations on all cores, a Ray cluster, or serially.
 Exit status: 0 a successful tool was found, 1 the budget ran out without one,
 2 bad arguments or config, 130 interrupted (resume with --resume DIR)."""
 import json
+import signal
 import sys
 import time
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 def register(sub):
@@ -72,6 +77,8 @@ def run(args):
                               stop_on_success=False if args.keep_going else None,
                               grammar=_options(args.grammar, "--grammar"), **common)
     t0 = time.monotonic()
+    # SIGTERM (kill, a scheduler's stop) ends the run like Ctrl-C: workers stopped, summary written.
+    signal.signal(signal.SIGTERM, _interrupt)
     summary = dr.run()
     if args.json:
         print(json.dumps(summary))

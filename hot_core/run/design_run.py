@@ -26,6 +26,7 @@ from hot_core.run.worker import invalid_result, load_evaluator
 
 BEST_NAME = "best_design.json"
 SUMMARY_NAME = "summary.json"
+LOCK_NAME = "run.lock"
 PERSISTED = ("task", "method", "calibration", "seed", "evaluator", "evaluator_options", "stop_on_success", "grammar")
 
 
@@ -114,12 +115,38 @@ class DesignRun:
 
     # -- the run --------------------------------------------------------------
     def run(self) -> dict:
-        from hot_core.search import Outcome, make_searcher
-        from hot_core.space import Space
 
         s = self.settings
         t_run0 = time.monotonic()
         self.out_dir.mkdir(parents=True, exist_ok=True)
+        lock = self._lock()
+        try:
+            return self._run(s, t_run0)
+        finally:
+            lock.close()  # releases the flock; a kill -9 releases it too
+
+    def _lock(self):
+        """One coordinator per run directory: two would both replay and then both write."""
+        import fcntl
+        f = open(self.out_dir / LOCK_NAME, "a+")
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "another process"
+            f.close()
+            raise ValueError(f"{self.out_dir} is in use by a running design run ({holder}); "
+                             "wait for it or stop it before resuming") from None
+        f.seek(0)
+        f.truncate()
+        f.write(f"pid {os.getpid()}\n")
+        f.flush()
+        return f
+
+    def _run(self, s, t_run0) -> dict:
+        from hot_core.search import make_searcher
+        from hot_core.space import Space
+
         self.store = store = RunStore(self.out_dir)
         store.init_settings(s)
         try:
