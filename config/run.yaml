@@ -27,7 +27,8 @@ local:
   preload:
     hot_core.evaluate:evaluate: [numpy, mujoco, hot_core.evaluate, hot_core.optimize.stage1, hot_core.sim.scene, hot_core.sim.rollout]
 ray:
-  address: null              # null: a private local instance; "auto" or host:port: a cluster
+  address: null              # null: $HOT_RAY_ADDRESS if set, else a private local instance;
+                             # "auto" or "ray://host:port": an existing cluster
   num_cpus: null             # for a private instance; null: the number of workers
   cpus_per_evaluation: 1
   poll_s: 0.2                # ray.wait timeout while waiting for results
