@@ -142,7 +142,8 @@ class SyntheticOracle:
         key = terminal.key
         if key in self._proto_keys:
             return Outcome(self.stages, 1.0, True, True, True)
-        u = _unit(self.seed, key_digest(key))
+        # hashed on the process-independent id: keys hold ids interned in discovery order
+        u = _unit(self.seed, terminal_id(self.space, terminal))
         if u < self.invalid_rate:
             return Outcome(0, 0.0, False, False, True)
         if u < self.invalid_rate + self.infeasible_rate:
