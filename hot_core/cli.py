@@ -36,6 +36,13 @@ def main(argv: list[str] | None = None) -> int:
     except (FileNotFoundError, ValueError) as exc:
         print(f"hot: error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        return 130
+    except Exception:  # a bug, not a bad input: keep the traceback, and an exit code of its own
+        import traceback
+        traceback.print_exc()
+        print("hot: internal error (exit 3); please report it with the traceback above", file=sys.stderr)
+        return 3
 
 
 if __name__ == "__main__":

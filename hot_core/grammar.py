@@ -26,6 +26,9 @@ from hot_core.errors import ConfigError
 from hot_core.library import Asset, Library, Port, face_frame, load_library
 
 ROTATION_MODES = ("roll", "pitch", "yaw")
+# Bump with any change to legality, placement or canonical keys: cached sweeps of the
+# design space (hot_core.space) are keyed by it.
+RULES_VERSION = 1
 
 # ----------------------------------------------------------------------------
 # Rotations: the 24 proper signed permutation matrices, indexed.
@@ -363,8 +366,8 @@ class Grammar:
             got = self._exp_cache[desc] = tuple(got)
         return got
 
-    def transitions(self, state):
-        """Yield (action, child state) for every locally legal action.
+    def transitions(self, state, only=None):
+        """Yield (action, child state) for every locally legal action (or just `only`).
 
         action = ("add", port idx, candidate idx, starts_group) or ("end",); port and
         candidate index into the placement tables of the cursor's asset (see `label`).
@@ -412,7 +415,14 @@ class Grammar:
                 depth = cdepth + 1
                 n_new = n_links + 1
                 n_groups = len(groups)
-                for port_idx, after, kids in self._expansion(cdesc):
+                expansion = self._expansion(cdesc)
+                if only is not None:
+                    if only[0] != "add":
+                        expansion = ()
+                    else:
+                        expansion = [(p, a, tuple(k for k in kids if k[7] == only[2]))
+                                     for p, a, kids in expansion if p == only[1]]
+                for port_idx, after, kids in expansion:
                     parent_entry = (cbox, cdepth, cgroup, croots, False, after)
                     for dx, dy, dz, hx, hy, hz, kdesc, ci in kids:
                         x, y, z = cx + dx, cy + dy, cz + dz
@@ -439,24 +449,34 @@ class Grammar:
                                 entry = entries.setdefault(entry, entry)
                                 yield (("add", port_idx, ci, starts),
                                        (mode, n_new, new_bodies, base_stack + (parent_entry, entry), new_groups))
-        # End
+        if only is None or only[0] == "end":
+            child = self.end_child(state)
+            if child is not None:
+                yield ("end",), child
+
+    def end_child(self, state):
+        """The state after End, or None where End is illegal (cheap: no AddLink is enumerated)."""
+        if state[0] == "T":
+            return None
+        mode, n_links, bodies, stack, groups = state
+        cbox, cdepth, cgroup, croots, cleaf, cdesc = stack[-1]
         if len(stack) == 1:
-            if missing == 0 and n_links > 0:
+            if len(groups) == self.n_groups and n_links > 0:
                 heads = tuple(b >> 4 for b in bodies)  # sorted, since records sort by box first
                 leaves = tuple(tuple(b >> 4 for b in bodies if (b >> 1) & 7 == i + 1 and b & 1)
                                for i in range(len(groups)))
-                yield ("end",), ("T", mode, heads, leaves)
-            return
+                return ("T", mode, heads, leaves)
+            return None
         if cleaf:
             if cgroup < 0:
-                return  # a leaf outside every group can never be completed
+                return None  # a leaf outside every group can never be completed
             root, g_min, g_max = groups[cgroup]
             lo = cdepth if g_min is None else min(g_min, cdepth)
             hi = cdepth if g_max is None else max(g_max, cdepth)
             if hi - lo > self.delta:
-                return
+                return None
             groups = groups[:cgroup] + ((root, lo, hi),) + groups[cgroup + 1:]
-        yield ("end",), (mode, n_links, bodies, stack[:-1], groups)
+        return (mode, n_links, bodies, stack[:-1], groups)
 
     def stable_key(self, state) -> str:
         """A process-independent name of a state (box ids replaced by coordinates), as hex."""
@@ -477,7 +497,7 @@ class Grammar:
         return self._desc_keys[desc]
 
     def apply(self, state, action):
-        for act, child in self.transitions(state):
+        for act, child in self.transitions(state, only=action):
             if act == action:
                 return child
         raise ValueError(f"action {action} is not legal here")

@@ -22,9 +22,11 @@ FACE_AXIS = (2, 0, 1, 0, 2, 1)
 FACE_SIGN = (1, 1, 1, -1, -1, -1)
 
 
+@lru_cache(maxsize=None)
 def face_normal(face: int) -> np.ndarray:
     n = np.zeros(3, dtype=np.int64)
     n[FACE_AXIS[face]] = FACE_SIGN[face]
+    n.setflags(write=False)       # cached: shared by every caller
     return n
 
 
@@ -33,6 +35,7 @@ def face_tangent_axes(face: int) -> tuple[int, int]:
     return tuple(a for a in range(3) if a != FACE_AXIS[face])
 
 
+@lru_cache(maxsize=None)
 def face_frame(face: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(u, v, n) with u, v the ascending tangent axes, v flipped so that u x v = n."""
     n = face_normal(face)
@@ -43,6 +46,8 @@ def face_frame(face: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     v[b] = 1
     if not np.array_equal(np.cross(u, v), n):
         v = -v
+    for a in (u, v, n):
+        a.setflags(write=False)   # cached: shared by every caller
     return u, v, n
 
 

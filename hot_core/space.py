@@ -32,6 +32,7 @@ import numpy as np
 from hot_core.grammar import Grammar, grammar_for
 
 END = 0
+SWEEP_FORMAT = 1   # layout of the cached sweep (SpaceCount.save)
 
 
 def encode_action(action, n_cands: int = 1024) -> int:
@@ -291,6 +292,13 @@ class Space:
             return True
         got = self._productive.get(state)
         if got is None:
+            # Cheap sufficient test first: ending every open body completes the tool.
+            s = state
+            while s is not None and s[0] != "T":
+                s = self.grammar.end_child(s)
+            if s is not None:
+                self._productive[state] = True
+                return True
             got = False
             # End first: it finishes fastest when a completion exists.
             kids = sorted(self.grammar.transitions(state), key=lambda ac: ac[0][0] != "end")
@@ -346,14 +354,11 @@ class Space:
             raise IndexError(f"terminal index {index} outside 0..{c.terminals - 1}")
         mode_i, local = divmod(index, per_mode)
         node = self.children(self.root)[mode_i].child
+        # The enumerated path is productive by construction: step along it without
+        # expanding (or testing) any sibling.
         for code in c.terminal_path(local):
-            want = decode_action(code)
-            for edge in self.children(node):
-                if edge.action.raw == want:
-                    node = edge.child
-                    break
-            else:  # pragma: no cover - the enumeration and the lazy DAG share one grammar
-                raise RuntimeError(f"enumerated path of terminal {index} left the DAG")
+            action = decode_action(code)
+            node = self.node(self.grammar.apply(node.state, action), node, action)
         return node
 
     def sample_terminal(self, rng: np.random.Generator) -> Node:
@@ -393,10 +398,9 @@ def cache_dir() -> Path:
 
 def space_fingerprint(g: Grammar) -> str:
     """Identifies a grammar + library for caches."""
-    import hot_core.grammar
-    import hot_core.space
-    # The code that defines the space is part of its identity: a changed rule invalidates caches.
-    text = repr((g.tg.assets, g.tg.max_head_links, g.tg.functions, g.tg.leaf_depth_delta,
-                 g.tg.rotation_modes, Path(g.lib.path).read_text(),
-                 Path(hot_core.grammar.__file__).read_text(), Path(hot_core.space.__file__).read_text()))
+    from hot_core.grammar import RULES_VERSION
+    # The rules' version stands for the code that defines the space: bump it (grammar.py)
+    # with any change to legality, placement or keys, and every cache is rebuilt.
+    text = repr((RULES_VERSION, SWEEP_FORMAT, g.tg.assets, g.tg.max_head_links, g.tg.functions,
+                 g.tg.leaf_depth_delta, g.tg.rotation_modes, Path(g.lib.path).read_text()))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
