@@ -33,9 +33,11 @@ def run(args):
     run_dir = out / "run"
     t0 = time.time()
     _step(f"designing a {cfg['task']} tool from scratch ({cfg['workers']} workers, budget {cfg['budget']})")
-    argv = ["design", cfg["task"], "--budget", str(cfg["budget"]), "--workers", str(cfg["workers"]),
-            "--seed", str(cfg["seed"]), "--calibration", str(cfg["calibration"]), "--json"]
-    argv += ["--resume", str(run_dir)] if (run_dir / "run.sqlite").exists() else ["--out", str(run_dir)]
+    if (run_dir / "run.sqlite").exists():   # a demo that was interrupted continues where it stopped
+        argv = ["design", "--resume", str(run_dir), "--json"]
+    else:
+        argv = ["design", cfg["task"], "--budget", str(cfg["budget"]), "--workers", str(cfg["workers"]),
+                "--seed", str(cfg["seed"]), "--calibration", str(cfg["calibration"]), "--out", str(run_dir), "--json"]
     summary_path = out / "design_summary.json"
     out.mkdir(parents=True, exist_ok=True)
     import contextlib
