@@ -167,3 +167,13 @@ validation:
   max_abs_position_m: 10.0          # no task world is bigger than a room
   min_dt_s: 1.0e-4
   quaternion_norm_range: [0.5, 2.0] # outside this the quaternion is not a rotation written with rounding
+
+task_scene:
+  # hot_core.arm.task_scene: a Design executed by the arm inside its task scene
+  trajectory_rate_hz: 100           # a replayed action's handle path is sampled at this rate for planning (as hot_core.evaluate stores it)
+  # The arm's links and gripper do not collide in the model; they are measured
+  # against the scene's colliding geoms this often instead, and a penetration
+  # deeper than the tolerance fails the execution (a real arm would hit there).
+  clearance_interval_s: 0.01
+  clearance_tolerance_m: 0.001
+  clearance_distmax_m: 0.05         # distances beyond this are not resolved (only "clear")

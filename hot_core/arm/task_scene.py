@@ -1,0 +1,473 @@
+"""A Design executed by the RM75-B inside its task scene, judged by the task's own milestones.
+
+    execute_in_task(task, design, **kw) -> dict
+
+One MuJoCo model holds both: the arm (hot_core.arm.model, with the tool
+rigidly in its gripper) and the task scene exactly as the simulation layer
+builds it (hot_core.sim.scene.build_spec: ground, static geoms, bolt, nails,
+balls, water), with the sim's 4-DOF tool drive and its tool body deleted and
+the remaining scene attached (MjSpec.attach) at the task world's origin under
+the prefix "scene/". The arm base is placed by hot_core.arm's placement,
+standing on the scene's ground (base_z = scene.ground_z). The execution is
+hot_core.arm.execute_plan: the planned joint trajectory on the arm's own
+servo, no tool drive anywhere, contacts between the tool heads and the scene
+active.
+
+What is carried over from the sim model so that contact is the same physics:
+  * the solver options (timestep, integrator, cone, impratio, gravity,
+    disable flags, ...): copied from the task spec before attaching;
+  * the heads' friction, solref and solimp: copied from the sim's own head
+    geoms (the arm's model gives heads MuJoCo's defaults otherwise, and MuJoCo
+    mixes both sides' contact parameters);
+  * the sensors the task reads (marker positions, handle pose, tool contacts
+    per scene body): re-created in the same order on the arm's tool, so the
+    combined model's sensordata has the sim model's layout and is handed to
+    Task.outcome unchanged;
+  * the water: the same passive-force callback and parameters, with the body
+    ids of the combined model.
+
+Mapping the execution onto Task.outcome (a Trace of the sim model):
+  * scene joints (qpos, qvel) are copied by name into the sim model's layout;
+  * the tool's drive coordinates (x, y, z, rot), which no longer exist, are
+    recovered from the executed handle pose through the sim's own drive chain
+    (root frame, slide axes, hinge axis, handle mount, read from the compiled
+    sim model). APPROXIMATION: rot is the twist of the handle's rotation about
+    the hinge axis (swing-twist split); the arm can also tilt the tool a
+    little off that axis, which the 4-DOF drive could not, and that tilt is
+    dropped. Only ScoopBalls reads rot in its milestones (the approach angle);
+    the loss terms that read it are not evaluated here.
+  * time: the planner slows the design where the arm's limits require (the
+    reports' time_stretch, often 2-4x), so the task's knot instants are moved
+    to the execution time at which the plan passes their nominal time (the
+    plan's own map from path times to timed-plan times). Each milestone is
+    checked at that step, on the full-rate executed record (no resampling, so
+    a brief contact is not skipped). APPROXIMATION: the scene keeps its own
+    real-time dynamics while the tool moves slower, so what is evaluated is
+    the slowed motion (a hammer blow lands slower, a ball rolls further ahead
+    of a slower sweep). That is the honest question -- does the task still
+    work when the arm, not the ideal drive, moves the tool -- not a replay of
+    the ideal rollout.
+  * the record continues for the execution's settle time after the plan ends;
+    the last knot is the plan's end.
+  * Trace.ctrl (read only by loss terms, not by outcomes) holds the recovered
+    drive coordinates.
+
+Not simulated: the arm's links and gripper have no contacts (as in
+hot_core.arm.model). They are checked instead: at a fixed interval, every arm
+geom except the tool's is measured against every colliding scene geom
+(mj_geomDistance); a penetration deeper than the tolerance is reported
+(arm_scene_penetration_m, arm_scene_overlap_samples, the worst pair) and
+fails `success`, because a real arm would have hit something there. The base
+and joint-1 housing stand on the ground by construction and are not measured
+against it.
+
+Numbers are in config/arm.yaml, section task_scene.
+"""
+from __future__ import annotations
+
+import copy
+import time
+
+import mujoco
+import numpy as np
+
+from hot_core.arm.config import ArmConfig, load_arm_config
+from hot_core.arm.errors import TrajectoryRefused
+from hot_core.arm.execute import execute_plan
+from hot_core.arm.model import HANDLE_SITE, PREFIX
+from hot_core.arm.plan import plan_trajectory
+from hot_core.errors import ConfigError
+
+SCENE_PREFIX = "scene/"
+TOOL_JOINTS = ("tool_x", "tool_y", "tool_z", "tool_rot")
+# joint type -> (qpos, qvel) sizes, keyed by the integer model.jnt_type holds
+_SIZES = {int(mujoco.mjtJoint.mjJNT_FREE): (7, 6), int(mujoco.mjtJoint.mjJNT_BALL): (4, 3),
+          int(mujoco.mjtJoint.mjJNT_SLIDE): (1, 1), int(mujoco.mjtJoint.mjJNT_HINGE): (1, 1)}
+# solver options of the task spec that the combined model takes over
+_OPTION_FIELDS = ("timestep", "integrator", "gravity", "cone", "impratio", "noslip_iterations",
+                  "disableflags", "enableflags", "density", "viscosity", "wind", "magnetic", "tolerance",
+                  "iterations", "ls_iterations", "solver", "o_margin", "o_solref", "o_solimp", "o_friction")
+
+
+def _settings(cfg: ArmConfig) -> dict:
+    sec = cfg.raw.get("task_scene")
+    if not isinstance(sec, dict):
+        raise ConfigError(cfg.path, "task_scene", "missing section (hot_core.arm.task_scene)")
+    for key in ("trajectory_rate_hz", "clearance_interval_s", "clearance_tolerance_m", "clearance_distmax_m"):
+        if key not in sec:
+            raise ConfigError(cfg.path, f"task_scene.{key}", "missing")
+    return sec
+
+
+# ---------------------------------------------------------------- the design's motion
+
+def _as_design(task: str | None, design):
+    from hot_core.design import Design
+    if isinstance(design, dict):
+        design = Design.from_dict(design)
+    elif isinstance(design, str):
+        design = Design.from_json(design)
+    if not isinstance(design, Design):
+        raise TypeError(f"design must be a Design, its dict or JSON, got {type(design).__name__}")
+    task = task or design.task
+    if task != design.task:
+        raise ValueError(f"design is for task {design.task!r}, not {task!r}")
+    return task, design
+
+
+def _ideal(task, design, settings, budget_s, seed):
+    """(trajectory, ideal outcome dict or None, Task, Simulator) from the sim layer.
+
+    A design that carries an action is replayed (the ideal drive's outcome, and
+    its handle path if the design has none); one without an action is
+    optimized first with hot_core.evaluate.evaluate. The Task and Simulator are
+    the sim layer's own, reused to judge the arm's execution."""
+    from hot_core.evaluate import evaluate, replay
+    from hot_core.sim.scene import load_task_config
+    trajectory, action, ideal = design.trajectory, design.action, None
+    if action is None and trajectory is None:
+        ev = evaluate(task, design, seed=seed, budget_s=budget_s)
+        ideal = {"success": bool(ev.success), "milestones": int(ev.milestones), "valid": bool(ev.valid),
+                 "reason": ev.reason, "source": "evaluate"}
+        if ev.action is None or ev.trajectory is None:
+            return None, ideal, None, None
+        action, trajectory = ev.action, ev.trajectory
+    if action is None:
+        # a trajectory without its action: the ideal outcome is unknown; a rest
+        # action only builds the Task and Simulator the outcome is judged with
+        knots = int(load_task_config(task)["action"]["knots"])
+        _, _, sim, tk = replay(task, design, np.zeros((knots, 4)))
+        return trajectory, ideal, tk, sim
+    out, tr, sim, tk = replay(task, design, action)
+    if ideal is None:
+        ideal = {"success": bool(out.success), "milestones": int(out.milestones), "valid": bool(tr.valid[0]),
+                 "reason": out.reason, "source": "replay"}
+    if trajectory is None:
+        every = max(1, int(round(1.0 / (float(settings["trajectory_rate_hz"]) * sim.dt))))
+        trajectory = sim.handle_path(tr, 0, every)
+    return trajectory, ideal, tk, sim
+
+
+# ---------------------------------------------------------------- the combined model
+
+class SceneMerge:
+    """scene_hook for execute_plan: the task scene (sim layer), tool drive removed, into the arm's spec."""
+
+    def __init__(self, task: str, geometry):
+        self.task, self.geometry = task, geometry
+        self.scene_joints: list[str] = []
+
+    def __call__(self, spec: mujoco.MjSpec) -> None:
+        from hot_core.sim.scene import build_spec
+        scene, info = build_spec(self.task, self.geometry)
+        self.cfg = info["cfg"]
+        self.scene_joints = list(info["scene_joints"])
+        for name in _OPTION_FIELDS:
+            if hasattr(scene.option, name):
+                setattr(spec.option, name, copy.deepcopy(getattr(scene.option, name)))
+        # the heads' contact parameters, from the sim's own head geoms
+        heads = [scene.geom(f"head_{i}") for i in range(1, len(self.geometry.bodies))]
+        for k, h in enumerate(heads):
+            g = spec.geom(f"{PREFIX}tool/head{k}")
+            g.friction, g.solref, g.solimp = h.friction.copy(), h.solref.copy(), h.solimp.copy()
+            g.contype, g.conaffinity, g.condim = h.contype, h.conaffinity, h.condim
+        sensors = [dict(name=s.name, type=s.type, objtype=s.objtype, objname=s.objname, reftype=s.reftype,
+                        refname=s.refname, intprm=np.array(s.intprm)) for s in scene.sensors]
+        # the drive and the tool it carries are the arm's job now
+        for a in list(scene.actuators):
+            scene.delete(a)
+        for s in list(scene.sensors):
+            scene.delete(s)
+        scene.delete(scene.body("tool_root"))
+        spec.attach(scene, prefix=SCENE_PREFIX, frame=spec.worldbody.add_frame())
+        water = self.cfg.get("water")
+        if water:
+            # the callback finds its parameters by this exact name
+            spec.numeric(SCENE_PREFIX + "hot_water").name = "hot_water"
+        rename = {"tool": PREFIX + "tool", "handle_centre": HANDLE_SITE, "world": "world"}
+        rename.update({f"marker_{g.label}": f"{PREFIX}marker/{g.label}" for g in self.geometry.groups})
+        for s in sensors:
+            se = spec.add_sensor()
+            se.name, se.type, se.objtype, se.reftype = s["name"], s["type"], s["objtype"], s["reftype"]
+            se.objname = rename.get(s["objname"], SCENE_PREFIX + s["objname"])
+            se.refname = rename.get(s["refname"], SCENE_PREFIX + s["refname"]) if s["refname"] else ""
+            se.intprm = s["intprm"]
+        if water:
+            self._water(spec, water)
+
+    def _water(self, spec, water):
+        from hot_core.sim import water as water_mod
+        # body ids exist only after compiling; the execution compiles the same
+        # spec again, so the ids found on this probe are the ones it will have
+        probe = spec.compile()
+        vals = [float(water["level_z"]), float(water["density"]), float(water["drag_coefficient"]),
+                float(water["rot_damping"]), len(water["bodies"])]
+        for name in water["bodies"]:
+            bid = mujoco.mj_name2id(probe, mujoco.mjtObj.mjOBJ_BODY, SCENE_PREFIX + name)
+            if bid < 0:
+                raise ValueError(f"water body {name!r} is not in the combined model")
+            vals += [float(bid), float(probe.geom_size[probe.body_geomadr[bid]][0])]
+        num = spec.numeric("hot_water")
+        num.data = vals + [0.0] * max(0, len(num.data) - len(vals))
+        water_mod.install()
+
+
+# ---------------------------------------------------------------- recording and judging
+
+def _twist(q: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Angle of the twist of unit quaternions (N, 4) wxyz about a unit axis."""
+    ang = 2.0 * np.arctan2(q[:, 1:] @ axis, q[:, 0])
+    return np.unwrap(ang)
+
+
+def _quat_mul(a, b):
+    w1, v1 = a[..., :1], a[..., 1:]
+    w2, v2 = b[..., :1], b[..., 1:]
+    return np.concatenate([w1 * w2 - np.sum(v1 * v2, -1, keepdims=True),
+                           w1 * v2 + w2 * v1 + np.cross(v1, v2)], axis=-1)
+
+
+def _conj(q):
+    return np.concatenate([q[..., :1], -q[..., 1:]], axis=-1)
+
+
+def drive_coordinates(sim_model: mujoco.MjModel, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
+    """Handle poses in the task world (N,3), (N,4) -> the sim tool drive's (x, y, z, rot).
+
+    Inverts the sim layer's chain: the tool_root body (pos, quat) carries the
+    slides x, y, z and then the hinge, all in its frame; the tool body hangs
+    under it at the mount quaternion. rot is the twist about the hinge axis
+    (see the module docstring)."""
+    m = sim_model
+    root = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool_root")
+    tool = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool")
+    jid = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in TOOL_JOINTS]
+    p_root, q_root, q_mount = m.body_pos[root], m.body_quat[root], m.body_quat[tool]
+    R_root = np.empty(9)
+    mujoco.mju_quat2Mat(R_root, q_root)
+    R_root = R_root.reshape(3, 3)
+    A = np.column_stack([m.jnt_axis[j] for j in jid[:3]])      # slide axes, root frame
+    local = (pos - p_root) @ R_root                             # R_root^T (p - p_root), row-wise
+    xyz = np.linalg.solve(A, local.T).T
+    # hinge rotation = q_root^-1 * q_tool * q_mount^-1
+    q_h = _quat_mul(_quat_mul(_conj(q_root)[None], quat), _conj(q_mount)[None])
+    rot = _twist(q_h, m.jnt_axis[jid[3]])
+    return np.column_stack([xyz, rot])
+
+
+class TaskObserver:
+    """observer for execute_plan: records the combined model's state each step;
+    summary() judges it with the task's own outcome."""
+
+    def __init__(self, merge: SceneMerge, tk, sim, plan, settings: dict):
+        self.merge, self.tk, self.sim, self.plan, self.settings = merge, tk, sim, plan, settings
+        self.qpos, self.qvel, self.sensor, self.hpos, self.hquat = [], [], [], [], []
+        self.model = None
+        self.outcome = None
+        self.clearance = {"samples": 0, "overlap_samples": 0, "min_distance_m": float("inf"), "worst_pair": None}
+
+    def _index(self, model):
+        self.model = model
+        sm = self.tk.b.model
+        # sensordata layout must be the sim model's, or Task.outcome would read the wrong numbers
+        for i in range(sm.nsensor):
+            name = sm.sensor(i).name
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)
+            if j < 0 or model.sensor_adr[j] != sm.sensor_adr[i] or model.sensor_dim[j] != sm.sensor_dim[i]:
+                raise RuntimeError(f"sensor {name!r} is laid out differently in the combined model")
+        self.q_src, self.q_dst, self.v_src, self.v_dst = [], [], [], []
+        for jn in self.merge.scene_joints:
+            js = mujoco.mj_name2id(sm, mujoco.mjtObj.mjOBJ_JOINT, jn)
+            jc = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, SCENE_PREFIX + jn)
+            nq, nv = _SIZES[int(sm.jnt_type[js])]
+            self.q_src += range(model.jnt_qposadr[jc], model.jnt_qposadr[jc] + nq)
+            self.q_dst += range(sm.jnt_qposadr[js], sm.jnt_qposadr[js] + nq)
+            self.v_src += range(model.jnt_dofadr[jc], model.jnt_dofadr[jc] + nv)
+            self.v_dst += range(sm.jnt_dofadr[js], sm.jnt_dofadr[js] + nv)
+        self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, HANDLE_SITE)
+        self.tool_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, PREFIX + "tool")
+        self._clearance_pairs(model)
+        self.every = max(1, int(round(float(self.settings["clearance_interval_s"]) / model.opt.timestep)))
+        self.step = 0
+
+    def _clearance_pairs(self, model):
+        """(arm geom, scene geom) pairs to measure: arm geoms except the tool's
+        (its heads collide for real; its handle never collides, as in the sim)
+        against scene geoms that collide with anything."""
+        arm, scene, standing = [], [], set()
+        for g in range(model.ngeom):
+            name = model.geom(g).name
+            body = int(model.geom_bodyid[g])
+            if name.startswith(PREFIX):
+                if body == self.tool_body:
+                    continue
+                arm.append(g)
+                if name in (PREFIX + "base_geom", PREFIX + "link1_geom"):
+                    standing.add(g)
+            elif model.geom_contype[g] or model.geom_conaffinity[g]:
+                scene.append(g)
+        ground = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, SCENE_PREFIX + "ground")
+        self.pairs = [(a, s) for a in arm for s in scene if not (a in standing and s == ground)]
+
+    def __call__(self, model, data):
+        if self.model is None:
+            self._index(model)
+        self.qpos.append(data.qpos[self.q_src].copy())
+        self.qvel.append(data.qvel[self.v_src].copy())
+        self.sensor.append(data.sensordata.copy())
+        self.hpos.append(data.site_xpos[self.site].copy())
+        self.hquat.append(data.xquat[self.tool_body].copy())
+        self.step += 1
+        if self.step % self.every == 0:
+            self._measure(model, data)
+
+    def _measure(self, model, data):
+        c = self.clearance
+        dmax = float(self.settings["clearance_distmax_m"])
+        tol = float(self.settings["clearance_tolerance_m"])
+        worst = np.inf
+        for a, s in self.pairs:
+            d = mujoco.mj_geomDistance(model, data, a, s, dmax, None)
+            if d < worst:
+                worst, pair = d, (a, s)
+        c["samples"] += 1
+        if worst < c["min_distance_m"]:
+            c["min_distance_m"] = float(worst)
+            c["worst_pair"] = [model.geom(pair[0]).name, model.geom(pair[1]).name]
+        if worst < -tol:
+            c["overlap_samples"] += 1
+
+    def trace(self):
+        """The execution as a Trace of the sim model, and a Simulator view whose
+        knot steps are the execution steps at the knots' planned times."""
+        from hot_core.sim.rollout import Trace
+        sm, sim = self.tk.b.model, self.sim
+        n = len(self.qpos)
+        dt = float(self.model.opt.timestep)
+        qpos = np.tile(sm.qpos0, (n, 1))
+        qvel = np.zeros((n, sm.nv))
+        qpos[:, self.q_dst] = np.asarray(self.qpos)
+        qvel[:, self.v_dst] = np.asarray(self.qvel)
+        drive = drive_coordinates(sm, np.asarray(self.hpos), np.asarray(self.hquat))
+        qpos[:, self.tk.b.tool_qpos] = drive
+        tool_v = np.gradient(drive, dt, axis=0) if n > 1 else np.zeros_like(drive)
+        qvel[:, self.tk.b.tool_qvel] = tool_v
+        sensor = np.asarray(self.sensor)
+        t_nominal = sim.knot_steps * sim.dt
+        t_exec = np.interp(t_nominal, self.plan.path_t, self.plan.timed.times)
+        steps = np.clip(np.round(t_exec / dt).astype(int), 1, n)
+        steps = np.maximum.accumulate(steps)
+        view = copy.copy(sim)
+        view.knot_steps, view.dt, view.nstep = steps, dt, n
+        valid = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all() and np.isfinite(sensor).all()
+                     and np.abs(qvel[:, self.v_dst]).max(initial=0.0) < sim.max_speed)
+        tr = Trace(t=np.arange(1, n + 1) * dt, qpos=qpos[None], qvel=qvel[None], sensor=sensor[None],
+                   ctrl=drive[None], valid=np.array([valid]))
+        return tr, view, t_exec
+
+    def summary(self) -> dict:
+        tr, view, t_exec = self.trace()
+        tk = copy.copy(self.tk)
+        tk.sim = view
+        out = tk.outcome(tr)
+        self.outcome = out
+        ok = bool(out.success and tr.valid[0])
+        return {"name": self.tk.name, "success": ok, "milestones": int(out.milestones if out.feasible else 0),
+                "milestones_total": int(self.tk.milestones_total), "progress": float(out.progress),
+                "feasible": bool(out.feasible), "valid": bool(tr.valid[0]), "reason": out.reason,
+                "details": _jsonable(out.details),
+                "knot_times_nominal_s": [round(float(x), 4) for x in self.sim.knot_steps * self.sim.dt],
+                "knot_times_executed_s": [round(float(x), 4) for x in t_exec]}
+
+
+def _jsonable(d):
+    if isinstance(d, dict):
+        return {k: _jsonable(v) for k, v in d.items()}
+    if isinstance(d, (list, tuple)):
+        return [_jsonable(v) for v in d]
+    if isinstance(d, (np.floating, np.integer, np.bool_)):
+        return d.item()
+    if isinstance(d, np.ndarray):
+        return d.tolist()
+    return d
+
+
+# ---------------------------------------------------------------- the entry point
+
+def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float | None = None,
+                    cfg: ArmConfig | None = None, follow_timing: bool | None = None,
+                    budget_s: float | None = None, seed: int = 0, keep: bool = False) -> dict:
+    """Plan the design's handle trajectory for the RM75-B, execute it in the
+    task scene and judge the task's milestones on the result.
+
+    task: the task name (None: the design's). design: a Design (or its dict or
+    JSON); without a trajectory its action is replayed, without either it is
+    optimized first (hot_core.evaluate.evaluate, budget_s, seed).
+    base_pose: (position, yaw rad) or None for automatic placement; base_z:
+    the surface the base stands on (default: the scene's ground).
+    keep: also return the ExecutionReport under "report" (not JSON).
+
+    Returns a JSON-ready dict: success (task achieved under arm execution,
+    within tracking tolerance and limits, and without the arm's body running
+    into the scene), task_success, milestones, milestones_total, ideal (the
+    ideal drive's outcome when known), tracking_rms_m, limit_violations,
+    plan_seconds, duration_s, time_stretch, the clearance check, reasons.
+    A refused trajectory gives success False, refused True and the refusal.
+    """
+    from hot_core.sim.scene import load_task_config
+    t0 = time.perf_counter()
+    cfg = cfg or load_arm_config()
+    settings = _settings(cfg)
+    task, design = _as_design(task, design)
+    geometry = design.geometry()
+    total = len(load_task_config(task)["milestones"])
+    base = {"task": task, "milestones_total": total}
+    trajectory, ideal, tk, sim = _ideal(task, design, settings, budget_s, seed)
+    base["ideal"] = ideal
+    if trajectory is None:
+        return {**base, "success": False, "refused": True, "reason": "no_trajectory", "task_success": False,
+                "milestones": 0, "message": f"the design has no trajectory and optimizing it gave none ({ideal})"}
+    if base_z is None and base_pose is None:
+        base_z = float(load_task_config(task)["scene"]["ground_z"])
+    try:
+        plan = plan_trajectory(trajectory, geometry, base_pose=base_pose, base_z=base_z, cfg=cfg,
+                               follow_timing=follow_timing)
+        merge = SceneMerge(task, geometry)
+        observer = TaskObserver(merge, tk, sim, plan, settings)
+        report = execute_plan(plan, scene_hook=merge, observer=observer)
+    except TrajectoryRefused as exc:
+        return {**base, "success": False, "refused": True, "task_success": False, "milestones": 0, **exc.as_dict()}
+    outcome = report.task
+    clear = observer.clearance
+    reasons = list(report.reasons)
+    if clear["overlap_samples"]:
+        reasons.append(f"the arm's body runs {-clear['min_distance_m'] * 1e3:.1f} mm into the scene "
+                       f"({' / '.join(clear['worst_pair'])}); arm links are not simulated as colliding")
+    out = {
+        **base,
+        "success": bool(report.success and not clear["overlap_samples"]),
+        "refused": False,
+        "task_success": bool(outcome["success"]),
+        "milestones": outcome["milestones"],
+        "progress": outcome["progress"],
+        "outcome": outcome,
+        "tracking_rms_m": report.tracking_rms_m,
+        "tracking_max_m": report.tracking_max_m,
+        "orientation_max_rad": report.orientation_max_rad,
+        "limit_violations": report.limit_violations,
+        "effort_saturated_steps": report.effort_saturated_steps,
+        "plan_seconds": report.plan_seconds,
+        "plan_cpu_seconds": report.plan_cpu_seconds,
+        "duration_s": report.duration_s,
+        "nominal_duration_s": report.nominal_duration_s,
+        "time_stretch": report.time_stretch,
+        "execute_seconds": report.execute_seconds,
+        "base": report.base,
+        "arm_scene_clearance": {**clear, "tolerance_m": float(settings["clearance_tolerance_m"]),
+                                "interval_s": float(settings["clearance_interval_s"])},
+        "reasons": reasons,
+        "wall_seconds": time.perf_counter() - t0,
+    }
+    if keep:
+        out["report"] = report
+    return out
