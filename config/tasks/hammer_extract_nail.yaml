@@ -108,6 +108,7 @@ loss:
   impact: 2.0           # reference impact 2: downward hammer speed near the cap, target 0.8 m/s... scaled
   impact_speed: 0.8     # m/s (reference target 8 model units/s)
   penetration: 2000.0
+  severe: 50.0          # on (deepest penetration - half the severe depth) / 1 mm, squared
   pose_scale: 0.01
 optimizer:
   default: cma

@@ -100,6 +100,7 @@ loss:
   carry_angle_deg: 15.0  # reference carry pitch 15 deg, as a soft term
   angle: 1.0
   penetration: 2000.0
+  severe: 50.0          # on (deepest penetration - half the severe depth) / 1 mm, squared
   pose_scale: 0.005
 optimizer:
   default: cma

@@ -81,6 +81,7 @@ loss:
   regularization: 0.1    # reference control 0.1
   swing: 5.0             # reference: rotation beyond 5 deg normalized by 25 deg
   penetration: 2000.0
+  severe: 50.0          # on (deepest penetration - half the severe depth) / 1 mm, squared
   depth_scale: 0.04
   lateral_slack: 0.01
 optimizer:

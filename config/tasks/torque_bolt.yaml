@@ -91,6 +91,7 @@ loss:
   regularization: 0.05  # knot-to-knot change over the bounds
   sync: 0.25            # handle roll following the bolt
   penetration: 2000.0   # per metre of tool-bolt penetration beyond 0.5 mm
+  severe: 50.0          # on (deepest penetration - half the severe depth) / 1 mm, squared
   radial_scale: 0.002
   axial_scale: 0.013
 optimizer:

@@ -25,17 +25,32 @@ def register(sub):
     p.set_defaults(func=run)
 
 
+SAMPLE_FAILURES = []
+
+
 def sample_designs(task: str, n: int, seed: int, sampler: str):
+    """n Designs drawn from the task's space. A draw the grammar cannot turn into a valid
+    Design is recorded in SAMPLE_FAILURES and drawn again."""
     from hot_core.space import Space
     sp = Space.for_task(task)
     rng = np.random.default_rng(seed)
     if sampler == "uniform":
         sp.terminal_count()
-        return [sp.design(sp.sample_terminal(rng), sampler="uniform", seed=seed, index=i) for i in range(n)]
     out = []
-    for i in range(n):
-        node = sp.walk(sp.root, lambda node, edges: edges[int(rng.integers(len(edges)))])
-        out.append(sp.design(node, sampler="walk", seed=seed, index=i))
+    tries = 0
+    while len(out) < n and tries < 20 * n:
+        tries += 1
+        try:
+            if sampler == "uniform":
+                node = sp.sample_terminal(rng)
+            else:
+                node = sp.walk(sp.root, lambda node, edges: edges[int(rng.integers(len(edges)))])
+            d = sp.design(node, sampler=sampler, seed=seed, index=len(out))
+            d.geometry()
+        except (ValueError, KeyError, IndexError) as exc:
+            SAMPLE_FAILURES.append(str(exc))
+            continue
+        out.append(d)
     return out
 
 
@@ -89,6 +104,9 @@ def bench_one(args, designs, optimizer, t_sample):
             key = e.reason.split(":")[0]
             reasons[key] = reasons.get(key, 0) + 1
     out["reasons"] = reasons
+    out["sampling_failures"] = len(SAMPLE_FAILURES)
+    if SAMPLE_FAILURES:
+        out["sampling_failure_example"] = SAMPLE_FAILURES[0]
     if args.reference:
         from hot_core.design import reference_design
         refs = [evaluate(args.task, reference_design(args.task), optimizer=optimizer, seed=args.seed + k,

@@ -87,6 +87,14 @@ class Task:
         e = (tr.ctrl - q) / self.sim.bounds
         return np.mean(e ** 2, axis=(1, 2))
 
+    def penetration_cost(self, pen: np.ndarray) -> np.ndarray:
+        """(B,) from (B, N) penetration: a running term past half the check limit, and a
+        term on the deepest instant that grows before the severe (infeasible) depth."""
+        lim, severe = self.thr("max_penetration"), self.thr("severe_penetration")
+        run = np.mean(np.maximum(pen - 0.5 * lim, 0.0), axis=1) * self.wt("penetration")
+        deep = (np.maximum(pen.max(axis=1) - 0.5 * severe, 0.0) / lim) ** 2
+        return run + float(self.w.get("severe", 0.0)) * deep
+
     def smoothness(self, action: np.ndarray) -> np.ndarray:
         full = np.concatenate([np.zeros((action.shape[0], 1, 4)), action], axis=1)
         return np.mean((np.diff(full, axis=1) / self.sim.bounds) ** 2, axis=(1, 2))

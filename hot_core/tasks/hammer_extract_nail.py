@@ -51,7 +51,7 @@ class HammerExtractNail(Task):
         down, up = self.scene_q(tr, "nail_down"), self.scene_q(tr, "nail_up")
         ps = self.wt("pose_scale")
         pen = self._pen(tr)
-        pen_cost = np.mean(np.maximum(pen - 0.5 * self.thr("max_penetration"), 0.0), axis=1) * self.wt("penetration")
+        pen_cost = self.penetration_cost(pen)
         reg = self.wt("regularization") * self.smoothness(action)
         eff = self.wt("interaction") * self.effort(tr)
         premature = np.maximum(up[:, j] - self.thr("premature_lift"), 0.0) / 0.01

@@ -86,7 +86,7 @@ class ScoopBalls(Task):
         m = self.marker(tr, "scoop")
         ps = self.wt("pose_scale")
         pen = self._pen(tr)
-        pen_cost = np.mean(np.maximum(pen - 0.5 * self.thr("max_penetration"), 0.0), axis=1) * self.wt("penetration")
+        pen_cost = self.penetration_cost(pen)
         reg = self.wt("regularization") * self.smoothness(action) + self.wt("interaction") * self.effort(tr)
         bottoms = np.min([self.ball(tr, b)[..., 2] for b in BALLS], axis=0) - self.r
         below = np.maximum(self._lowest(tr) - bottoms, 0.0) / ps

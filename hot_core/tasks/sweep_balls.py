@@ -68,7 +68,7 @@ class SweepBalls(Task):
         rot = tr.qpos[:, :, self.b.tool_qpos[3]]
         swing = np.mean(np.maximum(np.abs(rot) - np.radians(5), 0.0) ** 2, axis=1) / np.radians(25) ** 2
         pen = self._pen(tr)
-        pen_cost = np.mean(np.maximum(pen - 0.5 * self.thr("max_penetration"), 0.0), axis=1) * self.wt("penetration")
+        pen_cost = self.penetration_cost(pen)
         return (self.wt("outcome") * out + self.wt("geometry") * geo + self.wt("swing") * swing + pen_cost
                 + self.wt("interaction") * self.effort(tr) + self.wt("regularization") * self.smoothness(action))
 

@@ -51,7 +51,7 @@ class TorqueBolt(Task):
         m = self.marker(tr, "torque")
         j = self.knot_index(self.stages[s].k1, step0)
         pen = self._pen(tr)
-        pen_cost = np.mean(np.maximum(pen - 0.5 * self.thr("max_penetration"), 0.0), axis=1) * self.wt("penetration")
+        pen_cost = self.penetration_cost(pen)
         reg = self.wt("regularization") * self.smoothness(action) + self.wt("interaction") * self.effort(tr)
         theta = self.scene_q(tr, "bolt")
         if s == 0:
