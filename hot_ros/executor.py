@@ -41,6 +41,12 @@ PARAMETERS = {
     "base_pose": ([0.0], "arm base in the task world as [x, y, z, yaw_deg]; any other length: automatic"),
     "base_z": (float("nan"), "with automatic placement, height of the surface the arm stands on; NaN: free"),
     "frame_id": ("world", "frame of the task world, for message headers"),
+    # Off by default: it about doubles the time per Design (the scene's contacts, and a replay of the
+    # Design's action on the ideal drive for comparison), and a Design carrying a motion that is not
+    # its task's (a synthetic check) then reports failure, as it should under that question.
+    "task_scene": (False, "execute a Design inside its task scene and judge the task's milestones "
+                          "(hot_core.arm.task_scene): the report adds task_success, milestones and the "
+                          "task outcome, and success then also needs the task achieved"),
     "trajectory_grace_s": (1.0, "a hot/trajectory equal to a Design's trajectory received within this long "
                                 "is skipped: the Design (with its tool) is executed instead"),
 }
@@ -134,6 +140,7 @@ class ExecutorNode(Node):
     def _run(self, source, payload):
         from hot_core.arm import TrajectoryRefused, plan_and_execute
         from hot_core.arm.design_io import design_from_text
+        from hot_core.tasks import TASKS
 
         task = None
         try:
@@ -151,6 +158,9 @@ class ExecutorNode(Node):
             bp = list(self.param("base_pose"))
             base = (bp[:3], math.radians(bp[3])) if len(bp) == 4 else None
             bz = float(self.param("base_z"))
+            if source == "design" and self.param("task_scene") and task in TASKS and tool is not None:
+                self._run_in_task(payload, base, None if math.isnan(bz) else bz)
+                return
             report = plan_and_execute(traj, tool, base_pose=base, base_z=None if math.isnan(bz) else bz,
                                       follow_timing=False if self.param("fastest") else None)
         except (TrajectoryRefused, ValueError) as exc:
@@ -162,6 +172,21 @@ class ExecutorNode(Node):
         summary = report.summary()
         summary.update(refused=False, task=task if report.task is None else report.task)
         self._publish_report(summary, source)
+
+    def _run_in_task(self, payload, base, base_z):
+        from hot_core.arm.task_scene import execute_in_task
+        from hot_core.design import Design
+
+        out = execute_in_task(None, Design.from_dict(json.loads(payload), "hot/design"), base_pose=base,
+                              base_z=base_z, follow_timing=False if self.param("fastest") else None, keep=True)
+        if out["refused"]:
+            self._publish_report(out, "design")
+            return
+        report = out.pop("report")
+        out.pop("observer")
+        self.pub_plan.publish(self._plan_msg(report))
+        self._play(report)
+        self._publish_report(out, "design")
 
     def _plan_msg(self, report) -> JointTrajectory:
         plan = report.plan
@@ -213,7 +238,7 @@ class ExecutorNode(Node):
                 f"{report['limit_violations']} limit violations, plan {report['plan_seconds'] * 1e3:.0f} ms, "
                 f"duration {report['duration_s']:.2f} s")
         for key in ("success", "refused", "reason", "tracking_rms_m", "tracking_max_m", "limit_violations",
-                    "plan_seconds", "duration_s", "sequence"):
+                    "plan_seconds", "duration_s", "sequence", "task_success", "milestones"):
             if key in report:
                 st.values.append(KeyValue(key=key, value=str(report[key])))
         arr = DiagnosticArray(status=[st])

@@ -79,6 +79,8 @@ from hot_core.arm.plan import plan_trajectory
 from hot_core.errors import ConfigError
 
 SCENE_PREFIX = "scene/"
+# the reason execute_plan gives when the observer's summary says the task failed
+TASK_REASON = "task not achieved under arm execution"
 TOOL_JOINTS = ("tool_x", "tool_y", "tool_z", "tool_rot")
 # joint type -> (qpos, qvel) sizes, keyed by the integer model.jnt_type holds
 _SIZES = {int(mujoco.mjtJoint.mjJNT_FREE): (7, 6), int(mujoco.mjtJoint.mjJNT_BALL): (4, 3),
@@ -128,7 +130,7 @@ def _ideal(task, design, settings, budget_s, seed):
     if action is None and trajectory is None:
         ev = evaluate(task, design, seed=seed, budget_s=budget_s)
         ideal = {"success": bool(ev.success), "milestones": int(ev.milestones), "valid": bool(ev.valid),
-                 "reason": ev.reason, "source": "evaluate"}
+                 "reason": ev.reason, "source": "evaluate", "details": _jsonable(ev.details.get("outcome", {}))}
         if ev.action is None or ev.trajectory is None:
             return None, ideal, None, None
         action, trajectory = ev.action, ev.trajectory
@@ -141,7 +143,7 @@ def _ideal(task, design, settings, budget_s, seed):
     out, tr, sim, tk = replay(task, design, action)
     if ideal is None:
         ideal = {"success": bool(out.success), "milestones": int(out.milestones), "valid": bool(tr.valid[0]),
-                 "reason": out.reason, "source": "replay"}
+                 "reason": out.reason, "source": "replay", "details": _jsonable(out.details)}
     if trajectory is None:
         every = max(1, int(round(1.0 / (float(settings["trajectory_rate_hz"]) * sim.dt))))
         trajectory = sim.handle_path(tr, 0, every)
@@ -286,9 +288,21 @@ class TaskObserver:
             self.v_dst += range(sm.jnt_dofadr[js], sm.jnt_dofadr[js] + nv)
         self.site = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, HANDLE_SITE)
         self.tool_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, PREFIX + "tool")
+        self._check_water(model)
         self._clearance_pairs(model)
         self.every = max(1, int(round(float(self.settings["clearance_interval_s"]) / model.opt.timestep)))
         self.step = 0
+
+    def _check_water(self, model):
+        """The water parameters name the combined model's ball bodies (ids were taken from a probe compile)."""
+        water = self.merge.cfg.get("water")
+        if not water:
+            return
+        nid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, "hot_water")
+        vals = model.numeric_data[model.numeric_adr[nid]:model.numeric_adr[nid] + model.numeric_size[nid]]
+        for i, name in enumerate(water["bodies"]):
+            if model.body(int(vals[5 + 2 * i])).name != SCENE_PREFIX + name:
+                raise RuntimeError(f"water parameters point at the wrong body for {name!r}")
 
     def _clearance_pairs(self, model):
         """(arm geom, scene geom) pairs to measure: arm geoms except the tool's
@@ -312,6 +326,7 @@ class TaskObserver:
     def __call__(self, model, data):
         if self.model is None:
             self._index(model)
+            self.data = data
         self.qpos.append(data.qpos[self.q_src].copy())
         self.qvel.append(data.qvel[self.v_src].copy())
         self.sensor.append(data.sensordata.copy())
@@ -331,9 +346,11 @@ class TaskObserver:
             if d < worst:
                 worst, pair = d, (a, s)
         c["samples"] += 1
-        if worst < c["min_distance_m"]:
+        if worst < min(c["min_distance_m"], dmax):
             c["min_distance_m"] = float(worst)
             c["worst_pair"] = [model.geom(pair[0]).name, model.geom(pair[1]).name]
+        elif not np.isfinite(c["min_distance_m"]):
+            c["min_distance_m"] = dmax       # nothing within reach of the measurement
         if worst < -tol:
             c["overlap_samples"] += 1
 
@@ -359,7 +376,9 @@ class TaskObserver:
         steps = np.maximum.accumulate(steps)
         view = copy.copy(sim)
         view.knot_steps, view.dt, view.nstep = steps, dt, n
-        valid = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all() and np.isfinite(sensor).all()
+        from hot_core.sim.rollout import BAD_WARNINGS
+        warned = any(self.data.warning[w].number > 0 for w in BAD_WARNINGS)
+        valid = bool(not warned and np.isfinite(qpos).all() and np.isfinite(qvel).all() and np.isfinite(sensor).all()
                      and np.abs(qvel[:, self.v_dst]).max(initial=0.0) < sim.max_speed)
         tr = Trace(t=np.arange(1, n + 1) * dt, qpos=qpos[None], qvel=qvel[None], sensor=sensor[None],
                    ctrl=drive[None], valid=np.array([valid]))
@@ -405,7 +424,9 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     optimized first (hot_core.evaluate.evaluate, budget_s, seed).
     base_pose: (position, yaw rad) or None for automatic placement; base_z:
     the surface the base stands on (default: the scene's ground).
-    keep: also return the ExecutionReport under "report" (not JSON).
+    keep: also return the ExecutionReport under "report" and the TaskObserver
+    (its per-step record and the Trace handed to the task) under "observer"
+    (neither is JSON).
 
     Returns a JSON-ready dict: success (task achieved under arm execution,
     within tracking tolerance and limits, and without the arm's body running
@@ -443,31 +464,23 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     if clear["overlap_samples"]:
         reasons.append(f"the arm's body runs {-clear['min_distance_m'] * 1e3:.1f} mm into the scene "
                        f"({' / '.join(clear['worst_pair'])}); arm links are not simulated as colliding")
-    out = {
-        **base,
-        "success": bool(report.success and not clear["overlap_samples"]),
+    # execute_plan's own reasons, less the task's verdict: tracking and limits only
+    execution_ok = not [r for r in report.reasons if r != TASK_REASON]
+    out = report.summary()     # every field of the plain execution report, as `hot execute` prints it
+    out.update(base)
+    out.update({
+        "success": bool(execution_ok and outcome["success"] and not clear["overlap_samples"]),
         "refused": False,
         "task_success": bool(outcome["success"]),
+        "execution_ok": bool(execution_ok),
         "milestones": outcome["milestones"],
         "progress": outcome["progress"],
         "outcome": outcome,
-        "tracking_rms_m": report.tracking_rms_m,
-        "tracking_max_m": report.tracking_max_m,
-        "orientation_max_rad": report.orientation_max_rad,
-        "limit_violations": report.limit_violations,
-        "effort_saturated_steps": report.effort_saturated_steps,
-        "plan_seconds": report.plan_seconds,
-        "plan_cpu_seconds": report.plan_cpu_seconds,
-        "duration_s": report.duration_s,
-        "nominal_duration_s": report.nominal_duration_s,
-        "time_stretch": report.time_stretch,
-        "execute_seconds": report.execute_seconds,
-        "base": report.base,
         "arm_scene_clearance": {**clear, "tolerance_m": float(settings["clearance_tolerance_m"]),
                                 "interval_s": float(settings["clearance_interval_s"])},
         "reasons": reasons,
         "wall_seconds": time.perf_counter() - t0,
-    }
+    })
     if keep:
-        out["report"] = report
+        out["report"], out["observer"] = report, observer
     return out

@@ -2,7 +2,9 @@
 (IK, ruckig) and run it on the MuJoCo arm, as the executor node does.
 
 Exit status: 0 executed within tolerance and limits, 1 executed but not
-within them, 3 refused (nothing was commanded), 2 bad file or config."""
+within them, 3 refused (nothing was commanded), 2 bad file or config.
+--task-scene runs it inside the task scene (hot_core.arm.task_scene): exit 0
+then also needs the task's milestones achieved."""
 import json
 import math
 import sys
@@ -21,6 +23,10 @@ def register(sub):
                    help="place the arm base here in the task world instead of automatically")
     p.add_argument("--base-z", type=float, default=None, metavar="Z",
                    help="automatic placement, with the base standing on a surface at this height (m)")
+    p.add_argument("--task-scene", action="store_true",
+                   help="execute inside the Design's task scene and judge the task's milestones "
+                        "(hot_core.arm.task_scene; the base stands on the scene's ground unless --base/--base-z); "
+                        "success then also needs the task achieved")
     p.set_defaults(func=run)
 
 
@@ -28,6 +34,8 @@ def run(args):
     from hot_core.arm import TrajectoryRefused, plan_and_execute
     from hot_core.arm.design_io import design_from_file
 
+    if args.task_scene:
+        return _run_in_task(args)
     try:
         traj, tool, task = design_from_file(args.design)
         base = None if args.base is None else (args.base[:3], math.radians(args.base[3]))
@@ -48,6 +56,32 @@ def run(args):
     else:
         _print_human(summary)
     return 0 if report.success else 1
+
+
+def _run_in_task(args):
+    from hot_core.arm.task_scene import execute_in_task
+    from hot_core.design import Design
+
+    design = Design.from_json(args.design)
+    base = None if args.base is None else (args.base[:3], math.radians(args.base[3]))
+    out = execute_in_task(None, design, base_pose=base, base_z=args.base_z,
+                          follow_timing=False if args.fastest else None)
+    if args.json:
+        print(json.dumps(out))
+    elif out["refused"]:
+        print(f"refused ({out['reason']}): {out['message']}", file=sys.stderr)
+    else:
+        _print_human(out)
+        ideal = out["ideal"] or {}
+        print(f"{'task milestones':>22}: {out['milestones']} / {out['milestones_total']}"
+              + (f" (ideal drive: {ideal['milestones']})" if "milestones" in ideal else ""))
+        c = out["arm_scene_clearance"]
+        print(f"{'arm-scene clearance':>22}: "
+              + (f"{c['min_distance_m'] * 1e3:.1f} mm ({' / '.join(c['worst_pair'])})" if c["worst_pair"]
+                 else f"more than {c['min_distance_m'] * 1e3:.0f} mm"))
+    if out["refused"]:
+        return 3
+    return 0 if out["success"] else 1
 
 
 def _print_human(s):

@@ -1,0 +1,120 @@
+"""The arm executes a Design inside its task scene (hot_core.arm.task_scene): the
+task's own milestones judge what the RM75-B, not the ideal drive, did."""
+import json
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import pytest
+
+from hot_core.arm.task_scene import drive_coordinates, execute_in_task
+from hot_core.cli import main
+from hot_core.design import reference_design
+from hot_core.evaluate import replay
+from hot_core.sim.scene import load_task_config
+
+STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
+
+
+def stored_design(task):
+    """The reference tool with its optimized action (no trajectory: execute_in_task replays it)."""
+    d = reference_design(task)
+    d.action = {"values": STORED[task]["values"]}
+    return d
+
+
+def still_design(task):
+    """The reference tool held at its start pose for the task's horizon."""
+    d = reference_design(task)
+    knots = int(load_task_config(task)["action"]["knots"])
+    _, tr, sim, _ = replay(task, d, np.zeros((knots, 4)))
+    path = sim.handle_path(tr, 0, 5)
+    n = len(path["t"])
+    d.trajectory = {"t": path["t"], "position": [path["position"][0]] * n,
+                    "quaternion": [path["quaternion"][0]] * n}
+    return d
+
+
+@pytest.fixture(scope="module")
+def torque():
+    return execute_in_task("torque_bolt", stored_design("torque_bolt"), keep=True)
+
+
+def test_torque_reference_succeeds_under_arm_execution(torque):
+    r = torque
+    assert r["refused"] is False
+    assert r["ideal"]["success"] is True and r["ideal"]["source"] == "replay"
+    assert r["success"] is True, r["reasons"]
+    assert r["task_success"] is True and r["milestones"] == r["milestones_total"] == 3
+    assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
+    assert r["arm_scene_clearance"]["overlap_samples"] == 0
+    # the arm is slower than the ideal drive: the milestones were checked on the slowed motion
+    assert r["time_stretch"] > 1.5
+    t = np.asarray(r["outcome"]["knot_times_executed_s"])
+    assert np.all(np.diff(t) > 0) and abs(t[-1] - r["duration_s"]) < 0.01
+    json.dumps({k: v for k, v in r.items() if k not in ("report", "observer")})
+
+
+def test_the_bolt_is_turned_by_the_arm_held_tool_in_one_model(torque):
+    obs = torque["observer"]
+    m = obs.model
+    # the arm's 7 servos are the only actuators: the sim's tool drive is gone
+    assert m.nu == 7
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "tool_rot") < 0
+    assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "arm/joint7") >= 0
+    j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "scene/bolt")
+    assert j >= 0
+    # the contact physics of the sim: the heads carry the task's friction and solref
+    head = m.geom("arm/tool/head0")
+    cfg = load_task_config("torque_bolt")["sim"]
+    assert np.allclose(head.friction, cfg["tool_friction"])
+    assert np.allclose(head.solref, cfg["contact_solref"])
+    assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    # read straight from the recorded combined-model state, not through the task
+    k = obs.q_dst.index(obs.tk.b.scene_qpos["bolt"])
+    bolt = np.asarray(obs.qpos)[:, k]
+    assert np.degrees(bolt[-1]) >= load_task_config("torque_bolt")["thresholds"]["turn_angle_deg"]
+
+
+def test_a_tool_that_stays_put_reaches_no_milestone():
+    r = execute_in_task("sweep_balls", still_design("sweep_balls"))
+    assert r["refused"] is False and r["execution_ok"] is True
+    assert r["success"] is False and r["task_success"] is False
+    assert r["milestones"] == 0
+
+
+def test_water_holds_the_balls_up_in_the_combined_model():
+    r = execute_in_task("scoop_balls", still_design("scoop_balls"), keep=True)
+    tr, _, _ = r["observer"].trace()
+    b = r["observer"].tk.b
+    z0 = load_task_config("scoop_balls")["scene"]["bodies"][0]["pos"][2]
+    for ball in ("ball3", "ball4"):
+        z = tr.qpos[0, :, b.scene_qpos[ball] + 2]
+        # without buoyancy a ball would sink 6 mm to the pool's floor within the run
+        assert np.abs(z - z0).max() < 5e-4
+    assert r["milestones"] == 0
+
+
+def test_drive_coordinates_invert_the_sim_drive_exactly():
+    task = "torque_bolt"
+    _, tr, sim, tk = replay(task, reference_design(task), STORED[task]["values"])
+    b = tk.b
+    p = tr.sensor[0, :, b.handle_pos_sensor:b.handle_pos_sensor + 3]
+    q = tr.sensor[0, :, b.handle_quat_sensor:b.handle_quat_sensor + 4]
+    dc = drive_coordinates(b.model, p, q)
+    # sensors are computed at the start of a step: row k + 1 is the state after step k
+    ref = tr.qpos[0][:-1][:, b.tool_qpos]
+    assert np.abs(ref[:, 3]).max() > 2.0          # a real roll of the tool is in there
+    assert np.abs(dc[1:] - ref).max() < 1e-9
+
+
+def test_cli_task_scene(tmp_path, capsys):
+    path = tmp_path / "still.json"
+    still_design("torque_bolt").to_json(path)
+    assert main(["execute", str(path), "--task-scene", "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    for k in ("success", "milestones", "milestones_total", "tracking_rms_m", "limit_violations",
+              "plan_seconds", "duration_s"):
+        assert k in out
+    # the reference mount holds the jaw at the pre-engage point: 'align' holds at rest, nothing more
+    assert out["success"] is False and out["milestones"] == 1 and out["task"] == "torque_bolt"
