@@ -118,3 +118,58 @@ def test_cli_task_scene(tmp_path, capsys):
         assert k in out
     # the reference mount holds the jaw at the pre-engage point: 'align' holds at rest, nothing more
     assert out["success"] is False and out["milestones"] == 1 and out["task"] == "torque_bolt"
+
+
+def test_executor_node_reports_the_task_under_arm_execution():
+    """The executor node with task_scene:=true, over real DDS (a separate process)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    rclpy = pytest.importorskip("rclpy")
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import String
+
+    domain = 71
+    root = Path(__file__).resolve().parents[1]
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               AMENT_PREFIX_PATH=sys.prefix, PYTHONUNBUFFERED="1")
+    env["PYTHONPATH"] = str(root) + os.pathsep + env.get("PYTHONPATH", "")
+    proc = subprocess.Popen([sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
+                             "-p", "task_scene:=true"], cwd=root, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True)
+    latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    try:
+        peer = rclpy.create_node("hot_arm_task_test_peer", context=ctx)
+        reports = []
+        peer.create_subscription(String, "hot/arm/report", lambda m: reports.append(json.loads(m.data)), latched)
+        pub = peer.create_publisher(String, "hot/design", latched)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(peer)
+        # the node reads a Design's trajectory: give it the one the ideal drive produced
+        d = stored_design("torque_bolt")
+        _, tr, sim, _ = replay("torque_bolt", d, d.action["values"])
+        d.trajectory = sim.handle_path(tr, 0, 5)
+        pub.publish(String(data=d.to_json(indent=None)))
+        end = time.monotonic() + 90
+        while time.monotonic() < end and not reports:
+            ex.spin_once(timeout_sec=0.05)
+            assert proc.poll() is None, proc.stdout.read()
+        assert reports, "no execution report"
+        r = reports[-1]
+        assert r["refused"] is False and r["task"] == "torque_bolt"
+        assert r["success"] is True and r["task_success"] is True, r.get("reasons")
+        assert r["milestones"] == r["milestones_total"] == 3
+        assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
