@@ -48,7 +48,10 @@ Mapping the execution onto Task.outcome (a Trace of the sim model):
     work when the arm, not the ideal drive, moves the tool -- not a replay of
     the ideal rollout.
   * the record continues for the execution's settle time after the plan ends;
-    the last knot is the plan's end.
+    the last knot is the plan's end. A Design's trajectory (the sim layer's
+    handle_path, also used here for a replayed action) ends one sample
+    (10 ms at 100 Hz) before the horizon, so the design's last instant is not
+    executed: on TorqueBolt's stored action that is 6 deg of the final roll.
   * Trace.ctrl (read only by loss terms, not by outcomes) holds the recovered
     drive coordinates.
 
