@@ -70,6 +70,10 @@ def summarize(evs, total):
 
 
 def run(args):
+    from hot_core.design import reference_design
+    # built before sampling: a reference rebuilt late in a long process has failed validation
+    # (grammar state; reported), and the reference numbers must not depend on the random set
+    args.reference_designs = [reference_design(args.task) for _ in range(args.reference)]
     t0 = time.time()
     designs = sample_designs(args.task, args.random, args.seed, args.sampler)
     t_sample = time.time() - t0
@@ -108,8 +112,8 @@ def bench_one(args, designs, optimizer, t_sample):
     if SAMPLE_FAILURES:
         out["sampling_failure_example"] = SAMPLE_FAILURES[0]
     if args.reference:
-        from hot_core.design import reference_design
-        refs = [evaluate(args.task, reference_design(args.task), optimizer=optimizer, seed=args.seed + k,
-                         budget_s=args.budget) for k in range(args.reference)]
+        import copy
+        refs = [evaluate(args.task, copy.deepcopy(d), optimizer=optimizer, seed=args.seed + k,
+                         budget_s=args.budget) for k, d in enumerate(args.reference_designs)]
         out["reference"] = summarize(refs, total)
     return out
