@@ -122,6 +122,8 @@ def _jsonable(x):
 def _check_structure(s, where):
     if not isinstance(s, dict):
         raise ValueError(f"{where}: structure: must be an object")
+    if s.get("unrealizable"):
+        raise ValueError(f"{where}: structure.unrealizable: {s['unrealizable']}")
     if s.get("rotation_mode") not in ("roll", "pitch", "yaw"):
         raise ValueError(f"{where}: structure.rotation_mode: must be roll, pitch or yaw, got {s.get('rotation_mode')!r}")
     links = s.get("links")

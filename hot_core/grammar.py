@@ -28,7 +28,7 @@ from hot_core.library import Asset, Library, Port, face_frame, load_library
 ROTATION_MODES = ("roll", "pitch", "yaw")
 # Bump with any change to legality, placement or canonical keys: cached sweeps of the
 # design space (hot_core.space) are keyed by it.
-RULES_VERSION = 1
+RULES_VERSION = 2
 
 # ----------------------------------------------------------------------------
 # Rotations: the 24 proper signed permutation matrices, indexed.
@@ -226,6 +226,7 @@ class Grammar:
         self._desc_cache = {}     # (asset idx, rot, occupied) -> descriptor id
         self._desc_rep = []       # descriptor id -> a representative (asset idx, rot, occupied)
         self._desc_keys = []      # descriptor id -> the descriptor itself
+        self._entries_cache = {}  # (asset idx, rot) -> descriptor entry of every out-dock
         self._exp_cache = {}      # descriptor id -> expansion template
         self._box_id = {}         # box coordinates -> interned id
         self.boxes = []           # interned id -> box coordinates
@@ -287,29 +288,49 @@ class Grammar:
             h = self._half_cache[key] = _abs_half(rot, self.assets[asset_idx].half)
         return h
 
+    def _port_entries(self, asset_idx: int, rot: int) -> tuple:
+        """Each out-dock of the asset under rotation `rot`: its open-port descriptor entry."""
+        key = (asset_idx, rot)
+        got = self._entries_cache.get(key)
+        if got is None:
+            out = []
+            for p in self.assets[asset_idx].out_docks:
+                entry = (_rotate(rot, p.anchor), _rotate(rot, face_frame(p.face)[2]),
+                         "edge" if p.edge_profile else "face", p.edge_profile or "")
+                if p.edge_profile:
+                    entry += (_rotate(rot, p.seam), _rotate(rot, p.normal))
+                out.append(entry)
+            got = self._entries_cache[key] = tuple(out)
+        return got
+
     def port_descriptor(self, asset_idx: int, rot: int, occupied: frozenset) -> int:
         """Small int naming the set of open out-docks, in handle-frame orientation, relative to the body centre."""
         key = (asset_idx, rot, occupied)
         d = self._desc_cache.get(key)
         if d is None:
             asset = self.assets[asset_idx]
-            entries = []
-            for i, p in enumerate(asset.out_docks):
-                if i in occupied:
-                    continue
-                entry = (_rotate(rot, p.anchor), _rotate(rot, face_frame(p.face)[2]),
-                         "edge" if p.edge_profile else "face", p.edge_profile or "")
-                if p.edge_profile:
-                    entry += (_rotate(rot, p.seam), _rotate(rot, p.normal))
-                entries.append(entry)
-            desc = (asset.half_thickness if asset.thin_axis is not None else 0, tuple(sorted(entries)))
+            entries = self._port_entries(asset_idx, rot)
+            open_entries = tuple(sorted(e for i, e in enumerate(entries) if i not in occupied))
+            desc = (asset.half_thickness if asset.thin_axis is not None else 0, open_entries)
             d = self._desc_id.get(desc)
             if d is None:
                 d = self._desc_id[desc] = len(self._desc_rep)
-                self._desc_rep.append((asset_idx, rot, occupied))
+                self._desc_rep.append(self._canonical_rep(asset_idx, open_entries))
                 self._desc_keys.append(desc)
             self._desc_cache[key] = d
         return d
+
+    def _canonical_rep(self, asset_idx: int, open_entries: tuple) -> tuple:
+        """The (asset, rotation, occupied) that stands for a descriptor, chosen by the lowest
+        rotation index that produces it. Actions name ports and candidates by the
+        representative's indices, so the choice must not depend on discovery order: that
+        keeps action codes (and the cached sweep's paths) valid in every process."""
+        want = set(open_entries)
+        for r in range(len(ROTATIONS)):
+            entries = self._port_entries(asset_idx, r)
+            if want <= set(entries):
+                return (asset_idx, r, frozenset(i for i, e in enumerate(entries) if e not in want))
+        raise AssertionError("a descriptor without a representative")  # pragma: no cover
 
     def labels(self) -> set:
         """Every distinct action label the grammar can emit (placements x group flag, + rotations + End)."""
@@ -518,22 +539,58 @@ class Grammar:
         docks = self.assets[a_idx].out_docks
         return docks[action[1]].face in {docks[i].face for i in occupied}
 
+    # Merged states keep one representative body per port descriptor (see _canonical_rep),
+    # so action indices name the representative's ports. A Design, though, names docks of
+    # the *actual* bodies, whose rotation can differ from the representative's. The two
+    # translations below track each body's actual (asset, rotation) beside the key-state
+    # and match ports by their handle-frame descriptor entry and children by their box.
+
+    def _rep_child(self, a_idx, rot, port, cand_idx):
+        a, crot, off, half, ci, occ = self.world_candidates(a_idx, rot, port)[cand_idx]
+        return off, half, self.port_descriptor(a, crot, occ)
+
+    def _match_child(self, a_idx, rot, port, off, half, desc):
+        """Index of the candidate on (a_idx, rot, port) that lands at off/half, preferring the same ports."""
+        fallback = None
+        for a, crot, o, h, ci, occ in self.world_candidates(a_idx, rot, port):
+            if o == off and h == half:
+                if self.port_descriptor(a, crot, occ) == desc:
+                    return ci
+                if fallback is None:
+                    fallback = ci
+        return fallback
+
+    def _map_port(self, a_idx, r_from, port, r_to):
+        entry = self._port_entries(a_idx, r_from)[port]
+        try:
+            return self._port_entries(a_idx, r_to).index(entry)
+        except ValueError:
+            return None
+
     def structure(self, mode: str, actions) -> dict:
         """The JSON structure (links in construction order, groups) of an action sequence from a mode node."""
         state = self.initial_state(mode)
-        links, stack_ids, groups = [], [0], []
+        links, stack_ids, groups, actual = [], [0], [], [(0, IDENTITY)]
         leaf_of = {}
-        for action in actions:
+        for n, action in enumerate(actions):
             if action[0] == "add":
-                l = self.label(state, action)
-                body = len(links) + 1
                 parent = stack_ids[-1]
+                a_idx, r_act = actual[parent]
+                _, r_rep, _ = self.cursor_asset(state)
+                port = self._map_port(a_idx, r_rep, action[1], r_act)
+                ci = None if port is None else self._match_child(a_idx, r_act, port, *self._rep_child(a_idx, r_rep, action[1], action[2]))
+                if ci is None:
+                    raise ValueError(f"action {n}: no actual placement matches the merged state's")
+                cand = self.candidates(a_idx, port)[ci]
+                l = cand.label
+                body = len(links) + 1
                 group = len(groups) if action[3] else leaf_of.get(parent, (None,))[0]
                 if action[3]:
                     groups.append({"label": self.tg.functions[len(groups)], "root": body, "leaves": []})
                 links.append({"asset": l.asset, "parent": parent, "parent_face": l.parent_face,
                               "parent_dock": l.parent_dock, "child_face": l.child_face,
                               "child_dock": l.child_dock, "facing": l.facing, "starts_group": bool(action[3])})
+                actual.append((self._asset_idx[cand.asset], ROT_MUL[r_act][cand.rot]))
                 leaf_of[body] = (group, True)
                 if parent in leaf_of:
                     leaf_of[parent] = (leaf_of[parent][0], False)
@@ -546,6 +603,41 @@ class Grammar:
                 groups[group]["leaves"].append(body)
         return {"rotation_mode": mode, "links": links, "groups": groups}
 
+    def realize(self, target, prefer=()) -> dict:
+        """A structure whose actual bodies build the terminal `target` (a terminal key-state).
+
+        Tries the action path `prefer` first; where a merged state's representative has no
+        actual counterpart (rare: merged ports that differ only in a dock's in-plane turn),
+        searches the other construction orders of the same boxes.
+        """
+        mode = target[1]
+        try:
+            return self.structure(mode, prefer)
+        except ValueError:
+            pass
+        boxes = set(target[2])
+        found = []
+
+        def dfs(state, actions):
+            if state == target:
+                try:
+                    found.append(self.structure(mode, actions))
+                    return True
+                except ValueError:
+                    return False
+            if state[0] == "T":
+                return False
+            for action, child in self.transitions(state):
+                if action[0] == "add" and child[3][-1][0] not in boxes:
+                    continue
+                if dfs(child, actions + [action]):
+                    return True
+            return False
+
+        if not dfs(self.initial_state(mode), []):
+            raise ValueError("no construction of this terminal has actual docks for every link")
+        return found[0]
+
     def actions_from_structure(self, structure: dict) -> tuple[str, list, object]:
         """Replay a structure's links depth-first: (mode, actions, terminal state). ValueError names the bad link."""
         mode = structure.get("rotation_mode")
@@ -553,7 +645,8 @@ class Grammar:
             raise ValueError(f"rotation_mode {mode!r} is not one of {self.tg.rotation_modes}")
         links = structure.get("links") or []
         state = self.initial_state(mode)
-        stack_ids, actions = [0], []
+        stack_ids, actions, actual = [0], [], [(0, IDENTITY)]
+        used = [set()]
 
         def step(action):
             nonlocal state
@@ -569,22 +662,31 @@ class Grammar:
             except (IndexError, ValueError):
                 raise ValueError(f"link {n}: parent {parent} is not on the construction stack "
                                  "(links must be listed depth-first)") from None
-            a_idx, rot, occupied = self.cursor_asset(state)
+            a_idx, r_act = actual[parent]
             asset = self.assets[a_idx]
-            port_idx = next((i for i, p in enumerate(asset.out_docks)
-                             if p.face == link["parent_face"] and p.id == link["parent_dock"]), None)
-            if port_idx is None or port_idx in occupied:
+            port = next((i for i, p in enumerate(asset.out_docks)
+                         if p.face == link["parent_face"] and p.id == link["parent_dock"]), None)
+            if port is None or port in used[parent]:
                 raise ValueError(f"link {n}: {asset.name} has no free out-dock face {link['parent_face']} id {link['parent_dock']}")
             want = Label(link["asset"], link["parent_face"], link["parent_dock"], link["child_face"],
                          link["child_dock"], link["facing"])
-            ci = next((i for i, c in enumerate(self.candidates(a_idx, port_idx))
-                       if self._same_placement(a_idx, port_idx, c, want)), None)
+            ci = next((i for i, c in enumerate(self.candidates(a_idx, port))
+                       if self._same_placement(a_idx, port, c, want)), None)
             if ci is None:
                 raise ValueError(f"link {n}: {want} is not a placement the grammar offers")
+            cand = self.candidates(a_idx, port)[ci]
+            _, r_rep, _ = self.cursor_asset(state)
+            rep_port = self._map_port(a_idx, r_act, port, r_rep)
+            rep_ci = None if rep_port is None else self._match_child(a_idx, r_rep, rep_port, *self._rep_child(a_idx, r_act, port, ci))
+            if rep_ci is None:
+                raise ValueError(f"link {n}: {want} has no counterpart in the canonical state")
             try:
-                step(("add", port_idx, ci, bool(link.get("starts_group", False))))
+                step(("add", rep_port, rep_ci, bool(link.get("starts_group", False))))
             except ValueError:
                 raise ValueError(f"link {n}: illegal here (overlap, group or count rule)") from None
+            used[parent].add(port)
+            used.append(set())
+            actual.append((self._asset_idx[cand.asset], ROT_MUL[r_act][cand.rot]))
             stack_ids.append(n)
         try:
             while len(stack_ids) > 1:

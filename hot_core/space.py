@@ -375,13 +375,23 @@ class Space:
     # -- designs ------------------------------------------------------------------------
 
     def structure(self, node: Node) -> dict:
-        actions = self.actions_to(node)
-        mode = actions[0][1]
-        return self.grammar.structure(mode, actions[1:])
+        """The Design structure of a terminal node (dock labels of actual bodies)."""
+        if not node.terminal:
+            raise ValueError("only terminal nodes are complete structures")
+        return self.grammar.realize(node.state, prefer=self.actions_to(node)[1:])
 
     def design(self, node: Node, **provenance):
+        """The Design of a terminal. A terminal that no actual dock sequence builds (an
+        artefact of merging ports by position and normal only, which the reference's keys
+        share; a few percent of the 3-head space) gets a structure marked `unrealizable`:
+        Design.from_dict refuses it, so evaluating it is an invalid evaluation, never a
+        wrong tool."""
         from hot_core.design import Design
-        return Design(task=self.task, structure=self.structure(node),
+        try:
+            structure = self.structure(node)
+        except ValueError as exc:
+            structure = {"rotation_mode": node.state[1], "links": [], "groups": [], "unrealizable": str(exc)}
+        return Design(task=self.task, structure=structure,
                       provenance={"space_id": self.stable_id(node), **provenance})
 
     def node_for_structure(self, structure: dict) -> Node:

@@ -259,3 +259,33 @@ def test_hot_space_cli_json():
     assert {"seconds", "peak_rss_mb", "nodes", "edges"} <= set(got)
     bad = subprocess.run([sys.executable, "-m", "hot_core.cli", "space", "no_such_task"], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown task" in bad.stderr
+
+
+def test_sampled_designs_rebuild_their_terminal():
+    # Designs name the docks of actual bodies; replaying them must land on the same canonical
+    # terminal (merged states keep a representative whose rotation may differ).
+    import numpy as np
+    space = Space.for_task("holding", max_head_links=2)
+    rng = np.random.default_rng(4)
+    realized = unrealizable = 0
+    for _ in range(150):
+        t = space.sample_terminal(rng)
+        d = space.design(t)
+        if d.structure.get("unrealizable"):
+            unrealizable += 1
+            with pytest.raises(ValueError, match="unrealizable"):
+                Design.from_dict(d.to_dict())
+            continue
+        realized += 1
+        # (Design.space_key() would use the task's own grammar; this space has overrides.)
+        _, _, state = space.grammar.actions_from_structure(Design.from_dict(d.to_dict()).structure)
+        assert space.grammar.stable_key(state) == space.stable_id(t)
+        geo = d.geometry()
+        for i, a in enumerate(geo.bodies):
+            for j in range(i + 1, len(geo.bodies)):
+                b = geo.bodies[j]
+                if b.parent == i or a.parent == j:
+                    continue
+                overlap = (a.hi > b.lo + 1e-12) & (b.hi > a.lo + 1e-12)
+                assert not overlap.all()
+    assert realized > 0.9 * 150
