@@ -343,7 +343,18 @@ class Space:
                     pass
         return self._count
 
-    def terminal_count(self) -> int:
+    @property
+    def sweepable(self) -> bool:
+        """Small enough for the exact sweep (config/space.yaml)."""
+        import yaml
+        from hot_core import config_dir
+        limit = int(yaml.safe_load((config_dir() / "space.yaml").read_text())["sweep_max_head_links"])
+        return self.grammar.tg.max_head_links <= limit
+
+    def terminal_count(self) -> int | None:
+        """Exact terminal count, or None for spaces too large to sweep (see `hot space --estimate`)."""
+        if not self.sweepable:
+            return None
         return self.count().terminals
 
     def terminal_at(self, index: int) -> Node:
@@ -362,7 +373,10 @@ class Space:
         return node
 
     def sample_terminal(self, rng: np.random.Generator) -> Node:
-        """A terminal class drawn uniformly (callers exclude seen ones by drawing again)."""
+        """A terminal class drawn uniformly (callers exclude seen ones by drawing again).
+        In spaces too large to sweep: a walk uniform over the live children at each step."""
+        if not self.sweepable:
+            return self.walk(self.root, lambda node, edges: edges[int(rng.integers(len(edges)))])
         return self.terminal_at(int(rng.integers(self.terminal_count())))
 
     def walk(self, node: Node, choose) -> Node:

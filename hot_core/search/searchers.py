@@ -85,7 +85,7 @@ class Searcher:
         return {"method": self.method, "seed": self.seed, "calibration_budget": self.calibration_budget,
                 "task": self.task, "stages": self.stages, "kappa": self.kappa, "smoothing": self.smoothing,
                 "bins_per_stage": self.bins_per_stage, "rollout": self.policy.policy,
-                "space_terminals": int(self.space.terminal_count())}
+                "space_terminals": self.space.terminal_count()}  # None where the space is too large to sweep
 
     def propose(self, k: int = 1) -> list[Proposal]:
         """Up to k proposals; fewer only while the last calibration outcomes are
