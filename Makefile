@@ -15,9 +15,11 @@ venv: $(STAMP)
 $(STAMP): requirements.txt setup.py
 	@test -x $(BIN)/python || $(PY) -m venv $(VENV)
 	@echo "installing dependencies into $(VENV) (first run takes about a minute)"
-	@$(BIN)/pip install -q --disable-pip-version-check --upgrade pip 2>&1 | grep -v 'is ignored' || true
-	@$(BIN)/pip install -q --disable-pip-version-check -r requirements.txt 2>&1 | grep -v 'is ignored'
-	@$(BIN)/pip install -q --disable-pip-version-check --no-deps -e . 2>&1 | grep -v 'is ignored'
+	@# grep only hides pip's notes about absent local indexes; `|| true` keeps grep's
+	@# "nothing left to print" from failing the step, while pipefail keeps pip's own failure.
+	@$(BIN)/pip install -q --disable-pip-version-check --upgrade pip 2>&1 | { grep -v 'is ignored' || true; }
+	@$(BIN)/pip install -q --disable-pip-version-check -r requirements.txt 2>&1 | { grep -v 'is ignored' || true; }
+	@$(BIN)/pip install -q --disable-pip-version-check --no-deps -e . 2>&1 | { grep -v 'is ignored|BuildBackendWarning|Editable|warnings.warn|careful with folders|name as your package|take precedence|\*\*\*\*|!!|wheel_obj|^ *$$' -E || true; }
 	@touch $(STAMP)
 
 demo: venv
