@@ -329,10 +329,12 @@ class Space:
     def count(self, progress=None) -> SpaceCount:
         """The exact sweep, cached on disk per grammar (HOT_CACHE_DIR, default ~/.cache/hot)."""
         if self._count is None:
-            path = cache_dir() / f"space-{self.task}-{space_fingerprint(self.grammar)}.npz"
+            # Keyed by the grammar alone: SweepBalls and TorqueBolt share one space and one sweep.
+            path = cache_dir() / f"space-{space_fingerprint(self.grammar)}.npz"
             if path.is_file():
                 try:
                     self._count = SpaceCount.load(path)
+                    self._count.task = self.task
                 except Exception:   # a damaged cache is recomputed, never trusted
                     self._count = None
             if self._count is None:
