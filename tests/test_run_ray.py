@@ -12,7 +12,7 @@ def test_ray_backend_small_search_end_to_end(tmp_path):
     try:
         seen = []
         dr = DesignRun.create("holding", tmp_path / "ray", budget=14, calibration=6, backend="ray", workers=2,
-                              evaluator="hot_core.run.evaluators:faulty", timeout_s=4.0,
+                              evaluator="hot_core.run.evaluators:faulty", timeout_s=12.0,  # generous: cold Ray workers import MuJoCo first
                               evaluator_options={"raise_on": [2], "hang_on": [5], "sleep_s": 0.05,
                                                  "success_rate": 0.0},
                               progress=False, on_evaluation=lambda ev, design: seen.append(ev))
@@ -22,7 +22,7 @@ def test_ray_backend_small_search_end_to_end(tmp_path):
         ray.shutdown()
     assert s["backend"] == "ray" and s["evaluations"] == 14 and s["status"] == "finished"
     assert s["invalid"] == 2 and "raised RuntimeError" in s["invalid_reasons"]
-    assert any(k.startswith("timed out after 4 s; ray task cancelled") for k in s["invalid_reasons"])
+    assert any(k.startswith("timed out after 12 s; ray task cancelled") for k in s["invalid_reasons"])
     assert [e["eval_index"] for e in seen] == list(range(1, 15))
     assert {e["phase"] for e in seen} == {"calibration", "guided"}
     store = RunStore(tmp_path / "ray", create=False)
