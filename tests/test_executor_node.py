@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
+from ros_helpers import ros_env
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = 67
@@ -26,11 +27,7 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 
 
 def _env():
-    env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               AMENT_PREFIX_PATH=sys.prefix, PYTHONUNBUFFERED="1")
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return env
+    return ros_env(DOMAIN)
 
 
 def _multidof(traj: dict) -> MultiDOFJointTrajectory:
