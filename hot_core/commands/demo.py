@@ -70,8 +70,11 @@ def run(args):
         (out / "execution_report.json").write_text(report + "\n")
         try:
             r = json.loads(report.splitlines()[-1])
-            print(f"arm execution: success={r.get('success')} tracking_rms={1000 * r.get('tracking_rms_m', float('nan')):.2f} mm "
-                  f"limit_violations={r.get('limit_violations')}")
+            if r.get("refused"):
+                print(f"arm execution refused ({r.get('reason')}): {r.get('message')}")
+            else:
+                print(f"arm execution: success={r.get('success')} tracking_rms={1000 * r.get('tracking_rms_m', float('nan')):.2f} mm "
+                      f"limit_violations={r.get('limit_violations')}")
         except (ValueError, IndexError, TypeError):
             print("arm execution: no report")
     ok = summary.get("first_success_index") is not None
