@@ -259,6 +259,8 @@ def test_hot_space_cli_json():
     assert {"seconds", "peak_rss_mb", "nodes", "edges"} <= set(got)
     bad = subprocess.run([sys.executable, "-m", "hot_core.cli", "space", "no_such_task"], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown task" in bad.stderr
+    big = subprocess.run([sys.executable, "-m", "hot_core.cli", "space", "scoop_balls"], capture_output=True, text=True)
+    assert big.returncode == 2 and "--estimate" in big.stderr
 
 
 def test_sampled_designs_rebuild_their_terminal():

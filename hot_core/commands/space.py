@@ -9,6 +9,8 @@ def register(sub):
     p.add_argument("--max-head-links", type=int, default=None, help="override the grammar's head-link limit")
     p.add_argument("--estimate", type=int, default=0, metavar="SAMPLES",
                    help="estimate the counts from SAMPLES random construction paths instead of sweeping")
+    p.add_argument("--sweep", action="store_true",
+                   help="sweep exactly even where config/space.yaml says the space is too large")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -20,6 +22,11 @@ def run(args):
 
     overrides = {"max_head_links": args.max_head_links} if args.max_head_links else {}
     g = grammar_for(args.task, **overrides)
+    from hot_core.space import Space
+    if not args.estimate and not args.sweep and not Space(g).sweepable:
+        raise ValueError(f"{args.task}: {g.tg.max_head_links} head links is beyond config/space.yaml's "
+                         "sweep_max_head_links (an exact sweep would need hours and far more memory than "
+                         "this machine has); use --estimate N, or --sweep to try anyway")
     if args.estimate:
         from hot_core.space_estimate import estimate_space
         out = estimate_space(g, samples=args.estimate, seed=args.seed)
