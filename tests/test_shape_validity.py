@@ -58,12 +58,20 @@ def test_scene_penetration_is_rejected():
 
 
 def test_self_penetration_is_rejected():
-    s0 = ToolShape(examples.touching_prongs())
+    # Prongs 0.2 mm apart at rest: pressing one 0.3 mm into the other is a penetration.
+    s0 = ToolShape(examples.touching_prongs(gap=0.0002))
     inner = [k for k in face_corners(0, -1).ravel() if k in s0.cage(2).free]   # prong 2 faces prong 3
     s = move(s0, 2, inner, [-0.0003, 0, 0])
     assert kinds(check_shape(s)) == {"self_penetration"}
     s_out = move(s0, 2, inner, [0.0003, 0, 0])           # moving away is fine
     assert check_shape(s_out) == []
+
+
+def test_parts_touching_at_rest_may_press_together():
+    # Touching at rest, they are one welded solid in the printed union (like a scoop's walls).
+    s0 = ToolShape(examples.touching_prongs())
+    inner = [k for k in face_corners(0, -1).ravel() if k in s0.cage(2).free]
+    assert check_shape(move(s0, 2, inner, [-0.0003, 0, 0])) == []
 
 
 def test_disconnected_child_is_rejected():

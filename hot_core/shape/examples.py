@@ -54,11 +54,13 @@ def side_paddle() -> ToolGeometry:
     return ToolGeometry("yaw", bodies, (Group("sweep", 1, (2,), marker),))
 
 
-def touching_prongs() -> ToolGeometry:
-    """The wrench with its prongs moved together until they touch at x = 0 (siblings, not adjacent)."""
+def touching_prongs(gap: float = 0.0) -> ToolGeometry:
+    """The wrench with its prongs moved together until they are `gap` metres apart at x = 0
+    (siblings, not adjacent; with gap 0 they touch)."""
     g = wrench()
     b = list(g.bodies)
     for i, sx in ((2, 1), (3, -1)):
         old = b[i]
-        b[i] = _body(old.asset, [sx * PRONG_HALF[0], old.center[1], 0], PRONG_HALF, 1, [0, 1, 0], group=0, leaf=True)
+        b[i] = _body(old.asset, [sx * (PRONG_HALF[0] + gap / 2), old.center[1], 0], PRONG_HALF, 1, [0, 1, 0],
+                     group=0, leaf=True)
     return ToolGeometry(g.rotation_mode, tuple(b), g.groups)

@@ -158,6 +158,18 @@ def _convex(q: np.ndarray) -> bool:
     return bool(np.all(z > 0))
 
 
+def rest_contacts(geometry, tol: float = 1e-9) -> set:
+    """Pairs of body indices whose undeformed boxes touch (share a face, an edge or a corner)."""
+    bodies = geometry.bodies
+    out = set()
+    for i in range(1, len(bodies)):
+        for j in range(i + 1, len(bodies)):
+            a, b = bodies[i], bodies[j]
+            if np.all(a.lo <= b.hi + tol) and np.all(b.lo <= a.hi + tol):
+                out |= {(i, j), (j, i)}
+    return out
+
+
 def check_shape(shape: ToolShape, scene_boxes: Sequence[SceneBox] = (),
                 poses: Iterable[tuple[np.ndarray, np.ndarray]] | None = None,
                 settings: ValiditySettings | None = None, first_only: bool = False) -> list[Violation]:
@@ -222,6 +234,10 @@ def check_shape(shape: ToolShape, scene_boxes: Sequence[SceneBox] = (),
                 return bad
     parts = tool_parts(shape)
     adjacent = {(c.body, c.parent) for c in shape.cages} | {(c.parent, c.body) for c in shape.cages}
+    # Parts that touch at rest (e.g. a scoop's walls, butt-joined to the floor and to each other)
+    # are one welded solid in the printed union; a deformation that presses them together only
+    # adds fused material, so only parts that were apart at rest are tested for penetration.
+    adjacent |= rest_contacts(shape.geometry)
     ids = sorted(parts)
     for x in range(len(ids)):
         for y in range(x + 1, len(ids)):
