@@ -118,11 +118,39 @@ class Task:
     def stage_loss(self, s: int, tr: Trace, action: np.ndarray, step0: int) -> np.ndarray:
         raise NotImplementedError
 
-    def stage_gate(self, s: int, tr: Trace, step0: int) -> np.ndarray:
+    # A task whose `_gate(tr, step0, s)` returns (passed, progress within the stage) and whose
+    # `_pen(tr)` returns the tool's penetration per step gets the gate and the ordered milestone
+    # walk below; it adds `final_details` and names what a severe overlap goes into.
+    overlap_where = "into the scene"
+
+    def _gate(self, tr: Trace, step0: int, s: int):
         raise NotImplementedError
 
-    def outcome(self, tr: Trace) -> Outcome:
+    def _pen(self, tr: Trace) -> np.ndarray:
         raise NotImplementedError
+
+    def final_details(self, tr: Trace) -> dict:
+        return {}
+
+    def stage_gate(self, s: int, tr: Trace, step0: int) -> np.ndarray:
+        return self._gate(tr, step0, s)[0] & tr.valid
+
+    def outcome(self, tr: Trace) -> Outcome:
+        severe = float(self._pen(tr)[0].max())
+        reached, progress, det = 0, 1.0, {"max_penetration_m": severe}
+        for s in range(len(self.stages)):
+            ok, val = self._gate(tr, 0, s)
+            det[self.stages[s].name] = float(val[0])
+            if ok[0]:
+                reached += 1
+                continue
+            progress = float(val[0])
+            break
+        det.update(self.final_details(tr))
+        feasible = severe <= self.thr("severe_penetration")
+        success = reached == len(self.stages) and feasible
+        return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible,
+                       "" if feasible else f"severe overlap: tool {severe * 1000:.1f} mm {self.overlap_where}", det)
 
     def feasibility(self) -> str:
         """Empty if the tool may start here; else why not (checked before any simulation)."""

@@ -6,10 +6,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from hot_core.tasks.base import Outcome, Task
+from hot_core.tasks.base import Task
 
 
 class HammerExtractNail(Task):
+    overlap_where = "inside a nail"
     name = "hammer_extract_nail"
     functions = ("hammer", "extract")
 
@@ -108,23 +109,6 @@ class HammerExtractNail(Task):
             return ok, 1 - d / self.thr("engage_progress_scale")
         return (up[:, j] >= self.thr("up_lift")) & held & pen_ok, up[:, j] / self.thr("up_target")
 
-    def stage_gate(self, s, tr, step0):
-        return self._gate(tr, step0, s)[0] & tr.valid
-
-    def outcome(self, tr):
-        severe = float(self._pen(tr)[0].max())
-        reached, progress, det = 0, 1.0, {"max_penetration_m": severe}
-        for s in range(len(self.stages)):
-            ok, val = self._gate(tr, 0, s)
-            det[self.stages[s].name] = float(val[0])
-            if ok[0]:
-                reached += 1
-                continue
-            progress = float(val[0])
-            break
-        det["down_final_m"] = float(self.scene_q(tr, "nail_down")[0, -1])
-        det["up_final_m"] = float(self.scene_q(tr, "nail_up")[0, -1])
-        feasible = severe <= self.thr("severe_penetration")
-        success = reached == len(self.stages) and feasible
-        return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible,
-                       "" if feasible else f"severe overlap: tool {severe * 1000:.1f} mm inside a nail", det)
+    def final_details(self, tr):
+        return {"down_final_m": float(self.scene_q(tr, "nail_down")[0, -1]),
+                "up_final_m": float(self.scene_q(tr, "nail_up")[0, -1])}

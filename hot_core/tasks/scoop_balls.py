@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hot_core.tasks.base import Outcome, Task
+from hot_core.tasks.base import Task
 
 BALLS = ("ball3", "ball4")
 
@@ -136,23 +136,5 @@ class ScoopBalls(Task):
         frac = np.mean(np.vstack([high, inside]), axis=0)
         return ok & pen_ok, frac
 
-    def stage_gate(self, s, tr, step0):
-        return self._gate(tr, step0, s)[0] & tr.valid
-
-    def outcome(self, tr):
-        severe = float(self._pen(tr)[0].max())
-        reached, progress, det = 0, 1.0, {"max_penetration_m": severe}
-        for s in range(len(self.stages)):
-            ok, val = self._gate(tr, 0, s)
-            det[self.stages[s].name] = float(val[0])
-            if ok[0]:
-                reached += 1
-                continue
-            progress = float(val[0])
-            break
-        for b in BALLS:
-            det[f"{b}_final"] = [round(float(v), 5) for v in self.ball(tr, b)[0, -1]]
-        feasible = severe <= self.thr("severe_penetration")
-        success = reached == len(self.stages) and feasible
-        return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible,
-                       "" if feasible else f"severe overlap: tool {severe * 1000:.1f} mm into the scene", det)
+    def final_details(self, tr):
+        return {f"{b}_final": [round(float(v), 5) for v in self.ball(tr, b)[0, -1]] for b in BALLS}

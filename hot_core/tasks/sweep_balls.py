@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from hot_core.tasks.base import Outcome, Task
+from hot_core.tasks.base import Task
 
 BALLS = ("ball1", "ball2")
 
 
 class SweepBalls(Task):
+    overlap_where = "inside a ball"
     name = "sweep_balls"
     functions = ("sweep",)
 
@@ -90,23 +91,5 @@ class SweepBalls(Task):
             safe = safe * np.where(rest, 1.0, 0.5)
         return ok & pen_ok, safe
 
-    def stage_gate(self, s, tr, step0):
-        return self._gate(tr, step0, s)[0] & tr.valid
-
-    def outcome(self, tr):
-        severe = float(self._pen(tr)[0].max())
-        reached, progress, det = 0, 1.0, {"max_penetration_m": severe}
-        for s in range(len(self.stages)):
-            ok, val = self._gate(tr, 0, s)
-            det[self.stages[s].name] = float(val[0])
-            if ok[0]:
-                reached += 1
-                continue
-            progress = float(val[0])
-            break
-        for b in BALLS:
-            det[f"{b}_final"] = [round(float(v), 5) for v in self.ball(tr, b)[0, -1]]
-        feasible = severe <= self.thr("severe_penetration")
-        success = reached == len(self.stages) and feasible
-        return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible,
-                       "" if feasible else f"severe overlap: tool {severe * 1000:.1f} mm inside a ball", det)
+    def final_details(self, tr):
+        return {f"{b}_final": [round(float(v), 5) for v in self.ball(tr, b)[0, -1]] for b in BALLS}
