@@ -53,9 +53,7 @@ def _setup(task: str, geometry: ToolGeometry, timestep=None, overrides=None):
     from hot_core.tasks import task_class
     built = build_model(task, geometry, timestep=timestep, overrides=overrides)
     cfg_action = built_cfg(task, overrides)
-    a = cfg_action["action"]
-    sim = Simulator(built, float(a["horizon_s"]), int(a["knots"]), a["bounds"], nthread=0,
-                    max_speed=float(cfg_action["sim"].get("max_speed", 500.0)), timeout_s=float(cfg_action["sim"].get("timeout_s", 60.0)))
+    sim = Simulator.from_config(built, cfg_action)
     tk = task_class(task)(cfg_action, built, sim, geometry)
     return built, sim, tk
 
@@ -72,7 +70,11 @@ def action_doc(sim, action: np.ndarray) -> dict:
     return {"parameterization": "piecewise_linear_setpoints_v1",
             "dof": ["x", "y", "z", "rot"], "knots": int(sim.K), "horizon_s": float(sim.nstep * sim.dt),
             "timestep_s": float(sim.dt), "knot_times_s": [float(k * sim.dt) for k in sim.knot_steps[1:]],
-            "values": np.round(np.asarray(action), 9).tolist()}
+            "values": np.round(np.asarray(action), 9).tolist(),
+            # the drive envelope the knots were shaped with (None: plain linear interpolation)
+            "envelope": None if sim.envelope is None else {
+                "speed": sim.envelope.speed.tolist(), "accel": sim.envelope.accel.tolist(),
+                "jerk": sim.envelope.jerk.tolist(), "smoothing_s": sim.envelope.smoothing_s}}
 
 
 def replay(task: str, design, action_values, timestep=None, overrides=None):

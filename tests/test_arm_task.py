@@ -55,6 +55,26 @@ def test_torque_reference_succeeds_under_arm_execution(torque):
     json.dumps({k: v for k, v in r.items() if k not in ("report", "observer")})
 
 
+@pytest.mark.parametrize("task", ["sweep_balls", "scoop_balls", "hammer_extract_nail"])
+def test_every_reference_tool_keeps_success_under_arm_execution(task):
+    """Issue 7's bar for each task's reference tool (TorqueBolt: the fixture above)."""
+    r = execute_in_task(task, stored_design(task))
+    assert r["refused"] is False
+    assert r["ideal"]["success"] is True
+    assert r["success"] is True, (r["reasons"], r["outcome"]["details"])
+    assert r["milestones"] == r["milestones_total"]
+    assert r["tracking_rms_m"] <= 0.002 and r["tracking_max_m"] <= 0.005
+    assert r["limit_violations"] == 0
+    assert r["arm_scene_clearance"]["overlap_samples"] == 0
+
+
+def test_the_sweep_is_designed_within_reach_of_the_arms_timing():
+    """SweepBalls' drive envelope (config/tasks/sweep_balls.yaml): the arm follows its
+    designed motion at close to the design's own timing, not several times slower."""
+    r = execute_in_task("sweep_balls", stored_design("sweep_balls"))
+    assert r["time_stretch"] < 2.0
+
+
 def test_the_bolt_is_turned_by_the_arm_held_tool_in_one_model(torque):
     obs = torque["observer"]
     m = obs.model

@@ -54,11 +54,17 @@ mount:
   handle_quat: [0.70710678, 0.70710678, 0.0, 0.0]   # +90 deg about X: handle vertical, head end down
 drive:
   slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}
-  hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}
+  hinge: {armature: 0.05, kp: 80.0, kv: 4.0, force_limit: 10.0}
 action:
   horizon_s: 1.8               # reference 1800 steps x 1e-3 s
   knots: 12
   bounds: [0.24, 0.04, 0.04, 0.7853982]     # reference scales x 24, y 4, z 4 (cm), rotation pi/4
+  # The drive's motion envelope (hot_core.sim.envelope): per DOF x, y, z (m/s, m/s^2, m/s^3)
+  # and rot (rad/s, ...). Chosen so that the RM75-B (config/arm.yaml) follows the designed
+  # motion at about its own timing: with the RM75-B's estimated acceleration and jerk limits
+  # a handle at ~0.4 m from the shoulder gets ~2 m/s^2; 0.3 m/s keeps the balls pushed rather
+  # than flicked, which is what the arm's slightly other timing leaves unchanged.
+  envelope: {speed: [0.3, 0.3, 0.3, 2.0], accel: [1.5, 1.5, 1.5, 5.0], jerk: [30.0, 30.0, 30.0, 100.0], smoothing_s: 0.1}
 functions: [sweep]
 milestones:
   - {name: sweep, end_knot: 6}
@@ -88,6 +94,9 @@ optimizer:
   default: cma
   budget_s: 6.0
   stage_budget_s: [3.0, 1.5, 1.5]
+  # the optimizer's gates want the balls 3 mm further inside the pan than the milestones
+  # do, so that the arm's execution (slightly other timing, sub-mm tracking) keeps them in
+  gate_margin: {depth_min: 0.003, depth_max: -0.003, lateral_max: -0.003}
   cma: {popsize: 16, sigma: 0.3, max_generations: [40, 30, 30]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [25, 15, 15], growth_ratio: 0.75}
 render: {lookat: [0.08, 0.0, -0.04], distance: 0.32, azimuth: 120.0, elevation: -35.0}   # hot render's offscreen camera (metres, degrees)

@@ -62,12 +62,9 @@ def build_shaped(task: str, shape: ToolShape, optimizer_seed: int = 0):
     model = spec.compile()
     built = index_model(model, task, shape.geometry, info)
     cfg = built_cfg(task)
-    a = cfg["action"]
-    # TODO(sim): mirrors hot_core.evaluate._setup; a hook there to edit the MjSpec
-    # before compiling would let stage 2 share one construction path
-    sim = Simulator(built, float(a["horizon_s"]), int(a["knots"]), a["bounds"], nthread=0,
-                    max_speed=float(cfg["sim"].get("max_speed", 500.0)),
-                    timeout_s=float(cfg["sim"].get("timeout_s", 60.0)))
+    # TODO(sim): the model mirrors hot_core.evaluate._setup; a hook there to edit the
+    # MjSpec before compiling would let stage 2 share one construction path
+    sim = Simulator.from_config(built, cfg)
     return built, sim, task_class(task)(cfg, built, sim, shape.geometry)
 
 

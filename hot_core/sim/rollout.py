@@ -6,6 +6,11 @@ pose, in the task's root frame) at K+1 knots t_k = k T / K. Knot 0 is the
 initial pose and is not a variable; the K others are, so an action is a (K, 4)
 array. Between knots the set-point is linearly interpolated. A stage that owns
 knots [a, b] leaves the later knots equal to knot b (the tool holds still).
+
+A task may give its drive a motion envelope (action.envelope in its YAML,
+hot_core.sim.envelope): the knots are then rate-limited and the set-points
+smoothed, causally, so that the designed motion is one the RM75-B can follow
+at the design's own timing.
 """
 from __future__ import annotations
 
@@ -40,7 +45,7 @@ class Trace:
 
 class Simulator:
     def __init__(self, built: BuiltModel, horizon_s: float, knots: int, bounds, nthread: int = 0,
-                 max_speed: float = 50.0, timeout_s: float = 60.0):
+                 max_speed: float = 50.0, timeout_s: float = 60.0, envelope=None):
         self.b = built
         self.m = built.model
         self.d = mujoco.MjData(self.m)
@@ -49,6 +54,7 @@ class Simulator:
         self.K = int(knots)
         self.bounds = np.asarray(bounds, dtype=float)
         self.knot_steps = np.round(np.arange(self.K + 1) * self.nstep / self.K).astype(int)
+        self.envelope = envelope      # hot_core.sim.envelope.DriveEnvelope or None
         self.nthread = nthread
         self.max_speed = max_speed
         self.timeout_s = timeout_s
@@ -64,20 +70,44 @@ class Simulator:
         self.rollouts = 0
         self.steps = 0
 
+    @classmethod
+    def from_config(cls, built: BuiltModel, cfg: dict, nthread: int = 0) -> "Simulator":
+        """The simulator a task's YAML describes (sections action and sim)."""
+        a, sm = cfg["action"], cfg["sim"]
+        from hot_core.sim.envelope import DriveEnvelope
+        from hot_core.sim.scene import task_path
+        dt = float(built.model.opt.timestep)
+        envelope = DriveEnvelope.from_config(a, task_path(cfg["name"]), float(a["horizon_s"]) / int(a["knots"]), dt)
+        return cls(built, float(a["horizon_s"]), int(a["knots"]), a["bounds"], nthread=nthread,
+                   max_speed=float(sm.get("max_speed", 500.0)), timeout_s=float(sm.get("timeout_s", 60.0)),
+                   envelope=envelope)
+
     # ---- action -> per-step set-points ----
-    def setpoints(self, action: np.ndarray, step0: int = 0, step1: int | None = None) -> np.ndarray:
-        """(B, K, 4) knot offsets -> (B, step1 - step0, 4) actuator set-points."""
+    def knots(self, action: np.ndarray) -> np.ndarray:
+        """(B, K, 4) requested knot offsets -> the knots the drive is commanded to:
+        the same, or rate-limited by the task's envelope."""
         a = np.asarray(action, dtype=float)
         if a.ndim == 2:
             a = a[None]
+        if self.envelope is None:
+            return a
+        return self.envelope.limit_knots(a, np.diff(self.knot_steps) * self.dt)
+
+    def setpoints(self, action: np.ndarray, step0: int = 0, step1: int | None = None) -> np.ndarray:
+        """(B, K, 4) knot offsets -> (B, step1 - step0, 4) actuator set-points."""
+        a = self.knots(action)
         step1 = self.nstep if step1 is None else step1
+        # the smoothing looks back in time, so an envelope's set-points are built from the start
+        first = 0 if self.envelope is not None else step0
         full = np.concatenate([np.zeros((a.shape[0], 1, 4)), a], axis=1)  # knot 0 = initial pose
         # the set-point applied during step i is the one at its end time, so knot k is reached at t_k
-        ts = np.arange(step0 + 1, step1 + 1, dtype=float)
+        ts = np.arange(first + 1, step1 + 1, dtype=float)
         ks = self.knot_steps.astype(float)
         idx = np.clip(np.searchsorted(ks, ts, side="left"), 1, self.K)
         w = (ts - ks[idx - 1]) / (ks[idx] - ks[idx - 1])
         sp = full[:, idx - 1] * (1 - w)[None, :, None] + full[:, idx] * w[None, :, None]
+        if self.envelope is not None:
+            sp = self.envelope.smooth(sp, np.zeros(4), self.dt)[:, step0 - first:]
         return sp + self.q0[None, None, :]
 
     # ---- batched rollout ----

@@ -42,6 +42,16 @@ class Task:
         self.cfg, self.b, self.sim, self.geometry = cfg, built, sim, geometry
         self.th = cfg["thresholds"]
         self.w = cfg["loss"]
+        # optimizer.gate_margin: threshold -> offset the optimizer's gates add to it (a distance
+        # gate made tighter), so the action it stops at keeps a margin for the arm's execution;
+        # outcome() judges with the thresholds themselves
+        self.gate_margin = dict(cfg.get("optimizer", {}).get("gate_margin") or {})
+        for key, v in self.gate_margin.items():
+            if key not in self.th:
+                raise ConfigError(task_path(self.name), f"optimizer.gate_margin.{key}", "names no threshold")
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                raise ConfigError(task_path(self.name), f"optimizer.gate_margin.{key}", f"must be a number, got {v!r}")
+        self._margin_on = False
         for f in self.functions:
             if f not in built.marker_sensor:
                 raise ValueError(f"tool has no functional group {f!r} (task {self.name} needs {list(self.functions)})")
@@ -60,7 +70,8 @@ class Task:
     def thr(self, key: str) -> float:
         if key not in self.th:
             raise ConfigError(task_path(self.name), f"thresholds.{key}", "missing")
-        return float(self.th[key])
+        v = float(self.th[key])
+        return v + float(self.gate_margin.get(key, 0.0)) if self._margin_on else v
 
     def wt(self, key: str) -> float:
         if key not in self.w:
@@ -133,7 +144,12 @@ class Task:
         return {}
 
     def stage_gate(self, s: int, tr: Trace, step0: int) -> np.ndarray:
-        return self._gate(tr, step0, s)[0] & tr.valid
+        """The optimizer's gate: the milestone with optimizer.gate_margin applied."""
+        self._margin_on = True
+        try:
+            return self._gate(tr, step0, s)[0] & tr.valid
+        finally:
+            self._margin_on = False
 
     def outcome(self, tr: Trace) -> Outcome:
         severe = float(self._pen(tr)[0].max())

@@ -18,7 +18,11 @@ class SweepBalls(Task):
     def __init__(self, *a, **k):
         super().__init__(*a, **k)
         self.x0 = {b: float(self.sim.state0[1 + self.b.scene_qpos[b]]) for b in BALLS}
-        self.x_goal = self.thr("mouth_x") - self.thr("depth_min")
+
+    @property
+    def x_goal(self):
+        # read at every gate: the optimizer's gate margin moves it
+        return self.thr("mouth_x") - self.thr("depth_min")
 
     def ball(self, tr, name):
         a = self.b.scene_qpos[name]

@@ -88,8 +88,9 @@ class TorqueBolt(Task):
         d = np.linalg.norm(m[:, j] - self.centre, axis=-1)
         return (theta >= self.turn_ok) & (d <= self.thr("final_pose_error")) & pen_ok, theta
 
-    def stage_gate(self, s, tr, step0):
-        return self._gates(tr, step0, s)[0] & tr.valid
+    def _gate(self, tr, step0, s):
+        # Task.stage_gate (the optimizer's gate, with its margins) goes through here
+        return self._gates(tr, step0, s)
 
     def outcome(self, tr):
         severe = float(self._pen(tr)[0].max())

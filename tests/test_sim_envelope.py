@@ -1,0 +1,117 @@
+"""The drive's motion envelope (hot_core.sim.envelope) and the optimizer's gate margins:
+bounded, causal set-points, config errors that name the key, gates stricter than milestones."""
+import copy
+
+import numpy as np
+import pytest
+
+from hot_core.design import reference_design
+from hot_core.errors import ConfigError
+from hot_core.evaluate import _setup
+from hot_core.sim.envelope import DriveEnvelope
+from hot_core.sim.scene import load_task_config
+
+
+@pytest.fixture(scope="module")
+def sweep():
+    built, sim, tk = _setup("sweep_balls", reference_design("sweep_balls").geometry())
+    assert sim.envelope is not None, "config/tasks/sweep_balls.yaml declares action.envelope"
+    return sim, tk
+
+
+def _random_actions(sim, n=32, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-1, 1, (n, sim.K, 4)) * sim.bounds
+
+
+def test_setpoints_stay_inside_the_envelope(sweep):
+    sim, _ = sweep
+    env = sim.envelope
+    sp = sim.setpoints(_random_actions(sim)) - sim.q0
+    dt = sim.dt
+    v = np.diff(sp, axis=1) / dt
+    a = np.diff(v, axis=1) / dt
+    j = np.diff(a, axis=1) / dt
+    # random knots ask for far more than the envelope: the limits are what bind here
+    assert np.abs(v).max(axis=(0, 1))[0] > 0.5 * env.speed[0]
+    assert np.all(np.abs(v).max(axis=(0, 1)) <= env.speed * 1.001)
+    assert np.all(np.abs(a).max(axis=(0, 1)) <= env.accel * 1.02)
+    assert np.all(np.abs(j).max(axis=(0, 1)) <= env.jerk * 1.05)
+
+
+def test_a_stage_window_is_the_slice_of_the_whole_rollout(sweep):
+    """Causal shaping: the set-points of steps [a, b) do not depend on where the window starts,
+    and no knot changes the set-point before its own interval begins."""
+    sim, _ = sweep
+    X = _random_actions(sim, n=4, seed=1)
+    full = sim.setpoints(X)
+    a, b = int(sim.knot_steps[3]), int(sim.knot_steps[7])
+    assert np.allclose(sim.setpoints(X, a, b), full[:, a:b])
+    Y = X.copy()
+    Y[:, 3:] += 0.01          # knots 4.. (0-based index 3 onward) change
+    changed = np.abs(sim.setpoints(Y) - full).max(axis=(0, 2)) > 0
+    assert not changed[:int(sim.knot_steps[3])].any()
+    assert changed.any()
+
+
+def test_limited_knots_reach_a_requested_hold(sweep):
+    """A knot requested and then held is reached, without overshoot beyond rounding."""
+    sim, _ = sweep
+    X = np.zeros((1, sim.K, 4))
+    X[0, :, 0] = -0.12                     # one step of 12 cm along x, held
+    k = sim.knots(X)[0, :, 0]
+    assert k[0] > -0.12 and np.isclose(k[-1], -0.12, atol=1e-6)
+    assert k.min() >= -0.12 - 1e-6
+    assert np.all(np.diff(k) <= 1e-12)     # monotone: no back-and-forth
+
+
+def test_no_envelope_is_plain_linear_interpolation():
+    built, sim, tk = _setup("torque_bolt", reference_design("torque_bolt").geometry())
+    assert sim.envelope is None
+    X = _random_actions(sim, n=2)
+    sp = sim.setpoints(X) - sim.q0
+    k1 = int(sim.knot_steps[1])
+    assert np.allclose(sp[:, k1 - 1], X[:, 0])
+
+
+@pytest.mark.parametrize("key,value,needle", [
+    ("speed", [0.3, 0.3, 0.3], "action.envelope.speed"),
+    ("accel", [1.0, -1.0, 1.0, 1.0], "action.envelope.accel"),
+    ("jerk", "fast", "action.envelope.jerk"),
+    ("smoothing_s", 0.5, "action.envelope.smoothing_s"),
+])
+def test_a_malformed_envelope_names_its_key(key, value, needle):
+    action = copy.deepcopy(load_task_config("sweep_balls")["action"])
+    action["envelope"][key] = value
+    with pytest.raises(ConfigError) as exc:
+        DriveEnvelope.from_config(action, "sweep_balls.yaml", 0.15, 0.002)
+    assert needle in str(exc.value)
+
+
+def test_gate_margin_makes_the_optimizer_gate_stricter_than_the_milestone(sweep):
+    """Balls just past the goal line reach the milestone but not the optimizer's gate."""
+    sim, tk = sweep
+    assert tk.gate_margin.get("depth_min", 0) > 0
+    X = np.zeros((1, sim.K, 4))
+    tr = sim.rollout_action(X)
+    b = tk.b
+    j = tk.knot_index(tk.stages[0].k1, 0)
+    goal = tk.thr("mouth_x") - tk.thr("depth_min")
+    for name, dy in (("ball1", 0.005), ("ball2", -0.005)):
+        q = b.scene_qpos[name]
+        tr.qpos[0, j, q] = goal - 0.001                    # 1 mm past the line: inside the margin
+        tr.qpos[0, j, q + 1] = dy
+    ok, _ = tk._gate(tr, 0, 0)
+    assert ok[0]                                           # the milestone itself is reached
+    assert not tk.stage_gate(0, tr, 0)[0]                  # the optimizer wants 3 mm
+    assert tk.thr("depth_min") == load_task_config("sweep_balls")["thresholds"]["depth_min"]
+
+
+def test_gate_margin_on_an_unknown_threshold_is_a_config_error():
+    from hot_core.tasks import task_class
+    built, sim, tk = _setup("sweep_balls", reference_design("sweep_balls").geometry())
+    cfg = copy.deepcopy(tk.cfg)
+    cfg["optimizer"]["gate_margin"] = {"no_such_threshold": 0.001}
+    with pytest.raises(ConfigError) as exc:
+        task_class("sweep_balls")(cfg, built, sim, tk.geometry)
+    assert "optimizer.gate_margin.no_such_threshold" in str(exc.value)
