@@ -128,6 +128,20 @@ def test_drive_coordinates_invert_the_sim_drive_exactly():
     assert np.abs(dc[1:] - ref).max() < 1e-9
 
 
+def test_drive_rot_is_the_same_for_a_pose_reached_a_full_joint_turn_away():
+    """q and -q are one orientation (the arm's joint 7 can sit a full turn away): the
+    recovered rot must not jump by 360 deg, which would fail ScoopBalls' approach angle."""
+    task = "scoop_balls"
+    _, tr, sim, tk = replay(task, reference_design(task), STORED[task]["values"])
+    b = tk.b
+    p = tr.sensor[0, :, b.handle_pos_sensor:b.handle_pos_sensor + 3]
+    q = tr.sensor[0, :, b.handle_quat_sensor:b.handle_quat_sensor + 4]
+    a = drive_coordinates(b.model, p, q)
+    flipped = drive_coordinates(b.model, p, -q)
+    assert np.abs(a[:, 3]).max() > 0.1
+    assert np.allclose(a, flipped, atol=1e-9)
+
+
 def test_cli_task_scene(tmp_path, capsys):
     path = tmp_path / "still.json"
     still_design("torque_bolt").to_json(path)

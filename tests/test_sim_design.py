@@ -40,3 +40,22 @@ def test_bad_optimizer_name_is_a_clear_error():
     import pytest
     with pytest.raises(ValueError, match="optimizer"):
         evaluate("torque_bolt", reference_design("torque_bolt"), optimizer="adam")
+
+
+def test_the_handle_path_runs_to_the_horizon_and_ends_at_the_final_state():
+    import mujoco
+    d = reference_design("torque_bolt")
+    ev = evaluate("torque_bolt", d, seed=1)
+    out, tr, sim, tk = replay("torque_bolt", d, ev.action)
+    path = sim.handle_path(tr, 0, 5)
+    t = np.asarray(path["t"])
+    assert np.isclose(t[-1], sim.nstep * sim.dt) and np.allclose(np.diff(t), 5 * sim.dt)
+    # the last pose is the tool's pose after the last step (its body frame, from the final qpos)
+    m = sim.m
+    data = mujoco.MjData(m)
+    data.qpos[:] = tr.qpos[0, -1]
+    mujoco.mj_kinematics(m, data)
+    site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "handle_centre")
+    assert np.allclose(path["position"][-1], data.site_xpos[site], atol=1e-6)
+    # and it differs from the sample before: the tool still moves in the last 10 ms of the turn
+    assert not np.allclose(path["quaternion"][-1], path["quaternion"][-2], atol=1e-5)

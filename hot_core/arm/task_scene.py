@@ -48,10 +48,8 @@ Mapping the execution onto Task.outcome (a Trace of the sim model):
     work when the arm, not the ideal drive, moves the tool -- not a replay of
     the ideal rollout.
   * the record continues for the execution's settle time after the plan ends;
-    the last knot is the plan's end. A Design's trajectory (the sim layer's
-    handle_path, also used here for a replayed action) ends one sample
-    (10 ms at 100 Hz) before the horizon, so the design's last instant is not
-    executed: on TorqueBolt's stored action that is 6 deg of the final roll.
+    the last knot is the plan's end (the design's trajectory, the sim layer's
+    handle_path, runs to the horizon itself).
   * Trace.ctrl (read only by loss terms, not by outcomes) holds the recovered
     drive coordinates.
 
@@ -220,9 +218,14 @@ class SceneMerge:
 # ---------------------------------------------------------------- recording and judging
 
 def _twist(q: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """Angle of the twist of unit quaternions (N, 4) wxyz about a unit axis."""
-    ang = 2.0 * np.arctan2(q[:, 1:] @ axis, q[:, 0])
-    return np.unwrap(ang)
+    """Angle of the twist of unit quaternions (N, 4) wxyz about a unit axis, continuous
+    along the series and starting within (-pi, pi]: q and -q (a joint turned by a full
+    turn, e.g. the RM75-B's joint 7, which has +-360 deg) are the same pose, and the sim
+    drive's rot starts at 0."""
+    ang = np.unwrap(2.0 * np.arctan2(q[:, 1:] @ axis, q[:, 0]))
+    if len(ang):
+        ang = ang - 2.0 * np.pi * np.round(ang[0] / (2.0 * np.pi))
+    return ang
 
 
 def _quat_mul(a, b):

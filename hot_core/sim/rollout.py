@@ -208,11 +208,21 @@ class Simulator:
         return out
 
     def handle_path(self, trace: Trace, row: int = 0, every: int = 1) -> dict:
-        """The handle's SE(3) path (centre position and wxyz quaternion) in the task world frame."""
+        """The handle's SE(3) path (centre position and wxyz quaternion) in the task world
+        frame, from t = 0 to the end of the trace (the horizon for a whole rollout)."""
         s = trace.sensor[row, ::every]
+        n = trace.sensor.shape[1]
+        # sensors are computed at the start of each step: their time is one step earlier
+        t = np.arange(n)[::every] * self.dt
+        # the pose after the last step has no sensor row: compute it from the final state,
+        # or the path would stop one sample short of the design's last instant
+        d = mujoco.MjData(self.m)
+        d.qpos[:] = trace.qpos[row, -1]
+        d.qvel[:] = trace.qvel[row, -1]
+        mujoco.mj_forward(self.m, d)
+        s = np.concatenate([s, d.sensordata[None]], axis=0)
+        t = np.append(t, n * self.dt)
         q = s[:, self.b.handle_quat_sensor:self.b.handle_quat_sensor + 4]
         p = s[:, self.b.handle_pos_sensor:self.b.handle_pos_sensor + 3]
-        # sensors are computed at the start of each step: their time is one step earlier
-        t = np.arange(trace.sensor.shape[1])[::every] * self.dt
         return {"t": [round(float(x), 6) for x in t], "position": np.round(p, 7).tolist(),
                 "quaternion": np.round(q, 7).tolist()}

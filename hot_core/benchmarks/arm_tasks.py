@@ -1,0 +1,93 @@
+"""`hot bench arm-tasks`: does a designed action still achieve its task when the
+RM75-B, not the ideal drive, moves the tool?
+
+For each task and seed: stage 1 optimizes the reference tool's action (the
+task's own optimizer and seed), and a successful action is executed by the arm
+in the task scene (hot_core.arm.task_scene.execute_in_task). Reported per task:
+how many actions succeeded in simulation, how many of those kept success under
+the arm (the rate the issue asks about), and the medians of the arm's time
+stretch, tracking error and planning time, with the reasons of the failures.
+"""
+import json
+import statistics
+import sys
+from collections import Counter
+from concurrent.futures import ProcessPoolExecutor
+
+TASKS = ("torque_bolt", "sweep_balls", "scoop_balls", "hammer_extract_nail")
+
+
+def register(sub):
+    p = sub.add_parser("arm-tasks", help="success kept under RM75-B execution in the task scene, over seeds")
+    p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS, metavar="TASK")
+    p.add_argument("--seeds", type=int, default=6, help="stage-1 seeds per task (0 .. N-1)")
+    p.add_argument("--workers", type=int, default=2, help="processes (one case each)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=run)
+
+
+def one_case(task: str, seed: int) -> dict:
+    from hot_core.arm.task_scene import execute_in_task
+    from hot_core.design import reference_design
+    from hot_core.evaluate import evaluate
+    ev = evaluate(task, reference_design(task), seed=seed)
+    row = {"task": task, "seed": seed, "ideal_success": bool(ev.success), "stage1_core_s": ev.core_seconds}
+    if not ev.success:
+        return row
+    d = reference_design(task)
+    d.action = {"values": ev.action["values"]}
+    r = execute_in_task(task, d)
+    row.update({k: r.get(k) for k in ("success", "refused", "task_success", "milestones", "milestones_total",
+                                      "time_stretch", "tracking_rms_m", "tracking_max_m", "limit_violations",
+                                      "plan_seconds", "plan_cpu_seconds")})
+    row["reasons"] = list(r.get("reasons") or ([r.get("message")] if r.get("refused") else []))
+    return row
+
+
+def _summary(task: str, rows: list) -> dict:
+    ideal = [r for r in rows if r["ideal_success"]]
+    ran = [r for r in ideal if not r.get("refused")]
+    kept = [r for r in ideal if r.get("success")]
+
+    def med(key):
+        vals = [r[key] for r in ran if r.get(key) is not None]
+        return statistics.median(vals) if vals else None
+
+    why = Counter(reason.split(" (")[0] for r in ideal if not r.get("success") for reason in r["reasons"])
+    return {"task": task, "seeds": len(rows), "ideal_successes": len(ideal), "kept_under_arm": len(kept),
+            "kept_rate": len(kept) / len(ideal) if ideal else None,
+            "median_time_stretch": med("time_stretch"), "median_tracking_rms_m": med("tracking_rms_m"),
+            "max_tracking_m": max((r["tracking_max_m"] for r in ran), default=None),
+            "limit_violations": sum(r["limit_violations"] or 0 for r in ran),
+            "median_plan_seconds": med("plan_seconds"), "median_plan_cpu_seconds": med("plan_cpu_seconds"),
+            "failures": dict(why)}
+
+
+def run(args):
+    cases = [(t, s) for t in args.tasks for s in range(args.seeds)]
+    rows = []
+    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
+        futures = [pool.submit(one_case, t, s) for t, s in cases]
+        for i, f in enumerate(futures, 1):
+            r = f.result()
+            rows.append(r)
+            state = ("no stage-1 success" if not r["ideal_success"] else
+                     "kept" if r.get("success") else "LOST: " + "; ".join(r["reasons"])[:120])
+            print(f"[{i}/{len(cases)}] {r['task']} seed {r['seed']}: {state}", file=sys.stderr, flush=True)
+    summaries = [_summary(t, [r for r in rows if r["task"] == t]) for t in args.tasks]
+    if args.json:
+        print(json.dumps({"benchmark": "arm-tasks", "seeds": args.seeds, "summary": summaries, "rows": rows}))
+        return 0
+    head = f"{'task':<20} {'sim ok':>6} {'kept':>5} {'stretch':>7} {'RMS mm':>7} {'max mm':>7} {'viol':>4} {'plan ms':>7}"
+    print(head)
+    print("-" * len(head))
+    for s in summaries:
+        def f(v, scale=1.0, fmt="{:.2f}"):
+            return "-" if v is None else fmt.format(v * scale)
+        print(f"{s['task']:<20} {s['ideal_successes']:>3}/{s['seeds']:<2} {s['kept_under_arm']:>5} "
+              f"{f(s['median_time_stretch']):>7} {f(s['median_tracking_rms_m'], 1e3, '{:.3f}'):>7} "
+              f"{f(s['max_tracking_m'], 1e3, '{:.3f}'):>7} {s['limit_violations']:>4} "
+              f"{f(s['median_plan_seconds'], 1e3, '{:.0f}'):>7}")
+        for why, n in s["failures"].items():
+            print(f"{'':<20}   lost x{n}: {why}")
+    return 0
