@@ -115,7 +115,7 @@ optimizer:
   budget_s: 20.0
   # the optimizer's gates want the claw 0.5 mm inside the hook zone, and the nail 0.5 mm
   # further out, than the milestones do: the arm's execution keeps them (tracking ~0.3 mm)
-  gate_margin: {engage_distance: -0.0005, transfer_distance: -0.001, up_lift: 0.0005}
+  gate_margin: {engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003}
   stage_budget_s: [2.0, 5.0, 4.0, 4.0, 5.0]
   cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}
