@@ -19,7 +19,11 @@ class TorqueBolt(Task):
         self.axis = np.asarray(bolt["joint"]["axis"], dtype=float)
         self.pre = self.centre - self.axis * self.thr("pre_engage_offset")
         self.target = np.radians(self.thr("target_angle_deg"))
-        self.turn_ok = np.radians(self.thr("turn_angle_deg"))
+
+    @property
+    def turn_ok(self):
+        # read at every gate: the optimizer's gate margin raises it
+        return np.radians(self.thr("turn_angle_deg"))
 
     def stage_target(self, s):
         return ("torque", self.pre) if s == 0 else ("torque", self.centre) if s == 1 else None
