@@ -62,10 +62,10 @@ def run(args):
     _step("milestone plot")
     hot(["plot", str(run_dir), "--out", str(out / "milestones.png")])
     if summary.get("first_success_index") is not None and cfg.get("execute_on_arm", True):
-        _step("executing the best design on the RM75-B (MuJoCo)")
+        _step("executing the best design on the RM75-B in the task scene (MuJoCo)")
         buf = io.StringIO()
         with contextlib.redirect_stdout(buf):
-            hot(["execute", str(final), "--json"])
+            hot(["execute", str(final), "--task-scene", "--json"])
         report = buf.getvalue().strip()
         (out / "execution_report.json").write_text(report + "\n")
         try:
@@ -73,8 +73,11 @@ def run(args):
             if r.get("refused"):
                 print(f"arm execution refused ({r.get('reason')}): {r.get('message')}")
             else:
-                print(f"arm execution: success={r.get('success')} tracking_rms={1000 * r.get('tracking_rms_m', float('nan')):.2f} mm "
-                      f"limit_violations={r.get('limit_violations')}")
+                print(f"arm execution: success={r.get('success')} milestones={r.get('milestones')}/"
+                      f"{r.get('milestones_total')} tracking_rms={1000 * r.get('tracking_rms_m', float('nan')):.2f} mm "
+                      f"limit_violations={r.get('limit_violations')} slowed_by={r.get('time_stretch', float('nan')):.2f}x")
+                for why in r.get("reasons") or []:
+                    print(f"  {why}")
         except (ValueError, IndexError, TypeError):
             print("arm execution: no report")
     ok = summary.get("first_success_index") is not None
