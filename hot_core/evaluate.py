@@ -72,9 +72,7 @@ def action_doc(sim, action: np.ndarray) -> dict:
             "timestep_s": float(sim.dt), "knot_times_s": [float(k * sim.dt) for k in sim.knot_steps[1:]],
             "values": np.round(np.asarray(action), 9).tolist(),
             # the drive envelope the knots were shaped with (None: plain linear interpolation)
-            "envelope": None if sim.envelope is None else {
-                "speed": sim.envelope.speed.tolist(), "accel": sim.envelope.accel.tolist(),
-                "jerk": sim.envelope.jerk.tolist(), "smoothing_s": sim.envelope.smoothing_s}}
+            "envelope": None if sim.envelope is None else sim.envelope.as_dict()}
 
 
 def replay(task: str, design, action_values, timestep=None, overrides=None):

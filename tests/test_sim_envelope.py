@@ -66,7 +66,7 @@ def test_limited_knots_reach_a_requested_hold(sweep):
 
 
 def test_no_envelope_is_plain_linear_interpolation():
-    built, sim, tk = _setup("torque_bolt", reference_design("torque_bolt").geometry())
+    built, sim, tk = _setup("scoop_balls", reference_design("scoop_balls").geometry())
     assert sim.envelope is None
     X = _random_actions(sim, n=2)
     sp = sim.setpoints(X) - sim.q0
@@ -74,11 +74,27 @@ def test_no_envelope_is_plain_linear_interpolation():
     assert np.allclose(sp[:, k1 - 1], X[:, 0])
 
 
+def test_a_speed_only_envelope_caps_the_speed_and_keeps_feasible_knots():
+    """TorqueBolt's envelope is a speed cap: knots the cap allows are reached at their time."""
+    built, sim, tk = _setup("torque_bolt", reference_design("torque_bolt").geometry())
+    env = sim.envelope
+    assert env is not None and env.accel is None and env.smoothing_s == 0.0
+    sp = sim.setpoints(_random_actions(sim)) - sim.q0
+    v = np.abs(np.diff(sp, axis=1)).max(axis=(0, 1)) / sim.dt
+    assert np.all(v <= env.speed * 1.001) and v[3] > 0.9 * env.speed[3]
+    slow = np.zeros((1, sim.K, 4))
+    slow[0, :, 3] = np.linspace(0.1, 1.2, sim.K)          # 0.1 rad per 0.1 s: 1 rad/s
+    sp = sim.setpoints(slow) - sim.q0
+    steps = sim.knot_steps[1:] - 1
+    assert np.allclose(sp[0, steps, 3], slow[0, :, 3])
+
+
 @pytest.mark.parametrize("key,value,needle", [
     ("speed", [0.3, 0.3, 0.3], "action.envelope.speed"),
     ("accel", [1.0, -1.0, 1.0, 1.0], "action.envelope.accel"),
     ("jerk", "fast", "action.envelope.jerk"),
     ("smoothing_s", 0.5, "action.envelope.smoothing_s"),
+    ("speeed", [1.0, 1.0, 1.0, 1.0], "action.envelope.speeed"),
 ])
 def test_a_malformed_envelope_names_its_key(key, value, needle):
     action = copy.deepcopy(load_task_config("sweep_balls")["action"])

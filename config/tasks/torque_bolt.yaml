@@ -65,6 +65,10 @@ action:
   knots: 12                    # piecewise-linear set-points at t_k = k T / knots, knot 0 = initial pose
   # bounds of the set-point offsets from the initial pose: reference scales x 5, y 5, z 5 (cm), roll 3 rad
   bounds: [0.05, 0.05, 0.05, 3.0]
+  # speed cap only (hot_core.sim.envelope): random structures' actions asked for up to 30 rad/s
+  # of roll, which the RM75-B's joint 7 (3.9 rad/s) could only follow 10x slower; 6 rad/s still
+  # turns 120 deg in the 0.6 s turn window. Accelerations stay the drive's (see the README).
+  envelope: {speed: [0.3, 0.3, 0.3, 6.0]}
 functions: [torque]            # marker groups the task reads
 milestones:
   # (name, knot window end); the gates are in hot_core/tasks/torque_bolt.py, thresholds here
