@@ -41,12 +41,12 @@ PARAMETERS = {
     "base_pose": ([0.0], "arm base in the task world as [x, y, z, yaw_deg]; any other length: automatic"),
     "base_z": (float("nan"), "with automatic placement, height of the surface the arm stands on; NaN: free"),
     "frame_id": ("world", "frame of the task world, for message headers"),
-    # Off by default: it about doubles the time per Design (the scene's contacts, and a replay of the
-    # Design's action on the ideal drive for comparison), and a Design carrying a motion that is not
-    # its task's (a synthetic check) then reports failure, as it should under that question.
-    "task_scene": (False, "execute a Design inside its task scene and judge the task's milestones "
-                          "(hot_core.arm.task_scene): the report adds task_success, milestones and the "
-                          "task outcome, and success then also needs the task achieved"),
+    # On by default: the question a Design's execution answers is whether the task still succeeds
+    # when the arm moves the tool (under a second per Design). A bare trajectory has no task and is
+    # executed in free space; set it off to check only planning and tracking of a Design's motion.
+    "task_scene": (True, "execute a Design inside its task scene and judge the task's milestones "
+                         "(hot_core.arm.task_scene): the report adds task_success, milestones and the "
+                         "task outcome, and success then also needs the task achieved"),
     "trajectory_grace_s": (1.0, "a hot/trajectory equal to a Design's trajectory received within this long "
                                 "is skipped: the Design (with its tool) is executed instead"),
 }

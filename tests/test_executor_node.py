@@ -47,6 +47,7 @@ def _multidof(traj: dict) -> MultiDOFJointTrajectory:
 def node_proc():
     proc = subprocess.Popen(
         [sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
+         "-p", "task_scene:=false",
          "-p", "joint_state_rate_hz:=100.0"],
         cwd=ROOT, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     yield proc

@@ -83,6 +83,8 @@ def test_designer_executor_and_echo_over_dds(tmp_path):
             r = reports[0]
             assert r["refused"] is False and r["task"] == "torque_bolt"
             assert r["success"] is True, r
+            # the executor judges the Design in its task scene by default: the bolt turned by the arm
+            assert r["task_success"] is True and r["milestones"] == r["milestones_total"] == 3, r
             assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
             design = got["design"][-1]
             assert design["schema"] == "hot.design" and design["evaluation"]["success"] is True
