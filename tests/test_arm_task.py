@@ -115,12 +115,17 @@ def test_water_holds_the_balls_up_in_the_combined_model():
     assert r["milestones"] == 0
 
 
-def test_drive_coordinates_invert_the_sim_drive_exactly():
-    task = "torque_bolt"
+def replayed_handle(task):
+    """(Trace, Task, handle positions (N, 3), quaternions (N, 4)) of the stored action's replay."""
     _, tr, sim, tk = replay(task, reference_design(task), STORED[task]["values"])
     b = tk.b
-    p = tr.sensor[0, :, b.handle_pos_sensor:b.handle_pos_sensor + 3]
-    q = tr.sensor[0, :, b.handle_quat_sensor:b.handle_quat_sensor + 4]
+    return (tr, tk, tr.sensor[0, :, b.handle_pos_sensor:b.handle_pos_sensor + 3],
+            tr.sensor[0, :, b.handle_quat_sensor:b.handle_quat_sensor + 4])
+
+
+def test_drive_coordinates_invert_the_sim_drive_exactly():
+    tr, tk, p, q = replayed_handle("torque_bolt")
+    b = tk.b
     dc = drive_coordinates(b.model, p, q)
     # sensors are computed at the start of a step: row k + 1 is the state after step k
     ref = tr.qpos[0][:-1][:, b.tool_qpos]
@@ -131,13 +136,9 @@ def test_drive_coordinates_invert_the_sim_drive_exactly():
 def test_drive_rot_is_the_same_for_a_pose_reached_a_full_joint_turn_away():
     """q and -q are one orientation (the arm's joint 7 can sit a full turn away): the
     recovered rot must not jump by 360 deg, which would fail ScoopBalls' approach angle."""
-    task = "scoop_balls"
-    _, tr, sim, tk = replay(task, reference_design(task), STORED[task]["values"])
-    b = tk.b
-    p = tr.sensor[0, :, b.handle_pos_sensor:b.handle_pos_sensor + 3]
-    q = tr.sensor[0, :, b.handle_quat_sensor:b.handle_quat_sensor + 4]
-    a = drive_coordinates(b.model, p, q)
-    flipped = drive_coordinates(b.model, p, -q)
+    _, tk, p, q = replayed_handle("scoop_balls")
+    a = drive_coordinates(tk.b.model, p, q)
+    flipped = drive_coordinates(tk.b.model, p, -q)
     assert np.abs(a[:, 3]).max() > 0.1
     assert np.allclose(a, flipped, atol=1e-9)
 
