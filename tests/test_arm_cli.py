@@ -13,12 +13,25 @@ def test_execute_design_json(tmp_path, capsys):
     d.trajectory = synthetic.twist(angle_deg=120.0, duration=2.0)
     path = tmp_path / "design.json"
     d.to_json(path)
-    assert main(["execute", str(path), "--json"]) == 0
+    # a synthetic twist is not the task's motion: checked in free space (planning and tracking)
+    assert main(["execute", str(path), "--free-space", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     for k in KEYS:
         assert k in out
     assert out["success"] is True and out["refused"] is False and out["task"] == "torque_bolt"
     assert out["tracking_rms_m"] <= 0.002 and out["limit_violations"] == 0
+
+
+def test_a_design_is_executed_in_its_task_scene_by_default(tmp_path, capsys):
+    """As the executor node does: the synthetic twist does not turn the bolt, so the task fails."""
+    d = reference_design("torque_bolt")
+    d.trajectory = synthetic.twist(angle_deg=120.0, duration=2.0)
+    path = tmp_path / "design.json"
+    d.to_json(path)
+    assert main(["execute", str(path), "--json"]) == 1
+    out = json.loads(capsys.readouterr().out)
+    assert out["refused"] is False and out["execution_ok"] is True and out["task_success"] is False
+    assert out["milestones_total"] == 3
 
 
 def test_execute_bare_trajectory_file_and_human_output(tmp_path, capsys):
@@ -49,3 +62,15 @@ def test_bench_arm_json(capsys):
     for r in out["rows"]:
         assert r["success"] and r["limit_violations"] == 0 and r["tracking_rms_m"] <= 0.002
         assert r["plan_seconds"] > 0
+
+
+def test_bench_arm_tasks_json(capsys):
+    """`hot bench arm-tasks` on one seed: stage 1, then the arm in the task scene."""
+    assert main(["bench", "arm-tasks", "--tasks", "sweep_balls", "--seeds", "1", "--workers", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    (s,) = out["summary"]
+    assert s["task"] == "sweep_balls" and s["seeds"] == 1
+    (row,) = out["rows"]
+    assert row["ideal_success"] is True
+    assert s["kept_under_arm"] == int(bool(row["success"]))
+    assert row["limit_violations"] == 0 and row["tracking_rms_m"] < 0.002

@@ -1,10 +1,13 @@
 """`hot execute DESIGN.json`: plan a Design's handle trajectory for the RM75-B
 (IK, ruckig) and run it on the MuJoCo arm, as the executor node does.
 
-Exit status: 0 executed within tolerance and limits, 1 executed but not
-within them, 3 refused (nothing was commanded), 2 bad file or config.
---task-scene runs it inside the task scene (hot_core.arm.task_scene): exit 0
-then also needs the task's milestones achieved."""
+A Design of a known task is executed inside its task scene
+(hot_core.arm.task_scene), as the executor node does by default: exit 0 then
+also needs the task's milestones achieved under the arm. A bare trajectory
+file, or --free-space, is executed in free space (planning and tracking only).
+
+Exit status: 0 executed within tolerance and limits (and the task achieved),
+1 executed but not, 3 refused (nothing was commanded), 2 bad file or config."""
 import json
 import math
 import sys
@@ -23,10 +26,13 @@ def register(sub):
                    help="place the arm base here in the task world instead of automatically")
     p.add_argument("--base-z", type=float, default=None, metavar="Z",
                    help="automatic placement, with the base standing on a surface at this height (m)")
-    p.add_argument("--task-scene", action="store_true",
-                   help="execute inside the Design's task scene and judge the task's milestones "
-                        "(hot_core.arm.task_scene; the base stands on the scene's ground unless --base/--base-z); "
-                        "success then also needs the task achieved")
+    scene = p.add_mutually_exclusive_group()
+    scene.add_argument("--task-scene", action="store_true",
+                       help="(the default for a Design) execute inside the Design's task scene and judge the "
+                            "task's milestones (hot_core.arm.task_scene; the base stands on the scene's ground "
+                            "unless --base/--base-z); success then also needs the task achieved")
+    scene.add_argument("--free-space", action="store_true",
+                       help="execute without the task scene: planning, tracking and limits only")
     p.set_defaults(func=run)
 
 
@@ -34,7 +40,7 @@ def run(args):
     from hot_core.arm import TrajectoryRefused, plan_and_execute
     from hot_core.arm.design_io import design_from_file
 
-    if args.task_scene:
+    if args.task_scene or (not args.free_space and _is_task_design(args.design)):
         return _run_in_task(args)
     try:
         traj, tool, task = design_from_file(args.design)
@@ -56,6 +62,18 @@ def run(args):
     else:
         _print_human(summary)
     return 0 if report.success else 1
+
+
+def _is_task_design(path) -> bool:
+    """A Design document of a known task (a bare trajectory file, or unreadable JSON, is not;
+    the free-space path then reports what is wrong with it)."""
+    from hot_core.tasks import TASKS
+    try:
+        with open(path) as f:
+            doc = json.load(f)
+    except (OSError, ValueError):
+        return False
+    return isinstance(doc, dict) and doc.get("schema") == "hot.design" and doc.get("task") in TASKS
 
 
 def _run_in_task(args):
