@@ -157,23 +157,19 @@ def test_cli_task_scene(tmp_path, capsys):
 
 def test_executor_node_reports_the_task_under_arm_execution():
     """The executor node with task_scene:=true, over real DDS (a separate process)."""
-    import os
-    import signal
     import subprocess
     import sys
     import time
+
+    from processes import ROOT, ros_env, stop
 
     rclpy = pytest.importorskip("rclpy")
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
     domain = 71
-    root = Path(__file__).resolve().parents[1]
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               AMENT_PREFIX_PATH=sys.prefix, PYTHONUNBUFFERED="1")
-    env["PYTHONPATH"] = str(root) + os.pathsep + env.get("PYTHONPATH", "")
     proc = subprocess.Popen([sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
-                             "-p", "task_scene:=true"], cwd=root, env=env, stdout=subprocess.PIPE,
+                             "-p", "task_scene:=true"], cwd=ROOT, env=ros_env(domain), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
     ctx = rclpy.Context()
@@ -202,9 +198,4 @@ def test_executor_node_reports_the_task_under_arm_execution():
         assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
     finally:
         rclpy.try_shutdown(context=ctx)
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop(proc)

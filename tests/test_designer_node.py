@@ -10,7 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_helpers import ros_env
+from processes import ros_env, stop
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = 84
@@ -36,16 +36,6 @@ def _designer(*params):
     for p in params:
         args += ["-p", p]
     return subprocess.Popen(args, cwd=ROOT, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 @pytest.fixture
@@ -90,7 +80,7 @@ def test_designer_runs_a_search_and_publishes_progress_and_best(tmp_path, peer):
         assert designs and designs[-1]["provenance"]["eval_index"] == best["provenance"]["eval_index"]
         assert markers and len([m for m in markers[-1].markers if m.ns == "hot_design"]) == 1 + 2  # DELETEALL, handle, head
     finally:
-        _stop(proc)
+        stop(proc, timeout=20)
     assert proc.returncode in (0, -signal.SIGINT), proc.stdout.read()
 
 
@@ -107,4 +97,4 @@ def test_designer_bad_parameter_is_a_clear_error_status(peer):
         assert progress[-1].level == DiagnosticStatus.ERROR and "unknown task 'no_such_task'" in progress[-1].message
         assert proc.poll() is None  # the node reports and keeps running
     finally:
-        _stop(proc)
+        stop(proc, timeout=20)

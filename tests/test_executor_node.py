@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from ros_helpers import ros_env
+from processes import ros_env, stop
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = 67
@@ -51,13 +51,7 @@ def node_proc():
          "-p", "joint_state_rate_hz:=100.0"],
         cwd=ROOT, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     yield proc
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+    stop(proc, timeout=10)
 
 
 def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):

@@ -5,14 +5,13 @@ process) receives the progress topic. This test is a fourth participant that rea
 executor's report and the designer's trajectory topics."""
 import json
 import os
-import signal
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import pytest
-from ros_helpers import ros_env
+from processes import ros_env, stop
 
 ROOT = Path(__file__).resolve().parents[1]
 DOMAIN = 83
@@ -29,16 +28,6 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, relia
 
 def _env():
     return ros_env(DOMAIN)
-
-
-def _stop(proc):
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
 
 
 def test_designer_executor_and_echo_over_dds(tmp_path):
@@ -109,4 +98,4 @@ def test_designer_executor_and_echo_over_dds(tmp_path):
         assert prog["milestones"] == 3 and prog["success"] is True and prog["status"] == "finished"
     finally:
         for p in procs:
-            _stop(p)
+            stop(p)

@@ -2,7 +2,6 @@
 dies are each recorded as an invalid evaluation with its reason, and the run finishes.
 Faults are injected through the documented --evaluator hook (hot_core.run.evaluators:faulty)."""
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -10,14 +9,9 @@ from pathlib import Path
 import pytest
 
 from hot_core.run import DesignRun, RunStore
+from processes import repo_env
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _env():
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return env
 
 
 def test_local_backend_records_faults_invalid_and_finishes(tmp_path):
@@ -29,7 +23,7 @@ def test_local_backend_records_faults_invalid_and_finishes(tmp_path):
          "--evaluator-option", "exit_on=7", "--evaluator-option", "nan_loss_on=9",
          "--evaluator-option", "sleep_s=0.05", "--evaluator-option", "success_rate=0",
          "--out", str(run_dir), "--json", "--no-progress"],
-        cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=200)
+        cwd=ROOT, env=repo_env(), capture_output=True, text=True, timeout=200)
     assert out.returncode == 1, out.stderr[-3000:]
     s = json.loads(out.stdout)
     assert s["evaluations"] == 16 and s["status"] == "finished"
@@ -71,5 +65,5 @@ def test_bad_input_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match="budget must be at least 1"):
         DesignRun.create("holding", tmp_path / "e", budget=0)
     out = subprocess.run([sys.executable, "-m", "hot_core.cli", "design", "holding", "--budget", "-3"],
-                         cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=60)
+                         cwd=ROOT, env=repo_env(), capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "--budget must be at least 1" in out.stderr

@@ -1,7 +1,6 @@
 """A design run with real MuJoCo stage-1 evaluations (TorqueBolt, a one-head grammar to
 keep the space small), then `hot plot` of it; and the plot's rolling fractions."""
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -11,14 +10,9 @@ import numpy as np
 from hot_core.design import Design
 from hot_core.run import RunStore
 from hot_core.run.plot import rolling_fractions
+from processes import repo_env
 
 ROOT = Path(__file__).resolve().parents[1]
-
-
-def _env():
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return env
 
 
 def test_real_torque_bolt_run_and_plot(tmp_path):
@@ -27,7 +21,7 @@ def test_real_torque_bolt_run_and_plot(tmp_path):
         [sys.executable, "-m", "hot_core.cli", "design", "torque_bolt", "--budget", "4", "--calibration", "2",
          "--workers", "2", "--grammar", "max_head_links=1", "--evaluator-option", "budget_s=1.5",
          "--out", str(run_dir), "--json"],
-        cwd=tmp_path, env=_env(), capture_output=True, text=True, timeout=300)  # MuJoCo's warning log lands here
+        cwd=tmp_path, env=repo_env(), capture_output=True, text=True, timeout=300)  # MuJoCo's warning log lands here
     assert out.returncode in (0, 1), out.stderr
     s = json.loads(out.stdout)
     for key in ("task", "evaluations", "first_success_index", "successes", "invalid", "wall_seconds",
@@ -54,7 +48,7 @@ def test_real_torque_bolt_run_and_plot(tmp_path):
 
     png = tmp_path / "fig3.png"
     p = subprocess.run([sys.executable, "-m", "hot_core.cli", "plot", str(run_dir), "--out", str(png)],
-                       cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=120)
+                       cwd=ROOT, env=repo_env(), capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 5000
 
@@ -70,5 +64,5 @@ def test_rolling_fractions_window():
 
 def test_plot_refuses_empty_or_missing_runs(tmp_path):
     p = subprocess.run([sys.executable, "-m", "hot_core.cli", "plot", str(tmp_path / "none")],
-                       cwd=ROOT, env=_env(), capture_output=True, text=True, timeout=60)
+                       cwd=ROOT, env=repo_env(), capture_output=True, text=True, timeout=60)
     assert p.returncode == 2 and "no design run" in p.stderr

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from hot_core.run import RunStore
+from processes import repo_env
 
 ROOT = Path(__file__).resolve().parents[1]
 BUDGET = 48
@@ -19,12 +20,6 @@ BUDGET = 48
 
 def _cmd(*args):
     return [sys.executable, "-m", "hot_core.cli", "design", *args]
-
-
-def _env():
-    env = dict(os.environ)
-    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
-    return env
 
 
 def _count(db_path):
@@ -47,7 +42,7 @@ def test_kill9_then_resume_loses_and_repeats_nothing(tmp_path):
         _cmd("holding", "--budget", str(BUDGET), "--calibration", "8", "--workers", "2", "--seed", "3",
              "--evaluator", "hot_core.run.evaluators:synthetic", "--evaluator-option", "sleep_s=0.25",
              "--evaluator-option", "success_rate=0", "--out", str(run_dir), "--no-progress"),
-        cwd=ROOT, env=_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+        cwd=ROOT, env=repo_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + 120
     while _count(db) < 12:
         assert first.poll() is None, first.stderr.read().decode()
@@ -75,7 +70,7 @@ def test_kill9_then_resume_loses_and_repeats_nothing(tmp_path):
             "started_at": 0.0, "finished_at": 0.0, "session": 1}, design)
     st.close()
 
-    out = subprocess.run(_cmd("--resume", str(run_dir), "--json", "--no-progress"), cwd=ROOT, env=_env(),
+    out = subprocess.run(_cmd("--resume", str(run_dir), "--json", "--no-progress"), cwd=ROOT, env=repo_env(),
                          capture_output=True, text=True, timeout=180)
     assert out.returncode == 1, out.stderr  # no success planted: 1 = budget spent without one
     summary = json.loads(out.stdout)
@@ -108,10 +103,10 @@ def test_kill9_then_resume_loses_and_repeats_nothing(tmp_path):
 
 
 def test_resume_refuses_changed_settings_and_missing_runs(tmp_path):
-    out = subprocess.run(_cmd("--resume", str(tmp_path / "nothing"), "--json"), cwd=ROOT, env=_env(),
+    out = subprocess.run(_cmd("--resume", str(tmp_path / "nothing"), "--json"), cwd=ROOT, env=repo_env(),
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "no design run" in out.stderr
-    out = subprocess.run(_cmd("--resume", str(tmp_path), "--seed", "4"), cwd=ROOT, env=_env(),
+    out = subprocess.run(_cmd("--resume", str(tmp_path), "--seed", "4"), cwd=ROOT, env=repo_env(),
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 2 and "--resume DIR continues a stored run" in out.stderr
 

@@ -1,0 +1,34 @@
+"""Shared by the tests that start the package's commands and nodes as real processes."""
+import os
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def repo_env() -> dict:
+    """Environment for a subprocess that imports this checkout's hot_core and hot_ros."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def ros_env(domain: int) -> dict:
+    """Environment for a node subprocess: loopback-only discovery, a private domain, the venv's ament index."""
+    env = repo_env()
+    env.update(ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               AMENT_PREFIX_PATH=sys.prefix, PYTHONUNBUFFERED="1")
+    return env
+
+
+def stop(proc: subprocess.Popen, timeout: float = 15.0) -> None:
+    """Stop a node as Ctrl-C would, and kill it if it does not exit within `timeout`."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
