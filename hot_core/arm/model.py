@@ -13,16 +13,14 @@ scene whose geoms set conaffinity bit 2 is touched by the tool only.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import mujoco
 import numpy as np
-import yaml
 
-from hot_core import config_dir
 from hot_core.arm.config import ArmConfig, load_arm_config
 from hot_core.arm.rotations import quat_mul, quat_to_mat
 from hot_core.geometry import ToolGeometry
+from hot_core.library import load_library
 
 PREFIX = "arm/"
 TOOL_CONTYPE = 2          # matches hot_core/sim: heads collide with scene geoms that set bit 2
@@ -30,10 +28,6 @@ HANDLE_SITE = PREFIX + "handle"
 FLANGE_SITE = PREFIX + "flange"
 
 
-@lru_cache(maxsize=1)
-def _material_density() -> float:
-    with open(config_dir() / "assets.yaml") as fh:
-        return float(yaml.safe_load(fh)["material_density_kg_m3"])
 
 
 @dataclass(frozen=True)
@@ -83,7 +77,7 @@ def _mdh_child_frame(a: float, alpha: float, d: float) -> tuple[np.ndarray, np.n
 def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount,
              density: float | None = None):
     """Add the tool as a rigid child body of `parent` (the flange body) at the mount."""
-    density = _material_density() if density is None else density
+    density = load_library().density if density is None else density
     body = parent.add_body(name=PREFIX + "tool", pos=mount.pos_flange_handle,
                            quat=ToolMount.QUAT_FLANGE_HANDLE)
     if tool is None:

@@ -55,8 +55,8 @@ def need(cfg: dict, key: str, task: str):
 
 
 def material_density() -> float:
-    with open(config_dir() / "assets.yaml") as fh:
-        return float(yaml.safe_load(fh)["material_density_kg_m3"])
+    from hot_core.library import load_library
+    return load_library().density
 
 
 @dataclass
