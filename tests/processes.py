@@ -8,6 +8,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def domain_id(base: int) -> int:
+    """A test's private ROS domain, shifted by HOT_TEST_DOMAIN_OFFSET so that two checkouts
+    running their suites at once on one machine never hear each other's nodes."""
+    return (base + int(os.environ.get("HOT_TEST_DOMAIN_OFFSET", "0"))) % 101
+
+
 def repo_env() -> dict:
     """Environment for a subprocess that imports this checkout's hot_core and hot_ros."""
     env = dict(os.environ)

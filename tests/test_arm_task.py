@@ -161,13 +161,13 @@ def test_executor_node_reports_the_task_under_arm_execution():
     import sys
     import time
 
-    from processes import ROOT, ros_env, stop
+    from processes import ROOT, domain_id, ros_env, stop
 
     rclpy = pytest.importorskip("rclpy")
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from std_msgs.msg import String
 
-    domain = 71
+    domain = domain_id(71)
     proc = subprocess.Popen([sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
                              "-p", "task_scene:=true"], cwd=ROOT, env=ros_env(domain), stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True)

@@ -10,10 +10,10 @@ import time
 from pathlib import Path
 
 import pytest
-from processes import ros_env, stop
+from processes import domain_id, ros_env, stop
 
 ROOT = Path(__file__).resolve().parents[1]
-DOMAIN = 84
+DOMAIN = domain_id(84)
 
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402

@@ -8,10 +8,10 @@ import time
 from pathlib import Path
 
 import pytest
-from processes import ros_env, stop
+from processes import domain_id, ros_env, stop
 
 ROOT = Path(__file__).resolve().parents[1]
-DOMAIN = 67
+DOMAIN = domain_id(67)
 
 rclpy = pytest.importorskip("rclpy")
 from geometry_msgs.msg import Transform  # noqa: E402

@@ -11,10 +11,10 @@ import time
 from pathlib import Path
 
 import pytest
-from processes import ros_env, stop
+from processes import domain_id, ros_env, stop
 
 ROOT = Path(__file__).resolve().parents[1]
-DOMAIN = 83
+DOMAIN = domain_id(83)
 
 rclpy = pytest.importorskip("rclpy")
 from nav_msgs.msg import Path as PathMsg  # noqa: E402
