@@ -29,6 +29,8 @@ class Evaluation:
     optimizer: str = ""
     seed: int = 0
     details: dict = field(default_factory=dict)
+    # the stage-1 verdict re-simulated from scratch at the certification step (None: nothing to certify)
+    certified: bool | None = None
 
     def to_dict(self) -> dict:
         d = asdict(self)
@@ -86,10 +88,29 @@ def replay(task: str, design, action_values, timestep=None, overrides=None):
     return tk.outcome(tr), tr, sim, tk
 
 
+def certify(task: str, design, action_values, overrides: dict | None = None) -> dict:
+    """Re-simulate an action from scratch at the task's certification step (sim.certify_timestep,
+    half the optimization step) and judge it again: a success there is a certified one. The
+    same knots at their same times; only the physics' step changes."""
+    from hot_core.sim.rollout import SimulationInvalid
+    dt = float(built_cfg(task, overrides)["sim"].get("certify_timestep", 0.001))
+    try:
+        out, tr, _, _ = replay(task, design, action_values, timestep=dt, overrides=overrides)
+    except SimulationInvalid as exc:
+        return {"timestep_s": dt, "success": False, "milestones": 0, "reason": f"certification run invalid: {exc}"}
+    if not tr.valid[0]:
+        return {"timestep_s": dt, "success": False, "milestones": 0,
+                "reason": "certification run diverged (non-finite or runaway state)"}
+    return {"timestep_s": dt, "success": bool(out.success), "milestones": int(out.milestones),
+            "reason": out.reason, "max_penetration_m": out.details.get("max_penetration_m")}
+
+
 def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, seed: int = 0,
-             budget_s: float | None = None, overrides: dict | None = None) -> Evaluation:
-    """Optimize and certify one structure. Never raises for a bad simulation: a diverging or
-    timed-out run is returned with valid=False, an impossible start with feasible=False."""
+             budget_s: float | None = None, overrides: dict | None = None, start: str | None = None) -> Evaluation:
+    """Optimize one structure and certify its success. Never raises for a bad simulation: a
+    diverging or timed-out run is returned with valid=False, an impossible start with
+    feasible=False. A stage-1 success counts only if it holds again when re-simulated at the
+    certification step (`certify`); `start` overrides the optimizer's start (kinematic or zero)."""
     from hot_core.optimize.stage1 import optimize
     from hot_core.sim.rollout import SimulationInvalid
     t0 = time.process_time()
@@ -121,7 +142,7 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
     if why:
         return done(feasible=False, reason=why)
     try:
-        res = optimize(tk, sim, method=method, seed=seed, budget_s=budget_s)
+        res = optimize(tk, sim, method=method, seed=seed, budget_s=budget_s, start=start)
         tr = sim.rollout_action(res.action[None])
     except SimulationInvalid as exc:
         return done(valid=False, reason=str(exc))
@@ -131,9 +152,19 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
     out = tk.outcome(tr)
     loss = float(sum(r.loss for r in res.stages)) if res.stages else float("inf")
     every = max(1, int(round(0.01 / sim.dt)))   # 100 Hz path: enough for the arm's time parameterization
-    return done(feasible=out.feasible, success=out.success, milestones=out.milestones if out.feasible else 0,
-                progress=out.progress, loss=loss, action=action_doc(sim, res.action),
-                trajectory=sim.handle_path(tr, 0, every), reason=out.reason,
-                details={"stages": [asdict(r) for r in res.stages], "outcome": out.details,
-                         "rollouts": sim.rollouts, "sim_steps": sim.steps,
-                         "invalid_rollouts": res.invalid_rollouts})
+    details = {"stages": [asdict(r) for r in res.stages], "outcome": out.details, "rollouts": sim.rollouts,
+               "sim_steps": sim.steps, "invalid_rollouts": res.invalid_rollouts, "stage1_success": out.success,
+               "start": res.start}
+    success, milestones, reason, certified = out.success, out.milestones if out.feasible else 0, out.reason, None
+    if out.success:
+        cert = certify(task_name, geometry, res.action, overrides)
+        details["certification"] = cert
+        certified = cert["success"]
+        if not certified:
+            # a milestone that does not hold at the finer step was not reached
+            success, milestones = False, min(milestones, cert["milestones"], len(cfg["milestones"]) - 1)
+            reason = f"not certified at dt {cert['timestep_s'] * 1000:g} ms: " + (cert["reason"] or f"{cert['milestones']} milestones")
+    return done(feasible=out.feasible, success=success, milestones=milestones, certified=certified,
+                progress=out.progress if success or not out.success else 0.99, loss=loss,
+                action=action_doc(sim, res.action), trajectory=sim.handle_path(tr, 0, every), reason=reason,
+                details=details)

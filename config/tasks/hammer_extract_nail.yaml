@@ -11,17 +11,24 @@ grammar:
 # ---- simulation (hot_core/sim, hot_core/tasks/hammer_extract_nail.py) ----
 # Conversions: reference lengths are model units of 1 cm -> x 0.01 m. The
 # reference resists nails with damping 225 and a 5e6 limit stiffness in model
-# units; here the resistance is physical: a friction force the drive cannot
-# overcome by pressing (so the nail goes down only by impact) plus damping.
+# units; here the resistance is physical: dry (Coulomb) friction in each nail's
+# joint, made a true threshold by MuJoCo's noslip solver (without it the soft
+# joint friction acts like a 55 N s/m damper: a steady 5 N pull extracts a nail
+# in a second and gravity sinks one). The down-nail needs more than the drive
+# can press (an impact drives it); the up-nail needs a pull under its cap: the
+# shank is low-friction steel, so squeezing it lifts nothing.
 sim:
-  timestep: 0.002
+  timestep: 0.002             # optimization step (s)
+  certify_timestep: 0.001     # a stage-1 success is re-simulated from scratch at this step and must hold
   integrator: implicitfast
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
   impratio: 1.0
+  noslip_iterations: 10          # dry friction as a threshold (nail joints and contacts), not a damper
   contact_solref: [0.004, 1.0]
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
-  tool_friction: [0.8, 0.005, 0.0001]
+  tool_friction: [0.8, 0.005, 0.0001]   # tool-scene mu (reference 0.8); tool geoms carry tool_priority
+  tool_priority: 1
   timeout_s: 120.0
   max_speed: 500.0
 scene:
@@ -42,8 +49,9 @@ scene:
         damping: 40.0                  # N s/m: further loss while it moves
         armature: 0.01
       geoms:
-        # steel shaft 0.4 x 0.4 x 6 and cap 1.8 x 1.8 x 0.4 at +3.2; nails never collide with the board
-        - {name: nail_down_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
+        # steel shaft 0.4 x 0.4 x 6 and cap 1.8 x 1.8 x 0.4 at +3.2; nails never collide with the board.
+        # The shank is smooth steel (mu 0.05, priority above the tool's so it is the value used).
+        - {name: nail_down_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
         - {name: nail_down_cap, type: box, pos: [0.0, 0.0, 0.032], size: [0.009, 0.009, 0.002], density: 7850, rgba: [0.8, 0.3, 0.3, 1], contype: 0, conaffinity: 2}
     - name: nail_up
       pos: [0.185, -0.12, -0.051]      # reference joint (18.5, -12, -5.1), axis +Z
@@ -56,9 +64,13 @@ scene:
         damping: 40.0
         armature: 0.01
       geoms:
-        - {name: nail_up_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
-        - {name: nail_up_cap, type: box, pos: [0.0, 0.0, 0.032], size: [0.009, 0.009, 0.002], density: 7850, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
-contact_bodies: [nail_down, nail_up]
+        - {name: nail_up_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
+        # the cap in two halves: the near one on the tool's side of the shaft (+y), the far one
+        # beyond it; a pry needs both pushed up, which only a slot straddling the shaft can do
+        # (one block under the near half tips a real nail and binds it in the wood)
+        - {name: nail_up_cap_near, type: box, pos: [0.0, 0.0045, 0.032], size: [0.009, 0.0045, 0.002], density: 7850, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
+        - {name: nail_up_cap_far, type: box, pos: [0.0, -0.0045, 0.032], size: [0.009, 0.0045, 0.002], density: 7850, rgba: [0.25, 0.25, 0.7, 1], contype: 0, conaffinity: 2}
+contact_force_geoms: [nail_up_cap_near, nail_up_cap_far]
 mount:
   root_pos: [0.123, 0.0, 0.0]               # reference root (12.3, 0, 0)
   root_quat: [0.0, 1.0, 0.0, 0.0]           # flipped 180 deg about X: root-frame y and z are mirrored
@@ -95,6 +107,7 @@ thresholds:
   premature_lift: 0.0009                    # reference 0.09
   up_lift: 0.0179                           # reference 1.8 - 0.01
   up_target: 0.018
+  pry_force: 2.0                            # N up under each half of the cap during extraction
   approach_scale: 0.05                      # progress 1 - d / 5 cm
   transfer_scale: 0.15
   engage_progress_scale: 0.02

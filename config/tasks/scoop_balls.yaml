@@ -14,7 +14,8 @@ grammar:
 # the box). Here: gravity on, a real pool in box A (buoyancy and drag below a
 # surface, hot_core/sim/water.py), and the tool collides with the box.
 sim:
-  timestep: 0.002
+  timestep: 0.002             # optimization step (s)
+  certify_timestep: 0.001     # a stage-1 success is re-simulated from scratch at this step and must hold
   integrator: implicitfast
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
@@ -22,6 +23,7 @@ sim:
   contact_solref: [0.004, 1.0]
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   tool_friction: [0.2, 0.005, 0.0001]     # reference tool-ball mu 0.2
+  tool_priority: 1            # tool-scene contacts use tool_friction (scene geoms default to 1.0)
   timeout_s: 60.0
   max_speed: 500.0
 water:
@@ -60,7 +62,6 @@ scene:
       joint: {name: ball4, type: free, damping: 1.0e-7}
       geoms:
         - {name: ball4, type: sphere, size: [0.005], density: 300, friction: [0.2, 0.005, 0.0001], rgba: [0.95, 0.2, 0.5, 1], contype: 1, conaffinity: 3}
-contact_bodies: [ball3, ball4]
 mount:
   root_pos: [0.1977766148, 0.065, 0.006]   # reference root (19.77766148, 6.5, 0.6)
   root_quat: [1.0, 0.0, 0.0, 0.0]
@@ -89,6 +90,11 @@ thresholds:
   sweep_distance: 0.005        # reference 1.0 r
   lift_height: 0.04            # balls' centres this far above the water (8 r): lifted clear of the pool
   carry_fraction: 0.9          # reference lift-carry check: inside the scoop on >= 90 % of the lift
+  support_z: -0.076            # box A's floor top: the reference's source support plane
+  pool_wall_top_z: -0.066      # box A's wall tops
+  marker_lift_height: 0.048    # reference: marker >= 9.6 r above the support at the lift gate
+  payload_clearance: 0.010     # reference: payload clearance >= 2 r (ball bottoms above the pool's walls)
+  lift_pitch_deg: 15.0         # reference: pitch >= 15 deg at the lift gate
   max_penetration: 0.001
   severe_penetration: 0.004
   capture_scale: 0.01

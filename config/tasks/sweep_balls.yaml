@@ -13,7 +13,8 @@ grammar:
 # gravity 0 and planar ('free2d') balls; here gravity on and free balls that
 # roll on the table with rolling friction.
 sim:
-  timestep: 0.002
+  timestep: 0.002             # optimization step (s)
+  certify_timestep: 0.001     # a stage-1 success is re-simulated from scratch at this step and must hold
   integrator: implicitfast
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
@@ -21,6 +22,7 @@ sim:
   contact_solref: [0.004, 1.0]
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   tool_friction: [0.5, 0.005, 0.0001]
+  tool_priority: 1            # tool-scene contacts use tool_friction (scene geoms default to 1.0)
   timeout_s: 60.0
   max_speed: 500.0
 scene:
@@ -47,7 +49,6 @@ scene:
       joint: {name: ball2, type: free, damping: 1.0e-6}
       geoms:
         - {name: ball2, type: sphere, size: [0.006], density: 1050, condim: 6, friction: [0.6, 0.005, 0.0002], rgba: [0.2, 0.2, 0.9, 1], contype: 1, conaffinity: 3}
-contact_bodies: [ball1, ball2]
 mount:
   root_pos: [0.1691646, 0.0, 0.0302]        # reference root (16.91646, 0, 3.02)
   root_quat: [1.0, 0.0, 0.0, 0.0]

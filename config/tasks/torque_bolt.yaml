@@ -13,14 +13,17 @@ grammar:
 # Reference: gravity 0, dt 1e-3, penalty contact. Here: gravity on, MuJoCo soft
 # constraints, the tool held (gravity-compensated) by a stiff drive.
 sim:
-  timestep: 0.002             # certification step (s); optimization runs at the same step
+  timestep: 0.002             # optimization step (s)
+  certify_timestep: 0.001     # a stage-1 success is re-simulated from scratch at this step and must hold
   integrator: implicitfast    # implicit in the drive's damping, which keeps the stiff drive stable
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
   impratio: 1.0
+  noslip_iterations: 10       # dry friction as a threshold: the bolt's seat does not act as a damper
   contact_solref: [0.004, 1.0]   # time constant 2 dt: the stiffest MuJoCo accepts at dt 2 ms
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   tool_friction: [0.8, 0.005, 0.0001]   # PLA on steel, dry (reference mu 2.5 is a penalty-model value)
+  tool_priority: 1            # tool-scene contacts use tool_friction (scene geoms default to 1.0)
   timeout_s: 60.0
   max_speed: 500.0            # any joint faster than this (m/s or rad/s): the run diverged
 scene:
@@ -42,7 +45,10 @@ scene:
         # The threaded shank's reflected inertia and thread friction: a seated bolt does
         # not spin freely when a jaw knocks it (a bare 6 mm steel head is only 1e-8 kg m^2).
         armature: 1.0e-5
-        frictionloss: 5.0e-4
+        # Dry friction of a seated bolt, a true threshold under the noslip solver (no coasting):
+        # 0.2 N m is more than the drive's 40 N can apply at the head's corner radius (4.2 mm:
+        # 0.17 N m), so only a tool that applies torque about the bolt axis turns it.
+        frictionloss: 0.2
       geoms:
         # head 0.6 cm cube -> 6 mm; steel 7850 kg/m^3
         - {name: bolt_head, type: box, size: [0.003, 0.003, 0.003], density: 7850, rgba: [0.8, 0.7, 0.2, 1], contype: 1, conaffinity: 2}

@@ -45,14 +45,15 @@ class Stage1Result:
     stages: list = field(default_factory=list)
     passed: int = 0
     invalid_rollouts: int = 0
+    start: str = "kinematic"
 
 
 class _Problem:
     """One stage as a function of its scaled knot block z (B, n)."""
 
-    def __init__(self, task: Task, sim: Simulator, x: np.ndarray, s: int):
+    def __init__(self, task: Task, sim: Simulator, x: np.ndarray, s: int, start: str = "kinematic"):
         st = task.stages[s]
-        self.task, self.sim, self.s = task, sim, s
+        self.task, self.sim, self.s, self.start = task, sim, s, start
         self.x = x.copy()
         self.a, self.bk = st.k0 - 1, st.k1          # 0-based slice of the (K, 4) action
         self.step0 = int(sim.knot_steps[st.k0 - 1])
@@ -153,6 +154,9 @@ def _ik_start(prob: _Problem) -> np.ndarray:
     """The stage's starting mean: a ramp from the held pose to the kinematic solution of the
     stage's marker target, when the task names one; else the held pose."""
     z = prob.z0()
+    if prob.start == "zero":
+        # the ablation: no scripted motion, each stage starts from holding the previous pose
+        return z
     guess = prob.task.stage_guess(prob.s, prob.x, prob.a, prob.bk)
     if guess is not None:
         return np.clip((guess / prob.sim.bounds).reshape(-1), -1, 1)
@@ -228,9 +232,17 @@ def _tr_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_it: int
     return fz, z, False
 
 
+STARTS = ("kinematic", "zero")
+
+
 def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, budget_s: float | None = None,
-             x0: np.ndarray | None = None) -> Stage1Result:
+             x0: np.ndarray | None = None, start: str | None = None) -> Stage1Result:
+    """`start`: where each stage's search begins: "kinematic" (the task's IK target or scripted
+    guess, the default: optimizer.start in the task YAML) or "zero" (holding the previous pose)."""
     ocfg = task.cfg["optimizer"]
+    start = start or ocfg.get("start", "kinematic")
+    if start not in STARTS:
+        raise ValueError(f"optimizer start must be one of {STARTS}, got {start!r}")
     if method not in ("cma", "trust_region"):
         raise ValueError(f"optimizer must be 'cma' or 'trust_region', got {method!r}")
     mcfg = ocfg.get(method, {})
@@ -239,11 +251,11 @@ def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, bud
     shares = shares / shares.sum() * total
     gens = mcfg.get("max_generations" if method == "cma" else "max_iterations", [50] * len(task.stages))
     x = np.zeros((sim.K, 4)) if x0 is None else np.array(x0, dtype=float)
-    res = Stage1Result(action=x)
+    res = Stage1Result(action=x, start=start)
     carry = 0.0
     for s, st in enumerate(task.stages):
         t0 = time.process_time()
-        prob = _Problem(task, sim, x, s)
+        prob = _Problem(task, sim, x, s, start)
         budget = shares[s] + carry
         if method == "cma":
             loss, z, ok = _cma_stage(prob, mcfg, seed + 101 * s, budget, int(gens[s]))

@@ -4,7 +4,12 @@ The tool is one rigid body (the handle and every head are geoms of it), carried
 by a chain of 3 slides and 1 hinge in the task's root frame. The hinge axis is
 the structure's rotation mode (roll x, pitch y, yaw z), as the reference mounts
 its handle. Each joint has a position actuator whose set-point is the action.
-The handle never collides (the reference removes its contacts); heads do.
+Every part of the tool collides, the handle included (the reference removes the
+handle's contacts; a printed handle is as solid as its heads). Tool geoms carry the
+task's sim.tool_priority, so a tool-scene contact uses the tool's friction as the
+config states it (MuJoCo otherwise takes the larger of the two geoms' values, and
+scene geoms default to 1.0); a scene geom with a higher priority (a steel nail
+shank) uses its own.
 """
 from __future__ import annotations
 
@@ -69,6 +74,7 @@ class BuiltModel:
     markers: dict            # group label -> site id
     marker_sensor: dict      # group label -> sensordata address (3 values)
     contact_sensor: dict     # scene body name -> sensordata address (found, dist)
+    force_sensor: dict       # scene geom name -> sensordata address (found, net force xyz)
     handle_quat_sensor: int  # sensordata address of the tool frame quaternion (4)
     handle_pos_sensor: int   # sensordata address of the handle centre (3)
     scene_qpos: dict         # scene joint name -> qpos address
@@ -253,9 +259,17 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
     hg.pos = h.center
     hg.quat = [0.70710678, 0.70710678, 0.0, 0.0]   # cylinder axis (local z) onto the handle's Y
     hg.density = rho
-    hg.contype, hg.conaffinity = 0, 0
     hg.rgba = [0.3, 0.3, 0.35, 1.0]
-    fr = sim.get("tool_friction", [0.8, 0.005, 0.0001])
+    fr = need(sim, "tool_friction", task)
+    priority = int(sim.get("tool_priority", 1))
+
+    def solid(g):
+        g.contype, g.conaffinity = TOOL_CONTYPE, TOOL_CONAFFINITY
+        g.friction = fr
+        g.priority = priority
+        g.solref, g.solimp = defaults["solref"], defaults["solimp"]
+
+    solid(hg)
     for i, b in enumerate(geometry.heads, start=1):
         g = tool.add_geom()
         g.name = f"head_{i}"
@@ -263,9 +277,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
         g.size = np.asarray(b.half_extents, dtype=float)
         g.pos = np.asarray(b.center, dtype=float)
         g.density = rho
-        g.contype, g.conaffinity = TOOL_CONTYPE, TOOL_CONAFFINITY
-        g.friction = fr
-        g.solref, g.solimp = defaults["solref"], defaults["solimp"]
+        solid(g)
         g.rgba = [0.2, 0.5, 0.9, 1.0] if b.group is None else [0.95, 0.45, 0.15, 1.0]
     for grp in geometry.groups:
         s = tool.add_site()
@@ -295,7 +307,8 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
     se.objtype = mujoco.mjtObj.mjOBJ_SITE
     se.objname = "handle_centre"
     # deepest tool contact with each touchable scene body: (found, signed distance)
-    info["contact_bodies"] = list(cfg.get("contact_bodies", [b["name"] for b in scene.get("bodies", [])]))
+    # every scene body, and the world's static geoms, is watched: penetration anywhere counts
+    info["contact_bodies"] = [b["name"] for b in scene.get("bodies", [])]
     for name in info["contact_bodies"] + ["world"]:
         se = spec.add_sensor()
         se.name = f"contact_{name}"
@@ -305,6 +318,18 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
         se.reftype = mujoco.mjtObj.mjOBJ_BODY
         se.refname = name
         se.intprm = [1 | 8, 1, 1]   # data = found | dist, reduce = mindist, num = 1
+    # net contact force of the tool on named scene geoms (found, force xyz in the world frame),
+    # for tasks whose milestones ask where a force acts (a claw under a nail's cap)
+    info["force_geoms"] = list(cfg.get("contact_force_geoms", []))
+    for name in info["force_geoms"]:
+        se = spec.add_sensor()
+        se.name = f"force_{name}"
+        se.type = mujoco.mjtSensor.mjSENS_CONTACT
+        se.objtype = mujoco.mjtObj.mjOBJ_GEOM
+        se.objname = name
+        se.reftype = mujoco.mjtObj.mjOBJ_BODY
+        se.refname = "tool"
+        se.intprm = [1 | 2, 3, 1]   # data = found | force, reduce = net force, num = 1
     water = cfg.get("water")
     if water:
         for key in ("level_z", "density", "drag_coefficient", "rot_damping", "bodies", "region"):
@@ -367,6 +392,7 @@ def index_model(m: mujoco.MjModel, task: str, geometry: ToolGeometry, info: dict
         markers={g.label: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"marker_{g.label}") for g in geometry.groups},
         marker_sensor={g.label: sadr(f"marker_pos_{g.label}") for g in geometry.groups},
         contact_sensor={n: sadr(f"contact_{n}") for n in info["contact_bodies"] + ["world"]},
+        force_sensor={n: sadr(f"force_{n}") for n in info.get("force_geoms", [])},
         handle_quat_sensor=sadr("handle_quat"),
         handle_pos_sensor=sadr("handle_pos"),
         scene_qpos=scene_qpos, scene_qvel=scene_qvel,

@@ -89,6 +89,34 @@ class Task:
         found, dist = tr.sensor[:, :, a], tr.sensor[:, :, a + 1]
         return np.where(found > 0, np.maximum(-dist, 0.0), 0.0)
 
+    def tool_penetration(self, tr: Trace) -> np.ndarray:
+        """(B, N) deepest penetration of any part of the tool, handle included, into any
+        scene body or static geom (the ground, a board, a wall), at every step."""
+        return np.maximum.reduce([self.penetration(tr, name) for name in self.b.contact_sensor])
+
+    def pen_ok(self, tr: Trace, j: int) -> np.ndarray:
+        """(B,) the tool stayed within max_penetration at every step of the window up to j."""
+        return self.tool_penetration(tr)[:, :j + 1].max(axis=1) <= self.thr("max_penetration")
+
+    def deepest_overlap(self, tr: Trace) -> tuple[float, str]:
+        """The deepest penetration of the whole rollout (row 0) and the scene body it was into."""
+        names = list(self.b.contact_sensor)
+        depth = np.array([self.penetration(tr, n)[0].max() for n in names])
+        i = int(np.argmax(depth))
+        return float(depth[i]), ("the scene's static geometry" if names[i] == "world" else names[i])
+
+    def penetration_verdict(self, tr: Trace) -> tuple[bool, bool, str, dict]:
+        """(feasible, within the limit at every step, reason, details) for the whole rollout:
+        deeper than severe_penetration anywhere is infeasible; a success needs at most
+        max_penetration anywhere, at any time."""
+        depth, where = self.deepest_overlap(tr)
+        det = {"max_penetration_m": depth, "max_penetration_into": where}
+        if depth > self.thr("severe_penetration"):
+            return False, False, f"severe overlap: tool {depth * 1000:.1f} mm into {where}", det
+        if depth > self.thr("max_penetration"):
+            return True, False, f"tool {depth * 1000:.2f} mm into {where} (limit {self.thr('max_penetration') * 1000:.1f} mm)", det
+        return True, True, "", det
+
     def scene_q(self, tr: Trace, joint: str) -> np.ndarray:
         return tr.qpos[:, :, self.b.scene_qpos[joint]]
 
@@ -129,15 +157,11 @@ class Task:
     def stage_loss(self, s: int, tr: Trace, action: np.ndarray, step0: int) -> np.ndarray:
         raise NotImplementedError
 
-    # A task whose `_gate(tr, step0, s)` returns (passed, progress within the stage) and whose
-    # `_pen(tr)` returns the tool's penetration per step gets the gate and the ordered milestone
-    # walk below; it adds `final_details` and names what a severe overlap goes into.
-    overlap_where = "into the scene"
+    # A task's `_gate(tr, step0, s)` returns (passed, progress within the stage); the gate and
+    # the ordered milestone walk below are shared, and every penetration is the whole tool's
+    # into the whole scene (tool_penetration). A task adds `final_details`.
 
     def _gate(self, tr: Trace, step0: int, s: int):
-        raise NotImplementedError
-
-    def _pen(self, tr: Trace) -> np.ndarray:
         raise NotImplementedError
 
     def final_details(self, tr: Trace) -> dict:
@@ -152,8 +176,8 @@ class Task:
             self._margin_on = False
 
     def outcome(self, tr: Trace) -> Outcome:
-        severe = float(self._pen(tr)[0].max())
-        reached, progress, det = 0, 1.0, {"max_penetration_m": severe}
+        feasible, within, why, det = self.penetration_verdict(tr)
+        reached, progress = 0, 1.0
         for s in range(len(self.stages)):
             ok, val = self._gate(tr, 0, s)
             det[self.stages[s].name] = float(val[0])
@@ -163,10 +187,11 @@ class Task:
             progress = float(val[0])
             break
         det.update(self.final_details(tr))
-        feasible = severe <= self.thr("severe_penetration")
-        success = reached == len(self.stages) and feasible
-        return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible,
-                       "" if feasible else f"severe overlap: tool {severe * 1000:.1f} mm {self.overlap_where}", det)
+        success = reached == len(self.stages) and feasible and within
+        if reached == len(self.stages) and not success:
+            # every gate passed, but the tool went too deep between them: the last milestone is not reached
+            reached, progress = reached - 1, 0.99
+        return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible, why, det)
 
     def feasibility(self) -> str:
         """Empty if the tool may start here; else why not (checked before any simulation)."""

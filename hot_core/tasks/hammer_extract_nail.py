@@ -10,7 +10,6 @@ from hot_core.tasks.base import Task
 
 
 class HammerExtractNail(Task):
-    overlap_where = "inside a nail"
     name = "hammer_extract_nail"
     functions = ("hammer", "extract")
 
@@ -24,6 +23,8 @@ class HammerExtractNail(Task):
         self.offset = np.asarray(self.th["pre_engage_offset"], dtype=float)
         self.engage = np.asarray(self.th["engage_point"], dtype=float)
         self.pre = self.engage + self.offset
+        # the contact sensor's net force is the one on the cap geom (its first object); up is +z
+        self.force_sign = 1.0
 
     def _zone_dist(self, p, shift=None):
         lo, hi = (self.zone_lo, self.zone_hi) if shift is None else (self.zone_lo + shift, self.zone_hi + shift)
@@ -33,8 +34,18 @@ class HammerExtractNail(Task):
         return {0: ("hammer", self.cap + np.array([0.0, 0.0, 0.004])), 2: ("extract", self.pre),
                 3: ("extract", self.engage)}.get(s)
 
-    def _pen(self, tr):
-        return np.maximum(self.penetration(tr, "nail_down"), self.penetration(tr, "nail_up"))
+
+    def cap_lift_force(self, tr, half):
+        """(B, N) upward force of the tool on one half of the up-nail's cap (N, >= 0)."""
+        a = self.b.force_sensor[f"nail_up_cap_{half}"]
+        found, fz = tr.sensor[:, :, a], tr.sensor[:, :, a + 3]
+        return np.where(found > 0, np.maximum(self.force_sign * fz, 0.0), 0.0)
+
+    def pried(self, tr, k0, j):
+        """(B,) the claw pushed up under both halves of the cap (on both sides of the shaft)
+        within steps [k0, j]: a pry, not a push under one side or a squeeze of the shank."""
+        need = self.thr("pry_force")
+        return np.all([self.cap_lift_force(tr, h)[:, max(k0, 0):j + 1].max(axis=1) >= need for h in ("near", "far")], axis=0)
 
     def _touch(self, tr):
         a = self.b.contact_sensor["nail_down"]
@@ -51,7 +62,7 @@ class HammerExtractNail(Task):
         h, e = self.marker(tr, "hammer"), self.marker(tr, "extract")
         down, up = self.scene_q(tr, "nail_down"), self.scene_q(tr, "nail_up")
         ps = self.wt("pose_scale")
-        pen = self._pen(tr)
+        pen = self.tool_penetration(tr)
         pen_cost = self.penetration_cost(pen)
         reg = self.wt("regularization") * self.smoothness(action)
         eff = self.wt("interaction") * self.effort(tr)
@@ -89,7 +100,7 @@ class HammerExtractNail(Task):
 
     def _gate(self, tr, step0, s):
         j = self.knot_index(self.stages[s].k1, step0)
-        pen_ok = self._pen(tr)[:, j] <= self.thr("max_penetration")
+        pen_ok = self.pen_ok(tr, j)
         down, up = self.scene_q(tr, "nail_down"), self.scene_q(tr, "nail_up")
         e = self.marker(tr, "extract")
         if s == 0:
@@ -107,8 +118,13 @@ class HammerExtractNail(Task):
             d = self._zone_dist(e[:, j])
             ok = (d <= self.thr("engage_distance")) & held & pen_ok & (up[:, j] <= self.thr("premature_lift"))
             return ok, 1 - d / self.thr("engage_progress_scale")
-        return (up[:, j] >= self.thr("up_lift")) & held & pen_ok, up[:, j] / self.thr("up_target")
+        k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
+        pried = self.pried(tr, k0, j)
+        lift = up[:, j] / self.thr("up_target")
+        return (up[:, j] >= self.thr("up_lift")) & held & pen_ok & pried, np.where(pried, lift, 0.5 * lift)
 
     def final_details(self, tr):
-        return {"down_final_m": float(self.scene_q(tr, "nail_down")[0, -1]),
+        return {"cap_lift_force_near_max_n": float(self.cap_lift_force(tr, "near")[0].max()),
+                "cap_lift_force_far_max_n": float(self.cap_lift_force(tr, "far")[0].max()),
+                "down_final_m": float(self.scene_q(tr, "nail_down")[0, -1]),
                 "up_final_m": float(self.scene_q(tr, "nail_up")[0, -1])}

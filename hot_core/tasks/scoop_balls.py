@@ -43,6 +43,8 @@ class ScoopBalls(Task):
         self.sweep_xy = cluster[:2] + np.array([self.thr("sweep_offset"), 0.0])
         self.level = float(self.cfg["water"]["level_z"])
         self.r = self.thr("ball_radius")
+        self.support_z = self.thr("support_z")
+        self.wall_top = self.thr("pool_wall_top_z")
 
     def ball(self, tr, name):
         a = self.b.scene_qpos[name]
@@ -67,8 +69,6 @@ class ScoopBalls(Task):
     def _angle(self, tr):
         return tr.qpos[:, :, self.b.tool_qpos[3]]
 
-    def _pen(self, tr):
-        return np.maximum.reduce([self.penetration(tr, b) for b in BALLS] + [self.penetration(tr, "world")])
 
     def stage_target(self, s):
         # the marker keeps its start height (the reference mount already holds the scoop at
@@ -85,7 +85,7 @@ class ScoopBalls(Task):
         j = self.knot_index(self.stages[s].k1, step0)
         m = self.marker(tr, "scoop")
         ps = self.wt("pose_scale")
-        pen = self._pen(tr)
+        pen = self.tool_penetration(tr)
         pen_cost = self.penetration_cost(pen)
         reg = self.wt("regularization") * self.smoothness(action) + self.wt("interaction") * self.effort(tr)
         bottoms = np.min([self.ball(tr, b)[..., 2] for b in BALLS], axis=0) - self.r
@@ -112,7 +112,7 @@ class ScoopBalls(Task):
 
     def _gate(self, tr, step0, s):
         j = self.knot_index(self.stages[s].k1, step0)
-        pen_ok = self._pen(tr)[:, j] <= self.thr("max_penetration")
+        pen_ok = self.pen_ok(tr, j)
         m = self.marker(tr, "scoop")
         if s == 0:
             d = np.linalg.norm(m[:, j, :2] - self.approach_xy, axis=-1)
@@ -132,8 +132,15 @@ class ScoopBalls(Task):
         high = np.array([self.ball(tr, b)[:, j, 2] >= goal for b in BALLS])
         k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
         carried = np.min([np.mean(self._inside(tr, b)[:, max(k0, 0):j + 1] <= 0.0, axis=1) for b in BALLS], axis=0)
-        ok = high.all(axis=0) & inside.all(axis=0) & (carried >= self.thr("carry_fraction"))
-        frac = np.mean(np.vstack([high, inside]), axis=0)
+        # the reference's lift gates: the scoop raised, the payload clear of the pool's walls,
+        # and the scoop pitched so the balls rest in it rather than balance on a flat plate
+        raised = m[:, j, 2] >= self.support_z + self.thr("marker_lift_height")
+        clear = np.array([self.ball(tr, b)[:, j, 2] - self.r >= self.wall_top + self.thr("payload_clearance")
+                          for b in BALLS]).all(axis=0)
+        pitched = np.abs(self._angle(tr)[:, j]) >= np.radians(self.thr("lift_pitch_deg"))
+        ok = (high.all(axis=0) & inside.all(axis=0) & (carried >= self.thr("carry_fraction"))
+              & raised & clear & pitched)
+        frac = np.mean(np.vstack([high, inside, raised, clear, pitched]), axis=0)
         return ok & pen_ok, frac
 
     def final_details(self, tr):

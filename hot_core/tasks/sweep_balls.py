@@ -11,7 +11,6 @@ BALLS = ("ball1", "ball2")
 
 
 class SweepBalls(Task):
-    overlap_where = "inside a ball"
     name = "sweep_balls"
     functions = ("sweep",)
 
@@ -40,8 +39,6 @@ class SweepBalls(Task):
         return ((d >= self.thr("depth_min")) & (d <= self.thr("depth_max")) & (np.abs(p[..., 1]) <= self.thr("lateral_max"))
                 & (p[..., 2] <= self.thr("top_z")))
 
-    def _pen(self, tr):
-        return np.maximum.reduce([self.penetration(tr, b) for b in BALLS])
 
     def _goal_cost(self, p):
         d = self._depth(p)
@@ -72,14 +69,14 @@ class SweepBalls(Task):
         geo += 0.1 * np.mean(height ** 2, axis=1) if s == 0 else 0.0
         rot = tr.qpos[:, :, self.b.tool_qpos[3]]
         swing = np.mean(np.maximum(np.abs(rot) - np.radians(5), 0.0) ** 2, axis=1) / np.radians(25) ** 2
-        pen = self._pen(tr)
+        pen = self.tool_penetration(tr)
         pen_cost = self.penetration_cost(pen)
         return (self.wt("outcome") * out + self.wt("geometry") * geo + self.wt("swing") * swing + pen_cost
                 + self.wt("interaction") * self.effort(tr) + self.wt("regularization") * self.smoothness(action))
 
     def _gate(self, tr, step0, s):
         j = self.knot_index(self.stages[s].k1, step0)
-        pen_ok = self._pen(tr)[:, j] <= self.thr("max_penetration")
+        pen_ok = self.pen_ok(tr, j)
         ps = [self.ball(tr, b)[:, j] for b in BALLS]
         if s == 0:
             ratio = np.mean([np.clip((self.x0[b] - p[:, 0]) / (self.x0[b] - self.x_goal), 0, 1) for b, p in zip(BALLS, ps)], axis=0)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hot_core.tasks.base import Outcome, Task
+from hot_core.tasks.base import Task
 
 
 class TorqueBolt(Task):
@@ -48,13 +48,11 @@ class TorqueBolt(Task):
         radial, axial = self._split(p, target)
         return (radial / self.wt("radial_scale")) ** 2 + (axial / self.wt("axial_scale")) ** 2
 
-    def _pen(self, tr):
-        return np.maximum(self.penetration(tr, "bolt"), self.penetration(tr, "wall"))
 
     def stage_loss(self, s, tr, action, step0):
         m = self.marker(tr, "torque")
         j = self.knot_index(self.stages[s].k1, step0)
-        pen = self._pen(tr)
+        pen = self.tool_penetration(tr)
         pen_cost = self.penetration_cost(pen)
         reg = self.wt("regularization") * self.smoothness(action) + self.wt("interaction") * self.effort(tr)
         theta = self.scene_q(tr, "bolt")
@@ -78,48 +76,21 @@ class TorqueBolt(Task):
             loss = loss + self.wt("sync") * self.wt("outcome") * np.mean((rot - theta) ** 2, axis=1) / self.target ** 2
         return loss
 
-    def _gates(self, tr, step0, s):
+    def _gate(self, tr, step0, s):
         m = self.marker(tr, "torque")
         j = self.knot_index(self.stages[s].k1, step0)
-        pen_ok = self._pen(tr)[:, j] <= self.thr("max_penetration")
+        pen_ok = self.pen_ok(tr, j)
         if s == 0:
             d = np.linalg.norm(m[:, j] - self.pre, axis=-1)
-            return (d <= self.thr("align_distance")) & pen_ok, d
+            return (d <= self.thr("align_distance")) & pen_ok, 1 - d / self.thr("align_progress_scale")
         if s == 1:
             d = np.linalg.norm(m[:, j] - self.centre, axis=-1)
-            return (d <= self.thr("engage_distance")) & pen_ok, d
+            return (d <= self.thr("engage_distance")) & pen_ok, 1 - d / self.thr("engage_progress_scale")
         theta = self.scene_q(tr, "bolt")[:, j]
         d = np.linalg.norm(m[:, j] - self.centre, axis=-1)
-        return (theta >= self.turn_ok) & (d <= self.thr("final_pose_error")) & pen_ok, theta
+        return (theta >= self.turn_ok) & (d <= self.thr("final_pose_error")) & pen_ok, theta / self.turn_ok
 
-    def _gate(self, tr, step0, s):
-        # Task.stage_gate (the optimizer's gate, with its margins) goes through here
-        return self._gates(tr, step0, s)
-
-    def outcome(self, tr):
-        severe = float(self._pen(tr)[0].max())
-        reached, progress, det = 0, 0.0, {"max_penetration_m": severe}
-        for s in range(len(self.stages)):
-            ok, val = self._gates(tr, 0, s)
-            v = float(val[0])
-            det[self.stages[s].name] = v
-            if s == 2:
-                j = self.knot_index(self.stages[s].k1, 0)
-                det["final_pose_error_m"] = float(np.linalg.norm(self.marker(tr, "torque")[0, j] - self.centre))
-                det["final_penetration_m"] = float(self._pen(tr)[0, j])
-            if ok[0]:
-                reached += 1
-                continue
-            if s == 0:
-                progress = 1 - v / self.thr("align_progress_scale")
-            elif s == 1:
-                progress = 1 - v / self.thr("engage_progress_scale")
-            else:
-                progress = v / self.turn_ok
-            break
-        feasible = severe <= self.thr("severe_penetration")
-        success = reached == len(self.stages) and feasible
-        if not feasible:
-            reached = min(reached, len(self.stages) - 1)
-        return Outcome(reached, float(np.clip(progress, 0, 1)) if reached < len(self.stages) else 1.0, success,
-                       feasible, "" if feasible else f"severe overlap: tool {severe * 1000:.1f} mm inside the bolt", det)
+    def final_details(self, tr):
+        j = self.knot_index(self.stages[-1].k1, 0)
+        return {"bolt_angle_deg": float(np.degrees(self.scene_q(tr, "bolt")[0, j])),
+                "final_pose_error_m": float(np.linalg.norm(self.marker(tr, "torque")[0, j] - self.centre))}
