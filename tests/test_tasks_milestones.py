@@ -23,7 +23,8 @@ def test_tool_that_never_moves_reaches_no_real_milestone(task):
         # holds at rest by construction (the reference calibration: 99.5 % reach it);
         # engaging and turning need motion
         assert out.milestones == 1
-        assert out.details["engage"] > 0.01
+        # engage's progress (1 - distance / 13 mm): the jaw is still 13 mm off the head
+        assert out.details["engage"] < 0.1
     else:
         assert out.milestones == 0
     assert 0.0 <= out.progress <= 1.0

@@ -65,12 +65,17 @@ scene:
         armature: 0.01
       geoms:
         - {name: nail_up_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
-        # the cap in two halves: the near one on the tool's side of the shaft (+y), the far one
-        # beyond it; a pry needs both pushed up, which only a slot straddling the shaft can do
-        # (one block under the near half tips a real nail and binds it in the wood)
-        - {name: nail_up_cap_near, type: box, pos: [0.0, 0.0045, 0.032], size: [0.009, 0.0045, 0.002], density: 7850, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
-        - {name: nail_up_cap_far, type: box, pos: [0.0, -0.0045, 0.032], size: [0.009, 0.0045, 0.002], density: 7850, rgba: [0.25, 0.25, 0.7, 1], contype: 0, conaffinity: 2}
-contact_force_geoms: [nail_up_cap_near, nail_up_cap_far]
+        # The cap in four quarters, split on the shaft's axis: a pry needs every quarter pushed up
+        # from below. A slot straddling the shaft does that; one convex block cannot (it would
+        # have to contain the shaft's axis under the cap: 2 mm into the shank, past the 1 mm
+        # limit), and one block under one side tips a real nail and binds it in the wood.
+        # Smooth steel like the shank: a block pressed against the cap's rim cannot drag it up
+        # by friction (the slide joint takes the side load that would bend a real nail).
+        - {name: nail_up_cap_near_px, type: box, pos: [0.0045, 0.0045, 0.032], size: [0.0045, 0.0045, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
+        - {name: nail_up_cap_near_mx, type: box, pos: [-0.0045, 0.0045, 0.032], size: [0.0045, 0.0045, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.25, 0.25, 0.7, 1], contype: 0, conaffinity: 2}
+        - {name: nail_up_cap_far_px, type: box, pos: [0.0045, -0.0045, 0.032], size: [0.0045, 0.0045, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.25, 0.25, 0.7, 1], contype: 0, conaffinity: 2}
+        - {name: nail_up_cap_far_mx, type: box, pos: [-0.0045, -0.0045, 0.032], size: [0.0045, 0.0045, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
+contact_force_geoms: [nail_up_cap_near_px, nail_up_cap_near_mx, nail_up_cap_far_px, nail_up_cap_far_mx]
 mount:
   root_pos: [0.123, 0.0, 0.0]               # reference root (12.3, 0, 0)
   root_quat: [0.0, 1.0, 0.0, 0.0]           # flipped 180 deg about X: root-frame y and z are mirrored
@@ -97,7 +102,7 @@ thresholds:
   # footprint, from 6 mm below its underside up to its mid-plane
   hook_zone_lo: [0.176, -0.129, -0.027]
   hook_zone_hi: [0.194, -0.111, -0.019]
-  engage_point: [0.185, -0.114, -0.0205]    # the IK start for engage: under the cap's edge on the tool's side
+  engage_point: [0.185, -0.120, -0.025]     # the IK start for engage: a slot centred on the shaft, just under the cap
   pre_engage_offset: [0.0, 0.025, 0.0]      # transfer: the hook zone moved 2.5 cm toward the tool
   contact_distance: 0.012                   # the hammer marker this close to the cap top while touching it
   down_depth: 0.0159                        # reference 1.6 - 0.01 goal tolerance
@@ -107,7 +112,7 @@ thresholds:
   premature_lift: 0.0009                    # reference 0.09
   up_lift: 0.0179                           # reference 1.8 - 0.01
   up_target: 0.018
-  pry_force: 2.0                            # N up under each half of the cap during extraction
+  pry_force: 2.0                            # N up under each quarter of the cap during extraction
   approach_scale: 0.05                      # progress 1 - d / 5 cm
   transfer_scale: 0.15
   engage_progress_scale: 0.02
@@ -126,9 +131,11 @@ loss:
 optimizer:
   default: cma
   budget_s: 20.0
-  # the optimizer's gates want the claw 0.5 mm inside the hook zone, and the nail 0.5 mm
+  # the optimizer's gates want the claw 0.5 mm inside the hook zone, the nail 3 mm further out,
+  # 6 N (not 2) under each quarter of the cap and the down-nail 1.5 mm deeper than the milestones do,
+  # so that the 1 ms certification and the arm keep them; and before that: the nail 0.5 mm
   # further out, than the milestones do: the arm's execution keeps them (tracking ~0.3 mm)
-  gate_margin: {engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003}
+  gate_margin: {engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 4.0, down_depth: 0.0015}
   stage_budget_s: [2.0, 5.0, 4.0, 4.0, 5.0]
   cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}

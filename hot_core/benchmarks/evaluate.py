@@ -21,6 +21,8 @@ def register(sub):
     p.add_argument("--sampler", choices=["uniform", "walk"], default="uniform",
                    help="uniform over terminals (exact count first; minutes on the 3-head spaces) or a uniform random walk over actions")
     p.add_argument("--reference", type=int, default=0, metavar="R", help="also evaluate the reference tool R times (seeds S..S+R-1)")
+    p.add_argument("--start", choices=["kinematic", "zero", "both"], default=None,
+                   help="where stage 1 starts each stage: the kinematic guesses (default), zero (hold the pose), or both side by side")
     p.add_argument("--json", action="store_true")
     p.set_defaults(func=run)
 
@@ -60,12 +62,17 @@ def summarize(evs, total):
     for e in evs:
         if e.valid and e.feasible:
             hist[e.milestones] += 1
+    stage1 = sum(bool(e.details.get("stage1_success")) for e in evs)
+    certified = sum(e.certified is True for e in evs)
     return {"n": len(evs), "median_core_seconds": round(float(np.median(cs)), 4),
             "p90_core_seconds": round(float(np.percentile(cs, 90)), 4),
             "mean_core_seconds": round(float(np.mean(cs)), 4),
             "invalid_fraction": round(sum(not e.valid for e in evs) / max(len(evs), 1), 4),
             "infeasible_fraction": round(sum(e.valid and not e.feasible for e in evs) / max(len(evs), 1), 4),
             "success_fraction": round(sum(e.success for e in evs) / max(len(evs), 1), 4),
+            # stage-1 successes before certification, and the share of them the finer step kept
+            "stage1_successes": stage1, "certified_successes": certified,
+            "certified_share": None if not stage1 else round(certified / stage1, 4),
             "milestone_histogram": hist}
 
 
@@ -78,7 +85,8 @@ def run(args):
     designs = sample_designs(args.task, args.random, args.seed, args.sampler)
     t_sample = time.time() - t0
     methods = ["cma", "trust_region"] if args.optimizer == "both" else [args.optimizer]
-    results = [bench_one(args, designs, m, t_sample) for m in methods]
+    starts = ["kinematic", "zero"] if args.start == "both" else [args.start]
+    results = [bench_one(args, designs, m, t_sample, st) for m in methods for st in starts]
     if args.json:
         print(json.dumps(results[0] if len(results) == 1 else {"task": args.task, "results": results}))
     else:
@@ -88,11 +96,11 @@ def run(args):
     return 0
 
 
-def bench_one(args, designs, optimizer, t_sample):
+def bench_one(args, designs, optimizer, t_sample, start=None):
     from hot_core.evaluate import evaluate
     evs = []
     for i, d in enumerate(designs):
-        ev = evaluate(args.task, d, optimizer=optimizer, seed=args.seed + i, budget_s=args.budget)
+        ev = evaluate(args.task, d, optimizer=optimizer, seed=args.seed + i, budget_s=args.budget, start=start)
         evs.append(ev)
         if not args.json:
             print(f"\r  {i + 1}/{len(designs)}  last: {ev.milestones}/{ev.milestones_total} {ev.core_seconds:.2f} core-s"
@@ -101,6 +109,7 @@ def bench_one(args, designs, optimizer, t_sample):
         print(file=sys.stderr)
     total = evs[0].milestones_total if evs else 0
     out = {"task": args.task, "sampler": args.sampler, "seed": args.seed, "optimizer": evs[0].optimizer if evs else None,
+           "start": start or "kinematic",
            "sampling_seconds": round(t_sample, 2), **summarize(evs, total)}
     reasons = {}
     for e in evs:
@@ -114,6 +123,6 @@ def bench_one(args, designs, optimizer, t_sample):
     if args.reference:
         import copy
         refs = [evaluate(args.task, copy.deepcopy(d), optimizer=optimizer, seed=args.seed + k,
-                         budget_s=args.budget) for k, d in enumerate(args.reference_designs)]
+                         budget_s=args.budget, start=start) for k, d in enumerate(args.reference_designs)]
         out["reference"] = summarize(refs, total)
     return out

@@ -13,6 +13,8 @@ def register(sub):
     p.add_argument("--optimizer", choices=["cma", "trust_region"], default=None,
                    help="stage-1 optimizer (default: the task YAML's optimizer.default)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--start", choices=["kinematic", "zero"], default=None,
+                   help="where each stage's search starts: the task's kinematic guesses (default) or holding the pose")
     p.add_argument("--budget", type=float, default=None, metavar="CORE_S", help="core-seconds for the optimizer")
     p.add_argument("--out", default=None, help="where to write the evaluated Design (default: ./<task>_<design>.design.json)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -42,7 +44,7 @@ def attach(design, ev) -> None:
 def run(args):
     from hot_core.evaluate import evaluate
     design, name = load_design(args.task, args.design)
-    ev = evaluate(args.task, design, optimizer=args.optimizer, seed=args.seed, budget_s=args.budget)
+    ev = evaluate(args.task, design, optimizer=args.optimizer, seed=args.seed, budget_s=args.budget, start=args.start)
     attach(design, ev)
     design.provenance = {**(design.provenance or {}), "task": args.task, "seed": args.seed, "optimizer": ev.optimizer}
     out = Path(args.out or f"{args.task}_{name}.design.json")
@@ -50,7 +52,9 @@ def run(args):
     summary = {"task": args.task, "valid": ev.valid, "feasible": ev.feasible, "success": ev.success,
                "milestones": ev.milestones, "milestones_total": ev.milestones_total,
                "progress": round(ev.progress, 4), "loss": ev.to_dict()["loss"], "core_seconds": ev.core_seconds,
-               "optimizer": ev.optimizer, "reason": ev.reason, "design": str(out)}
+               "optimizer": ev.optimizer, "reason": ev.reason, "design": str(out),
+               "stage1_success": bool(ev.details.get("stage1_success")), "certified": ev.certified,
+               "certification": ev.details.get("certification")}
     if args.json:
         print(json.dumps(summary))
     else:
@@ -59,6 +63,10 @@ def run(args):
               f"(progress {ev.progress:.2f} in the next), loss {summary['loss']}, {ev.core_seconds:.2f} core-s, {ev.optimizer}")
         if ev.reason:
             print(f"  reason: {ev.reason}")
+        cert = ev.details.get("certification")
+        if cert:
+            print(f"  certification at dt {cert['timestep_s'] * 1000:g} ms: {'held' if cert['success'] else 'FAILED'}"
+                  f" ({cert['milestones']}/{ev.milestones_total} milestones)")
         for st in ev.details.get("stages", []):
             print(f"  stage {st['name']:<15} {'passed' if st['passed'] else 'failed':<7} {st['rollouts']:>5} rollouts {st['seconds']:.2f} s")
         print(f"  design written to {out}")

@@ -35,17 +35,19 @@ class HammerExtractNail(Task):
                 3: ("extract", self.engage)}.get(s)
 
 
-    def cap_lift_force(self, tr, half):
-        """(B, N) upward force of the tool on one half of the up-nail's cap (N, >= 0)."""
-        a = self.b.force_sensor[f"nail_up_cap_{half}"]
+    QUARTERS = ("near_px", "near_mx", "far_px", "far_mx")
+
+    def cap_lift_force(self, tr, quarter):
+        """(B, N) upward force of the tool on one quarter of the up-nail's cap (N, >= 0)."""
+        a = self.b.force_sensor[f"nail_up_cap_{quarter}"]
         found, fz = tr.sensor[:, :, a], tr.sensor[:, :, a + 3]
         return np.where(found > 0, np.maximum(self.force_sign * fz, 0.0), 0.0)
 
     def pried(self, tr, k0, j):
-        """(B,) the claw pushed up under both halves of the cap (on both sides of the shaft)
-        within steps [k0, j]: a pry, not a push under one side or a squeeze of the shank."""
+        """(B,) the claw pushed up under every quarter of the cap (around the shaft) within
+        steps [k0, j]: a pry, not a push under one side or a squeeze of the shank."""
         need = self.thr("pry_force")
-        return np.all([self.cap_lift_force(tr, h)[:, max(k0, 0):j + 1].max(axis=1) >= need for h in ("near", "far")], axis=0)
+        return np.all([self.cap_lift_force(tr, q)[:, max(k0, 0):j + 1].max(axis=1) >= need for q in self.QUARTERS], axis=0)
 
     def _touch(self, tr):
         a = self.b.contact_sensor["nail_down"]
@@ -95,7 +97,10 @@ class HammerExtractNail(Task):
                     + self.wt("outcome") * (keep + premature ** 2) + eff + reg + pen_cost)
         out = ((self.thr("up_target") + 0.002 - up[:, j]) / 0.01) ** 2
         follow = self._zone_dist(e - np.array([0.0, 0.0, 1.0]) * up[..., None]) / ps
-        return (self.wt("outcome") * (out + keep) + self.wt("geometry") * np.mean(follow ** 2, axis=1)
+        # the pry: every quarter of the cap pushed up (a one-sided lift does not count)
+        need = self.thr("pry_force")
+        pry = np.mean([np.maximum(need - self.cap_lift_force(tr, q).max(axis=1), 0.0) / need for q in self.QUARTERS], axis=0)
+        return (self.wt("outcome") * (out + keep + pry ** 2) + self.wt("geometry") * np.mean(follow ** 2, axis=1)
                 + eff + reg + pen_cost)
 
     def _gate(self, tr, step0, s):
@@ -124,7 +129,6 @@ class HammerExtractNail(Task):
         return (up[:, j] >= self.thr("up_lift")) & held & pen_ok & pried, np.where(pried, lift, 0.5 * lift)
 
     def final_details(self, tr):
-        return {"cap_lift_force_near_max_n": float(self.cap_lift_force(tr, "near")[0].max()),
-                "cap_lift_force_far_max_n": float(self.cap_lift_force(tr, "far")[0].max()),
+        return {**{f"cap_lift_{q}_max_n": float(self.cap_lift_force(tr, q)[0].max()) for q in self.QUARTERS},
                 "down_final_m": float(self.scene_q(tr, "nail_down")[0, -1]),
                 "up_final_m": float(self.scene_q(tr, "nail_up")[0, -1])}
