@@ -9,6 +9,9 @@
 version: 1
 length_quantum_m: 1.0e-6      # every size is an integer multiple; keys compare exactly
 material_density_kg_m3: 1240  # printed PLA, for masses computed from volume
+# parts closer than this count as touching (a weld), deeper as overlapping or apart
+# (the reference grammar's overlap tolerance, 1e-9): hot_core/validate.py
+weld_tolerance_m: 1.0e-9
 dock_patterns:
   cube_five:
     - {id: 0, anchor: [0.0, 0.0]}

@@ -20,3 +20,15 @@ def config_dir() -> Path:
         if cand.is_dir():
             return cand
     raise FileNotFoundError("cannot find HOT's config/ directory")
+
+
+def task_yaml_path(task: str, must_exist: bool = True) -> Path:
+    """config/tasks/<task>.yaml, the one file that defines a task. must_exist: raise
+    hot_core.errors.UnknownTask (a ValueError and a FileNotFoundError) naming the known tasks."""
+    tasks = config_dir() / "tasks"
+    path = tasks / f"{task}.yaml"
+    if must_exist and not path.is_file():
+        from hot_core.errors import UnknownTask
+        known = sorted(p.stem for p in tasks.glob("*.yaml"))
+        raise UnknownTask(f"unknown task {task!r}: no {path.name} in config/tasks; known tasks: {', '.join(known)}")
+    return path

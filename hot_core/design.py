@@ -70,7 +70,7 @@ class Design:
         for key in ("task", "structure"):
             if key not in raw:
                 raise ValueError(f"{where}: {key}: missing")
-        _check_structure(raw["structure"], where)
+        check_structure(raw["structure"], where)
         return cls(task=raw["task"], structure=raw["structure"], shape=raw.get("shape"),
                    action=raw.get("action"), trajectory=raw.get("trajectory"),
                    evaluation=raw.get("evaluation"), provenance=raw.get("provenance") or {})
@@ -119,31 +119,32 @@ def _jsonable(x):
     raise TypeError(f"not JSON-serializable: {type(x).__name__}")
 
 
-def _check_structure(s, where):
+def check_structure(s, where, key="structure"):
+    """ValueError '<where>: <key>.<field>: ...' for a structure that is not even well-formed."""
     if not isinstance(s, dict):
-        raise ValueError(f"{where}: structure: must be an object")
+        raise ValueError(f"{where}: {key}: must be an object")
     if s.get("unrealizable"):
-        raise ValueError(f"{where}: structure.unrealizable: {s['unrealizable']}")
+        raise ValueError(f"{where}: {key}.unrealizable: {s['unrealizable']}")
     if s.get("rotation_mode") not in ("roll", "pitch", "yaw"):
-        raise ValueError(f"{where}: structure.rotation_mode: must be roll, pitch or yaw, got {s.get('rotation_mode')!r}")
+        raise ValueError(f"{where}: {key}.rotation_mode: must be roll, pitch or yaw, got {s.get('rotation_mode')!r}")
     links = s.get("links")
     if not isinstance(links, list):
-        raise ValueError(f"{where}: structure.links: must be a list")
+        raise ValueError(f"{where}: {key}.links: must be a list")
     for i, link in enumerate(links):
         if not isinstance(link, dict):
-            raise ValueError(f"{where}: structure.links[{i}]: must be an object")
+            raise ValueError(f"{where}: {key}.links[{i}]: must be an object")
         for k in _LINK_KEYS:
             if k not in link:
-                raise ValueError(f"{where}: structure.links[{i}].{k}: missing")
+                raise ValueError(f"{where}: {key}.links[{i}].{k}: missing")
         if not (0 <= int(link["parent"]) <= i):
-            raise ValueError(f"{where}: structure.links[{i}].parent: must name an earlier body (0 = handle)")
+            raise ValueError(f"{where}: {key}.links[{i}].parent: must name an earlier body (0 = handle)")
     groups = s.get("groups")
     if not isinstance(groups, list):
-        raise ValueError(f"{where}: structure.groups: must be a list")
+        raise ValueError(f"{where}: {key}.groups: must be a list")
     for i, grp in enumerate(groups):
         for k in ("label", "root", "leaves"):
             if not isinstance(grp, dict) or k not in grp:
-                raise ValueError(f"{where}: structure.groups[{i}].{k}: missing")
+                raise ValueError(f"{where}: {key}.groups[{i}].{k}: missing")
 
 
 def structure_geometry(structure: dict, lib) -> ToolGeometry:
@@ -203,46 +204,27 @@ def structure_geometry(structure: dict, lib) -> ToolGeometry:
 
 
 # ----------------------------------------------------------------------------
-# The paper's reference tools (hot_facts.md section 4).
+# The paper's reference tools (hot_facts.md section 4): each task YAML's `reference_tool`.
 
 
-def _link(asset, parent, pf, pd, cf, cd, facing, starts=False):
-    return {"asset": asset, "parent": parent, "parent_face": pf, "parent_dock": pd, "child_face": cf,
-            "child_dock": cd, "facing": facing, "starts_group": starts}
-
-
-REFERENCE_STRUCTURES = {
-    # One panel on the handle's end cap, facing 1.
-    "sweep_balls": {"rotation_mode": "pitch", "links": [_link("panel", 0, 5, 0, 0, 0, 1, True)],
-                    "groups": [{"label": "sweep", "root": 1, "leaves": [1]}]},
-    # Two-prong wrench: a cube on the end cap, two small cuboids on its far face at +-7 mm.
-    "torque_bolt": {"rotation_mode": "roll",
-                    "links": [_link("cube", 0, 5, 0, 0, 0, 0, True),
-                              _link("small_cuboid", 1, 4, 1, 0, 0, 0),
-                              _link("small_cuboid", 1, 4, 2, 0, 0, 0)],
-                    "groups": [{"label": "torque", "root": 1, "leaves": [2, 3]}]},
-    # Open box scoop: a base panel on the end cap and three panels butt-joined on its edges.
-    "scoop_balls": {"rotation_mode": "pitch",
-                    "links": [_link("panel", 0, 5, 0, 0, 0, 1, True),
-                              _link("panel", 1, 1, 1, 0, 0, 2),
-                              _link("panel", 1, 3, 2, 0, 0, 2),
-                              _link("panel", 1, 4, 3, 0, 0, 0)],
-                    "groups": [{"label": "scoop", "root": 1, "leaves": [2, 3, 4]}]},
-    # A cube hammer head on the handle's -X side, and a claw: a cube on +X with two small cuboids.
-    "hammer_extract_nail": {"rotation_mode": "roll",
-                            "links": [_link("cube", 0, 3, 0, 0, 0, 0, True),
-                                      _link("cube", 0, 1, 0, 0, 0, 0, True),
-                                      _link("small_cuboid", 2, 4, 1, 0, 0, 0),
-                                      _link("small_cuboid", 2, 4, 2, 0, 0, 0)],
-                            "groups": [{"label": "hammer", "root": 1, "leaves": [1]},
-                                       {"label": "extract", "root": 2, "leaves": [3, 4]}]},
-}
-
-
-def reference_design(task: str) -> Design:
-    if task not in REFERENCE_STRUCTURES:
-        raise ValueError(f"no reference tool for task {task!r}; known: {', '.join(sorted(REFERENCE_STRUCTURES))}")
+def reference_design(task: str, check: bool = True) -> Design:
+    """The task's reference tool, read from config/tasks/<task>.yaml `reference_tool`
+    (rotation_mode, links, groups: the Design structure format). check: refuse one that
+    hot_core.validate does not pass, naming the file and the key."""
     import copy
-    d = Design(task=task, structure=copy.deepcopy(REFERENCE_STRUCTURES[task]),
+
+    from hot_core.errors import ConfigError
+    from hot_core.grammar import load_task_yaml
+    path, raw = load_task_yaml(task)
+    structure = raw.get("reference_tool")
+    if structure is None:
+        raise ValueError(f"no reference tool for task {task!r}: {path} has no reference_tool section")
+    check_structure(structure, str(path), key="reference_tool")
+    d = Design(task=task, structure=copy.deepcopy(structure),
                provenance={"source": "reference tool of the paper's implementation"})
-    return d.validate()
+    if check:
+        from hot_core.validate import check_tool
+        _, why = check_tool(task, d)
+        if why:
+            raise ConfigError(path, "reference_tool", why)
+    return d

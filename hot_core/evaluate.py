@@ -36,22 +36,16 @@ class Evaluation:
         return d
 
 
-def _geometry(task: str, design) -> ToolGeometry:
-    if isinstance(design, ToolGeometry):
-        return design
-    if hasattr(design, "geometry"):
-        return design.geometry()
-    if isinstance(design, str) and design == "reference":
-        from hot_core.sim.reference_tools import reference_geometry
-        return reference_geometry(task)
-    raise TypeError(f"design must be a ToolGeometry, a Design or 'reference', got {type(design).__name__}")
-
-
-def _setup(task: str, geometry: ToolGeometry, timestep=None, overrides=None):
+def _setup(task: str, geometry: ToolGeometry, timestep=None, overrides=None, edit_spec=None):
+    """(BuiltModel, Simulator, Task) of the task scene holding `geometry`: the one model
+    builder of stage 1 and stage 2 (edit_spec(spec) swaps in stage 2's deformed heads).
+    Refuses (DesignInvalid) a geometry that hot_core.validate does not pass."""
     from hot_core.sim.rollout import Simulator
     from hot_core.sim.scene import build_model
     from hot_core.tasks import task_class
-    built = build_model(task, geometry, timestep=timestep, overrides=overrides)
+    from hot_core.validate import validated_geometry
+    validated_geometry(task, geometry)
+    built = build_model(task, geometry, timestep=timestep, overrides=overrides, edit_spec=edit_spec)
     cfg_action = built_cfg(task, overrides)
     sim = Simulator.from_config(built, cfg_action)
     tk = task_class(task)(cfg_action, built, sim, geometry)
@@ -77,7 +71,8 @@ def action_doc(sim, action: np.ndarray) -> dict:
 
 def replay(task: str, design, action_values, timestep=None, overrides=None):
     """Re-simulate a stored action (no optimization): (Outcome, Trace, Simulator, Task)."""
-    geometry = _geometry(task, design)
+    from hot_core.validate import validated_geometry
+    geometry = validated_geometry(task, design)
     built, sim, tk = _setup(task, geometry, timestep, overrides)
     a = np.asarray(action_values["values"] if isinstance(action_values, dict) else action_values, dtype=float)
     if a.shape != (sim.K, 4):
@@ -93,14 +88,14 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
     from hot_core.optimize.stage1 import optimize
     from hot_core.sim.rollout import SimulationInvalid
     t0 = time.process_time()
+    from hot_core.validate import check_tool
     cfg = built_cfg(task_name, overrides)
-    try:
-        geometry = _geometry(task_name, design_or_geometry)
-    except (ValueError, KeyError, IndexError) as exc:
-        # a structure the grammar cannot rebuild gives no evidence; it must not stop a run
+    # an illegal tool is refused before any simulation: no evidence, and it must not stop a run
+    geometry, refused = check_tool(task_name, design_or_geometry)
+    if refused:
         return Evaluation(task=task_name, valid=False, feasible=False, success=False, milestones=0,
                           milestones_total=len(cfg["milestones"]), progress=0.0, loss=float("inf"),
-                          core_seconds=round(time.process_time() - t0, 4), reason=f"structure: {exc}",
+                          core_seconds=round(time.process_time() - t0, 4), reason=refused,
                           optimizer=optimizer or cfg["optimizer"].get("default", "cma"), seed=seed)
     method = optimizer or cfg["optimizer"].get("default", "cma")
     np.random.seed(seed)

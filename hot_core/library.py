@@ -84,6 +84,7 @@ class Library:
     path: str
     quantum_m: float
     density: float
+    weld_tolerance_m: float           # touching within this is a weld; beyond it, overlap or a gap
     assets: dict[str, Asset]
 
     def meters(self, value) -> np.ndarray:
@@ -168,6 +169,9 @@ def _load_library(path: str) -> Library:
         raise ConfigError(path, "(file)", "must be a mapping")
     quantum = float(_need(raw, "length_quantum_m", "", path))
     density = float(_need(raw, "material_density_kg_m3", "", path))
+    weld_tol = _need(raw, "weld_tolerance_m", "", path)
+    if not isinstance(weld_tol, (int, float)) or isinstance(weld_tol, bool) or not 0 < weld_tol < quantum:
+        raise ConfigError(path, "weld_tolerance_m", f"must be a positive number below length_quantum_m, got {weld_tol!r}")
     patterns = raw.get("dock_patterns", {}) or {}
     assets_raw = _need(raw, "assets", "", path)
     if not isinstance(assets_raw, dict) or not assets_raw:
@@ -205,4 +209,4 @@ def _load_library(path: str) -> Library:
                              radius=_quantize(radius, quantum, path, f"{where}.radius") if radius is not None else None)
     if sum(a.role == "root" for a in assets.values()) != 1:
         raise ConfigError(path, "assets", "exactly one asset must have role: root")
-    return Library(path=path, quantum_m=quantum, density=density, assets=assets)
+    return Library(path=path, quantum_m=quantum, density=density, weld_tolerance_m=float(weld_tol), assets=assets)

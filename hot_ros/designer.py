@@ -208,6 +208,15 @@ class DesignerNode(Node):
         from hot_core.evaluate import evaluate
         task = self.param("task")
         design = Design.from_json(self.param("design_file")) if self.param("design_file") else reference_design(task)
+        from hot_core.validate import check_tool
+        _, refused = check_tool(design.task, design)
+        if refused:  # an illegal tool is published as nothing but its reason
+            self.get_logger().error(f"refused the {design.task} design: {refused}")
+            st = progress_msg({"task": design.task, "phase": "design_file", "evaluations": 0, "success": False,
+                               "valid": False, "reason": refused, "status": "refused"})
+            st.level, st.message = DiagnosticStatus.ERROR, f"refused: {refused}"
+            self.pub_progress.publish(st)
+            return
         ev = None
         if design.trajectory is None:
             self.get_logger().info(f"stage 1 for the {'reference' if self.param('reference') else 'given'} "

@@ -5,13 +5,14 @@ import trimesh
 from manifold3d import Manifold
 
 from hot_core.geometry import ToolGeometry
-from hot_core.shape import ShapeError, ToolShape, examples
+from hot_core.shape import ShapeError, ToolShape
+import tool_fixtures
 from hot_core.shape.cage import face_corners
 from hot_core.shape.export import export_mjcf, export_obj, export_stl, reference_volume
 
 
 def deformed_wrench():
-    s0 = ToolShape(examples.wrench())
+    s0 = ToolShape(tool_fixtures.wrench())
     o = {b: v.copy() for b, v in s0.offsets.items()}
     far = face_corners(1, -1).ravel()
     o[1][far] += [0.0005, -0.0012, 0.0003]
@@ -24,8 +25,8 @@ def deformed_wrench():
 
 
 CASES = {
-    "wrench": lambda: ToolShape(examples.wrench()),
-    "side_paddle": lambda: ToolShape(examples.side_paddle()),
+    "wrench": lambda: ToolShape(tool_fixtures.wrench()),
+    "side_paddle": lambda: ToolShape(tool_fixtures.side_paddle()),
     "deformed_wrench": deformed_wrench,
 }
 
@@ -48,8 +49,8 @@ def test_stl_is_one_watertight_solid_with_the_union_volume(name, tmp_path):
 
 
 def test_side_mount_gets_a_pad_end_cap_does_not(tmp_path):
-    assert export_stl(ToolShape(examples.wrench()), tmp_path / "a.stl").pad_volume == 0
-    assert export_stl(ToolShape(examples.side_paddle()), tmp_path / "b.stl").pad_volume > 0
+    assert export_stl(ToolShape(tool_fixtures.wrench()), tmp_path / "a.stl").pad_volume == 0
+    assert export_stl(ToolShape(tool_fixtures.side_paddle()), tmp_path / "b.stl").pad_volume > 0
 
 
 def test_manifold_fuses_exactly_touching_boxes_but_not_a_hair_gap():
@@ -82,7 +83,7 @@ def test_mjcf_compiles_and_mass_follows_volume(tmp_path):
 
 
 def test_floating_part_is_refused(tmp_path):
-    g = examples.wrench()
+    g = tool_fixtures.wrench()
     b = list(g.bodies)
     old = b[2]
     b[2] = type(old)(**{**old.__dict__, "center": old.center + [0.0, -0.001, 0.0]})   # 1 mm below the cube

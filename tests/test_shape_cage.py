@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from hot_core.shape import ShapeError, ToolShape
-from hot_core.shape import examples
+import tool_fixtures
 from hot_core.shape.cage import face_corners
 from hot_core.shape.validity import check_shape, contact_area
 
@@ -16,7 +16,7 @@ def random_shape(geometry, seed, scale=0.02):
 
 
 def test_zero_shape_is_the_rest_geometry():
-    g = examples.wrench()
+    g = tool_fixtures.wrench()
     s = ToolShape(g)
     for c in s.cages:
         b = g.bodies[c.body]
@@ -26,7 +26,7 @@ def test_zero_shape_is_the_rest_geometry():
     assert s.dr_percent() == 0.0
 
 
-@pytest.mark.parametrize("geometry", [examples.wrench(), examples.side_paddle()])
+@pytest.mark.parametrize("geometry", [tool_fixtures.wrench(), tool_fixtures.side_paddle()])
 def test_anchor_vertices_do_not_move(geometry):
     raw = random_shape(geometry, 3)
     assert raw.anchor_error() > 0          # the raw proposal does push anchors
@@ -45,7 +45,7 @@ def test_anchor_vertices_do_not_move(geometry):
 
 
 def test_child_stays_attached_to_deformed_parent():
-    g = examples.wrench()
+    g = tool_fixtures.wrench()
     s0 = ToolShape(g)
     cube = s0.cages[0]
     o = np.zeros((8, 3))
@@ -70,7 +70,7 @@ def test_child_stays_attached_to_deformed_parent():
 
 
 def test_connected_faces_become_planar():
-    raw = random_shape(examples.wrench(), 7)
+    raw = random_shape(tool_fixtures.wrench(), 7)
     assert raw.planarity_error() > 1e-4
     s = raw.projected()
     assert s.planarity_error() < 1e-8
@@ -79,7 +79,7 @@ def test_connected_faces_become_planar():
 
 
 def test_deformation_ratio_known_values():
-    s0 = ToolShape(examples.wrench())
+    s0 = ToolShape(tool_fixtures.wrench())
     cube = s0.cages[0]
     o = np.zeros((8, 3))
     o[list(cube.free), 0] = 0.01 * cube.ref_length     # every free corner moves 1 % of 21 mm
@@ -91,7 +91,7 @@ def test_deformation_ratio_known_values():
 
 
 def test_mass_follows_volume():
-    s0 = ToolShape(examples.wrench())
+    s0 = ToolShape(tool_fixtures.wrench())
     cube = s0.cages[0]
     o = np.zeros((8, 3))
     o[list(cube.free), 1] = -0.1 * 0.021               # far face 2.1 mm further out
@@ -101,7 +101,7 @@ def test_mass_follows_volume():
 
 
 def test_round_trip_and_bad_input():
-    g = examples.wrench()
+    g = tool_fixtures.wrench()
     s = random_shape(g, 1).projected()
     back = ToolShape.from_dict(g, s.to_dict())
     for c in s.cages:

@@ -8,7 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from hot_core.shape import ToolShape, examples
+from hot_core.shape import ToolShape
+import tool_fixtures
 from hot_core.shape.config import load_shape_settings
 from hot_core.shape.refine import Outcome, acceptance_threshold, accepts, refine
 from hot_core.shape.validity import SceneBox, check_shape
@@ -48,7 +49,7 @@ class Scripted:
 
 
 def run_script(seq, stage1=10.0):
-    s0 = ToolShape(examples.wrench())
+    s0 = ToolShape(tool_fixtures.wrench())
     ro = Scripted(seq)
     res = refine(s0, "stage1-action", ro, stage1_loss=stage1, seed=0,
                  settings=settings(max_rollouts=len(seq), try_opposite=False))
@@ -95,7 +96,7 @@ def quadratic_rollout(target, radius):
 
 
 def quadratic_case():
-    s0 = ToolShape(examples.wrench())
+    s0 = ToolShape(tool_fixtures.wrench())
     rng = np.random.default_rng(11)
     target = s0.from_vector(rng.standard_normal(s0.dof) * 0.04).projected().vector()
     return s0, target
@@ -145,7 +146,7 @@ def test_penetrating_proposals_never_reach_the_rollout():
 
 
 def test_a_crashing_rollout_is_invalid_not_fatal():
-    s0 = ToolShape(examples.wrench())
+    s0 = ToolShape(tool_fixtures.wrench())
     calls = []
 
     def rollout(shape, a):

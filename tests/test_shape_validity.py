@@ -5,7 +5,8 @@ import numpy as np
 import pytest
 
 from hot_core.geometry import ToolGeometry
-from hot_core.shape import ToolShape, examples
+from hot_core.shape import ToolShape
+import tool_fixtures
 from hot_core.shape.cage import face_corners
 from hot_core.shape.config import load_shape_settings
 from hot_core.shape.validity import SceneBox, check_shape, is_valid
@@ -21,13 +22,13 @@ def move(shape, body, corners, delta):
     return shape.with_offsets(o).projected()
 
 
-@pytest.mark.parametrize("geometry", [examples.wrench(), examples.side_paddle(), examples.touching_prongs()])
+@pytest.mark.parametrize("geometry", [tool_fixtures.wrench(), tool_fixtures.side_paddle(), tool_fixtures.touching_prongs()])
 def test_rest_tools_are_valid(geometry):
     assert check_shape(ToolShape(geometry)) == []
 
 
 def test_inverted_part_is_rejected():
-    s0 = ToolShape(examples.side_paddle())
+    s0 = ToolShape(tool_fixtures.side_paddle())
     panel = s0.cage(2)
     far = face_corners(0, 1).ravel()                   # the panel's outer broad face (+X), 2 mm thick
     s = move(s0, 2, far, [-0.003, 0, 0])               # 3 mm inward: 0.075 of 40 mm, under the 0.125 cap
@@ -37,13 +38,13 @@ def test_inverted_part_is_rejected():
 
 
 def test_too_large_displacement_is_rejected():
-    s0 = ToolShape(examples.wrench())
+    s0 = ToolShape(tool_fixtures.wrench())
     s = move(s0, 1, face_corners(1, -1).ravel(), [0, -0.003, 0])   # 3 mm on a 21 mm cube = 0.143
     assert kinds(check_shape(s)) == {"displacement"}
 
 
 def test_scene_penetration_is_rejected():
-    s0 = ToolShape(examples.wrench())
+    s0 = ToolShape(tool_fixtures.wrench())
     # a wall touching the cube's -X face: legal at rest, crossed once that face bulges out
     wall = SceneBox(center=np.array([-0.0105 - 0.005, -0.0505, 0.0]), half_extents=np.array([0.005, 0.02, 0.02]))
     assert check_shape(s0, [wall]) == []
@@ -59,7 +60,7 @@ def test_scene_penetration_is_rejected():
 
 def test_self_penetration_is_rejected():
     # Prongs 0.2 mm apart at rest: pressing one 0.3 mm into the other is a penetration.
-    s0 = ToolShape(examples.touching_prongs(gap=0.0002))
+    s0 = ToolShape(tool_fixtures.touching_prongs(gap=0.0002))
     inner = [k for k in face_corners(0, -1).ravel() if k in s0.cage(2).free]   # prong 2 faces prong 3
     s = move(s0, 2, inner, [-0.0003, 0, 0])
     assert kinds(check_shape(s)) == {"self_penetration"}
@@ -69,13 +70,13 @@ def test_self_penetration_is_rejected():
 
 def test_parts_touching_at_rest_may_press_together():
     # Touching at rest, they are one welded solid in the printed union (like a scoop's walls).
-    s0 = ToolShape(examples.touching_prongs())
+    s0 = ToolShape(tool_fixtures.touching_prongs())
     inner = [k for k in face_corners(0, -1).ravel() if k in s0.cage(2).free]
     assert check_shape(move(s0, 2, inner, [-0.0003, 0, 0])) == []
 
 
 def test_disconnected_child_is_rejected():
-    s0 = ToolShape(examples.wrench())
+    s0 = ToolShape(tool_fixtures.wrench())
     # shrink the cube's far face under the +X prong: the prong keeps about 94 % of its contact
     xplus_far = [k for k in face_corners(1, -1).ravel() if s0.cages[0].rest[k, 0] > 0]
     s = move(s0, 1, xplus_far, [-0.0025, 0, 0])
@@ -87,7 +88,7 @@ def test_disconnected_child_is_rejected():
 
 
 def test_handle_is_needed_first():
-    g = examples.wrench()
+    g = tool_fixtures.wrench()
     broken = ToolGeometry(g.rotation_mode, g.bodies[1:], ())
     with pytest.raises(ValueError, match="handle"):
         ToolShape(broken)

@@ -120,3 +120,16 @@ optimizer:
   cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}
 render: {lookat: [0.17, -0.04, -0.04], distance: 0.38, azimuth: 150.0, elevation: -25.0}   # hot render's offscreen camera (metres, degrees)
+
+# ---- reference tool (hot_facts.md section 4), in the Design structure format ----
+# read by hot_core.design.reference_design; checked against the grammar on load
+reference_tool:
+  rotation_mode: roll
+  links:
+    - {asset: cube, parent: 0, parent_face: 3, parent_dock: 0, child_face: 0, child_dock: 0, facing: 0, starts_group: true}
+    - {asset: cube, parent: 0, parent_face: 1, parent_dock: 0, child_face: 0, child_dock: 0, facing: 0, starts_group: true}
+    - {asset: small_cuboid, parent: 2, parent_face: 4, parent_dock: 1, child_face: 0, child_dock: 0, facing: 0, starts_group: false}
+    - {asset: small_cuboid, parent: 2, parent_face: 4, parent_dock: 2, child_face: 0, child_dock: 0, facing: 0, starts_group: false}
+  groups:
+    - {label: hammer, root: 1, leaves: [1]}
+    - {label: extract, root: 2, leaves: [3, 4]}

@@ -109,3 +109,15 @@ optimizer:
   cma: {popsize: 16, sigma: [0.15, 0.15, 0.2], max_generations: [30, 50, 50], patience: [8, 12, 12]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [15, 25, 25], growth_ratio: 0.75}
 render: {lookat: [0.13, 0.065, -0.06], distance: 0.26, azimuth: 130.0, elevation: -30.0}   # hot render's offscreen camera (metres, degrees)
+
+# ---- reference tool (hot_facts.md section 4), in the Design structure format ----
+# read by hot_core.design.reference_design; checked against the grammar on load
+reference_tool:
+  rotation_mode: pitch
+  links:
+    - {asset: panel, parent: 0, parent_face: 5, parent_dock: 0, child_face: 0, child_dock: 0, facing: 1, starts_group: true}
+    - {asset: panel, parent: 1, parent_face: 1, parent_dock: 1, child_face: 0, child_dock: 0, facing: 2, starts_group: false}
+    - {asset: panel, parent: 1, parent_face: 3, parent_dock: 2, child_face: 0, child_dock: 0, facing: 2, starts_group: false}
+    - {asset: panel, parent: 1, parent_face: 4, parent_dock: 3, child_face: 0, child_dock: 0, facing: 0, starts_group: false}
+  groups:
+    - {label: scoop, root: 1, leaves: [2, 3, 4]}

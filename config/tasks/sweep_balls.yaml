@@ -100,3 +100,12 @@ optimizer:
   cma: {popsize: 16, sigma: 0.3, max_generations: [40, 30, 30]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [25, 15, 15], growth_ratio: 0.75}
 render: {lookat: [0.08, 0.0, -0.04], distance: 0.32, azimuth: 120.0, elevation: -35.0}   # hot render's offscreen camera (metres, degrees)
+
+# ---- reference tool (hot_facts.md section 4), in the Design structure format ----
+# read by hot_core.design.reference_design; checked against the grammar on load
+reference_tool:
+  rotation_mode: pitch
+  links:
+    - {asset: panel, parent: 0, parent_face: 5, parent_dock: 0, child_face: 0, child_dock: 0, facing: 1, starts_group: true}
+  groups:
+    - {label: sweep, root: 1, leaves: [1]}

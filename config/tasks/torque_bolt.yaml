@@ -108,3 +108,14 @@ optimizer:
   cma: {popsize: 16, sigma: [0.3, 0.1, 0.15], max_generations: [20, 40, 60], patience: [8, 8, 15]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [10, 25, 30], accept_ratio: 1.0e-4, growth_ratio: 0.75}
 render: {lookat: [0.215, 0.0, 0.0], distance: 0.14, azimuth: 150.0, elevation: -20.0}   # hot render's offscreen camera (metres, degrees)
+
+# ---- reference tool (hot_facts.md section 4), in the Design structure format ----
+# read by hot_core.design.reference_design; checked against the grammar on load
+reference_tool:
+  rotation_mode: roll
+  links:
+    - {asset: cube, parent: 0, parent_face: 5, parent_dock: 0, child_face: 0, child_dock: 0, facing: 0, starts_group: true}
+    - {asset: small_cuboid, parent: 1, parent_face: 4, parent_dock: 1, child_face: 0, child_dock: 0, facing: 0, starts_group: false}
+    - {asset: small_cuboid, parent: 1, parent_face: 4, parent_dock: 2, child_face: 0, child_dock: 0, facing: 0, starts_group: false}
+  groups:
+    - {label: torque, root: 1, leaves: [2, 3]}

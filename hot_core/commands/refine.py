@@ -27,7 +27,16 @@ def run(args):
             print(f"  proposal {rec['proposal']:3d} step {rec['step']:.4f}: loss {rec['loss']:.4g}, "
                   f"DR {rec['dr_percent']:.2f} %, {state}", file=sys.stderr, flush=True)
 
-    refined, _, report = refine_design(design, seed=args.seed, budget_s=args.budget, progress=progress)
+    from hot_core.validate import DesignInvalid
+    try:
+        refined, _, report = refine_design(design, seed=args.seed, budget_s=args.budget, progress=progress)
+    except DesignInvalid as exc:
+        # refused before any simulation: an invalid evaluation, with its reason
+        if args.json:
+            print(json.dumps({"task": design.task, "valid": False, "success": False, "reason": str(exc)}))
+        else:
+            print(f"{design.task}: invalid: refused before stage 2\n  reason: {exc}")
+        return 2
     if args.out:
         refined.to_json(args.out)
     if args.json:

@@ -77,10 +77,8 @@ class DesignRun:
         for a smaller space, as Space.for_task takes them."""
         cfg = run_config(config)
         d = cfg["defaults"]
-        from hot_core.tasks import TASKS
-        from hot_core import config_dir
-        if not (config_dir() / "tasks" / f"{task}.yaml").is_file():
-            raise ValueError(f"unknown task {task!r}; known: {', '.join(sorted(TASKS))}")
+        from hot_core import task_yaml_path
+        task_yaml_path(task)   # UnknownTask (a ValueError) names the known tasks
         if store_path(out_dir).exists():
             raise ValueError(f"{out_dir} already holds a design run; use --resume {out_dir} or another --out")
         settings = {"task": task, "method": method or d["method"],

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import yaml
 
-from hot_core import config_dir
+from hot_core import config_dir, task_yaml_path
 from hot_core.errors import ConfigError
 
 _CACHE: dict[str, dict] = {}
@@ -27,10 +27,7 @@ def search_config(path: str | Path | None = None) -> dict:
 
 
 def task_config(task: str) -> dict:
-    p = config_dir() / "tasks" / f"{task}.yaml"
-    if not p.is_file():
-        raise FileNotFoundError(f"unknown task {task!r}: no {p.name} in config/tasks")
-    with open(p) as f:
+    with open(task_yaml_path(task)) as f:
         return yaml.safe_load(f) or {}
 
 

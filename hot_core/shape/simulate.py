@@ -51,21 +51,11 @@ def _set_shape(spec, shape: ToolShape) -> None:
             site.pos = shape.marker(grp.label)
 
 
-def build_shaped(task: str, shape: ToolShape, optimizer_seed: int = 0):
-    """(built model, Simulator, Task) for the task scene holding the deformed tool."""
-    from hot_core.evaluate import built_cfg
-    from hot_core.sim.rollout import Simulator
-    from hot_core.sim.scene import build_spec, index_model
-    from hot_core.tasks import task_class
-    spec, info = build_spec(task, shape.geometry)
-    _set_shape(spec, shape)
-    model = spec.compile()
-    built = index_model(model, task, shape.geometry, info)
-    cfg = built_cfg(task)
-    # TODO(sim): the model mirrors hot_core.evaluate._setup; a hook there to edit the
-    # MjSpec before compiling would let stage 2 share one construction path
-    sim = Simulator.from_config(built, cfg)
-    return built, sim, task_class(task)(cfg, built, sim, shape.geometry)
+def build_shaped(task: str, shape: ToolShape):
+    """(built model, Simulator, Task) for the task scene holding the deformed tool:
+    stage 1's model builder (hot_core.evaluate._setup) with the heads swapped for the shape's."""
+    from hot_core.evaluate import _setup
+    return _setup(task, shape.geometry, edit_spec=lambda spec: _set_shape(spec, shape))
 
 
 def start_obstacles(task: str, shape: ToolShape, ground: bool = True):
@@ -126,13 +116,15 @@ def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_s: flo
     """
     from hot_core.optimize.stage1 import optimize
     from hot_core.evaluate import built_cfg
+    from hot_core.validate import validated_geometry
 
+    validated_geometry(task, geometry)   # DesignInvalid before any simulation
     method = optimizer or built_cfg(task)["optimizer"].get("default", "cma")
 
     def rollout(shape: ToolShape, action_init):
         if shape.geometry is not geometry and shape.geometry != geometry:
             raise ValueError("the shape belongs to another tool geometry")
-        _, sim, tk = build_shaped(task, shape, seed)
+        _, sim, tk = build_shaped(task, shape)
         if tk.feasibility():
             return False, float("inf"), action_init
         results = []
@@ -161,6 +153,8 @@ def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_s: flo
 def refine_design(design, seed: int = 0, budget_s: float | None = None, progress=None):
     """Stage 2 on a Design: returns (refined Design, RefineResult, report dict).
 
+    An illegal design (hot_core.validate) raises DesignInvalid before any simulation.
+
     A design without an action is first run through stage 1 (hot_core.evaluate).
     The baseline loss is measured by the stage-2 rollout on the undeformed tool
     (see the module docstring for why it differs from the stored stage-1 loss).
@@ -174,8 +168,10 @@ def refine_design(design, seed: int = 0, budget_s: float | None = None, progress
     from hot_core.shape.config import load_shape_settings
     from hot_core.shape.refine import refine
 
+    from hot_core.validate import validated_geometry
+
     t0 = time.process_time()
-    geometry = design.geometry()
+    geometry = validated_geometry(design.task, design)   # DesignInvalid names the broken rule
     shape0 = ToolShape.from_dict(geometry, design.shape)
     evaluation = copy.deepcopy(design.evaluation) if design.evaluation else None
     action = design.action
@@ -190,7 +186,7 @@ def refine_design(design, seed: int = 0, budget_s: float | None = None, progress
     ground = design.task not in load_shape_settings().validity_ground_exempt
     boxes, poses = start_obstacles(design.task, shape0, ground=ground)
     res = refine(shape0, x0, rollout, seed=seed, scene_boxes=boxes, poses=poses, progress=progress)
-    _, sim, tk = build_shaped(design.task, res.shape, seed)
+    _, sim, tk = build_shaped(design.task, res.shape)
     tr = sim.rollout_action(np.asarray(res.action, dtype=float)[None])
     every = max(1, int(round(0.01 / sim.dt)))
     out = copy.deepcopy(design)

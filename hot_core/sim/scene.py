@@ -15,7 +15,7 @@ import mujoco
 import numpy as np
 import yaml
 
-from hot_core import config_dir
+from hot_core import task_yaml_path
 from hot_core.errors import ConfigError
 from hot_core.geometry import ToolGeometry
 
@@ -26,14 +26,12 @@ TOOL_CONTYPE, TOOL_CONAFFINITY = 2, 0
 
 
 def task_path(task: str):
-    return config_dir() / "tasks" / f"{task}.yaml"
+    return task_yaml_path(task, must_exist=False)
 
 
 @lru_cache(maxsize=16)
 def _load(task: str) -> dict:
-    path = task_path(task)
-    if not path.is_file():
-        raise FileNotFoundError(f"unknown task {task!r}: no {path.name} in config/tasks")
+    path = task_yaml_path(task)
     with open(path) as fh:
         cfg = yaml.safe_load(fh)
     for key in ("sim", "scene", "mount", "drive", "action", "milestones", "thresholds", "loss", "optimizer"):
@@ -329,8 +327,11 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
 
 
 def build_model(task: str, geometry: ToolGeometry, timestep: float | None = None,
-                overrides: dict | None = None) -> BuiltModel:
+                overrides: dict | None = None, edit_spec=None) -> BuiltModel:
+    """edit_spec(spec): changes the MjSpec before compiling (stage 2's deformed heads)."""
     spec, info = build_spec(task, geometry, timestep, overrides)
+    if edit_spec is not None:
+        edit_spec(spec)
     m = spec.compile()
     water = info["cfg"].get("water")
     if water:

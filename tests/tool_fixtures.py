@@ -1,19 +1,21 @@
-"""Hand-built tool geometries for tests and demos of the shape layer.
+"""Hand-built tool geometries for the shape-layer tests (not reference tools: those
+are the task YAMLs' reference_tool sections, hot_core.design.reference_design).
 
 They follow the grammar's placement rules (a child's attach face lies on its
 parent's face, parts touch but never overlap) with the library sizes of
-config/assets.yaml, so they stand in for designs until the grammar emits them.
+config/assets.yaml.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
+from hot_core.design import Design, reference_design
 from hot_core.geometry import Body, Group, ToolGeometry
 
 HANDLE_HALF = np.array([0.0045, 0.04, 0.0045])
 CUBE_HALF = np.full(3, 0.0105)
-# a small cuboid hangs by its local +Z face; here local Z is the handle's Y
-PRONG_HALF = np.array([0.003465, 0.007035, 0.003465])
 PANEL_HALF_SIDE = np.array([0.001, 0.02, 0.02])  # panel thin along X when hung on a +X face
 
 
@@ -28,17 +30,12 @@ def handle() -> Body:
 
 
 def wrench() -> ToolGeometry:
-    """Handle; a cube on the -Y end cap; two prongs on the cube's far face at x = +-7 mm."""
-    cube_c = [0, -HANDLE_HALF[1] - CUBE_HALF[1], 0]
-    prong_y = cube_c[1] - CUBE_HALF[1] - PRONG_HALF[1]
-    bodies = (
-        handle(),
-        _body("cube", cube_c, CUBE_HALF, 0, [0, 1, 0], group=0),
-        _body("small_cuboid", [0.007, prong_y, 0], PRONG_HALF, 1, [0, 1, 0], group=0, leaf=True),
-        _body("small_cuboid", [-0.007, prong_y, 0], PRONG_HALF, 1, [0, 1, 0], group=0, leaf=True),
-    )
-    marker = np.mean([bodies[2].center, bodies[3].center], axis=0)
-    return ToolGeometry("roll", bodies, (Group("torque", 1, (2, 3), marker),))
+    """A cube on the -Y end cap, two prongs on its far face at x = +-7 mm (body 2 at +x):
+    the TorqueBolt reference tool built on the cube's other two off-centre docks, so its
+    prongs lie along handle x (the reference's lie along z)."""
+    structure = copy.deepcopy(reference_design("torque_bolt").structure)
+    structure["links"][1]["parent_dock"], structure["links"][2]["parent_dock"] = 4, 3
+    return Design(task="torque_bolt", structure=structure).geometry()
 
 
 def side_paddle() -> ToolGeometry:
@@ -55,12 +52,16 @@ def side_paddle() -> ToolGeometry:
 
 
 def touching_prongs(gap: float = 0.0) -> ToolGeometry:
-    """The wrench with its prongs moved together until they are `gap` metres apart at x = 0
+    """The wrench with its prongs moved together until they are `gap` metres apart
     (siblings, not adjacent; with gap 0 they touch)."""
     g = wrench()
     b = list(g.bodies)
-    for i, sx in ((2, 1), (3, -1)):
+    axis = int(np.argmax(np.abs(b[2].center - b[3].center)))   # the axis that separates the prongs
+    for i in (2, 3):
         old = b[i]
-        b[i] = _body(old.asset, [sx * (PRONG_HALF[0] + gap / 2), old.center[1], 0], PRONG_HALF, 1, [0, 1, 0],
-                     group=0, leaf=True)
-    return ToolGeometry(g.rotation_mode, tuple(b), g.groups)
+        c = old.center.copy()
+        c[axis] = np.sign(old.center[axis]) * (old.half_extents[axis] + gap / 2)
+        b[i] = Body(old.asset, c, old.half_extents.copy(), old.rotation, old.parent, old.group, old.is_leaf,
+                    old.attach_normal)
+    marker = np.mean([b[2].center, b[3].center], axis=0)
+    return ToolGeometry(g.rotation_mode, tuple(b), (Group("torque", 1, (2, 3), marker),), g.handle_radius)
