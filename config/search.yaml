@@ -8,8 +8,8 @@ prior:
   threshold_samples: interior  # 'interior' keeps only 0 < p < 1; 'all' keeps every failed run
 calibration_budget: 9800     # default for design runs (paper: 70 x 140 workers)
 calibration_sample_tries: 128  # random draws for an unseen terminal before falling back to a rollout
-# BASS stages per task (milestone count at success); bins may be fixed per task
-stages: {sweep_balls: 3, torque_bolt: 3, scoop_balls: 3, hammer_extract_nail: 5, holding: 1}
+# BASS stages of a task = the milestone count of its YAML (hot_core.search.config.stages_for);
+# this is for a search without a task (toy spaces). Bins may be fixed per task.
 default_stages: 3
 bins_per_stage: {sweep_balls: [2, 0, 0]}
 pending:

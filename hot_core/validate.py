@@ -83,6 +83,10 @@ def _design_geometry(task: str, design, grammar) -> ToolGeometry:
         check_structure(design.structure, "design")
     except ValueError as exc:
         raise DesignInvalid(str(exc)) from None
+    for n, link in enumerate(design.structure["links"]):
+        if link["asset"] not in grammar.tg.assets:
+            raise DesignInvalid(f"{PREFIX}structure.links[{n}].asset: {link['asset']!r} is not one of the "
+                                f"task's assets {list(grammar.tg.assets)}")
     try:
         why = _groups_problem(design.structure, grammar.tg.functions)
     except (TypeError, ValueError) as exc:
@@ -132,6 +136,9 @@ def _groups_problem(structure: dict, functions) -> str:
     if len(stored) != len(built):
         return (f"structure.groups: {len(stored)} groups stored, the links start {len(built)} "
                 f"(starts_group flags) for the task's functions {list(functions)}")
+    if len(built) != len(functions):
+        return (f"structure.links: {len(built)} links start a function group (starts_group), the task "
+                f"needs one group per function {list(functions)}")
     for i, (s, b) in enumerate(zip(stored, built)):
         try:
             label, root, leaves = str(s["label"]), int(s["root"]), sorted(int(x) for x in s["leaves"])

@@ -7,3 +7,4 @@ grammar:
   leaf_depth_delta: 0
   rotation_modes: [roll, pitch, yaw]
   rollout: {policy: uniform}
+milestones: [{name: hold}]   # one BASS stage (no simulation: the synthetic evaluator scores it)

@@ -9,14 +9,16 @@ import time
 
 import numpy as np
 
+from hot_core.optimize import optimizer_names
+
 
 def register(sub):
     p = sub.add_parser("evaluate", help="evaluate random structures of a task: core-seconds, invalid share, milestones")
     p.add_argument("task")
     p.add_argument("--random", type=int, default=50, metavar="N", help="number of structures")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--optimizer", choices=["cma", "trust_region", "both"], default=None,
-                   help="stage-1 optimizer (default: the task's); 'both' runs each on the same structures")
+    p.add_argument("--optimizer", choices=[*optimizer_names(), "all"], default=None,
+                   help="stage-1 optimizer (default: the task's); 'all' runs each on the same structures")
     p.add_argument("--budget", type=float, default=None, metavar="CORE_S")
     p.add_argument("--sampler", choices=["uniform", "walk"], default="uniform",
                    help="uniform over terminals (exact count first; minutes on the 3-head spaces) or a uniform random walk over actions")
@@ -77,7 +79,7 @@ def run(args):
     t0 = time.time()
     designs = sample_designs(args.task, args.random, args.seed, args.sampler)
     t_sample = time.time() - t0
-    methods = ["cma", "trust_region"] if args.optimizer == "both" else [args.optimizer]
+    methods = optimizer_names() if args.optimizer == "all" else [args.optimizer]
     results = [bench_one(args, designs, m, t_sample) for m in methods]
     if args.json:
         print(json.dumps(results[0] if len(results) == 1 else {"task": args.task, "results": results}))

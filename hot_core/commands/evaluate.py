@@ -5,12 +5,14 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from hot_core.optimize import optimizer_names
+
 
 def register(sub):
     p = sub.add_parser("evaluate", help="optimize and certify one tool structure on a task (stage 1)")
     p.add_argument("task", help="task name (config/tasks/<task>.yaml)")
     p.add_argument("--design", default="reference", help="'reference' (the paper's tool for the task) or a Design JSON file")
-    p.add_argument("--optimizer", choices=["cma", "trust_region"], default=None,
+    p.add_argument("--optimizer", choices=optimizer_names(), default=None,
                    help="stage-1 optimizer (default: the task YAML's optimizer.default)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--budget", type=float, default=None, metavar="CORE_S", help="core-seconds for the optimizer")

@@ -8,7 +8,7 @@ as soon as a candidate passes its gate; if none does within its budget, the best
 candidate is kept, later motion stays frozen and the optimization ends (the
 reference's stop-motion rule), because a later milestone cannot count anyway.
 
-Two optimizers over the same stage problem:
+Two optimizers over the same stage problem (registered in hot_core.optimize):
 - "cma": CMA-ES (package cma) on the stage's knots scaled to [-1, 1], each
   generation one batched mujoco.rollout.
 - "trust_region": a trust-region descent whose gradient comes from one batch of
@@ -91,7 +91,7 @@ def _per_stage(v, s: int, default):
     return v[min(s, len(v) - 1)] if isinstance(v, (list, tuple)) else v
 
 
-def _cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: int):
+def cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: int):
     z0 = _ik_start(prob)
     opts = {"seed": int(seed) + 1, "popsize": int(cfg.get("popsize", 16)), "bounds": [-1.0, 1.0],
             "verbose": -9, "maxiter": max_gen, "tolfun": 1e-12, "tolx": 1e-8}
@@ -175,7 +175,7 @@ def _rms_step(g: np.ndarray, radius: float, nk: int) -> np.ndarray:
     return -g * (radius / norm) if norm > 0 else np.zeros_like(g)
 
 
-def _tr_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_it: int):
+def trust_region_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_it: int):
     rng = np.random.default_rng(seed)
     h = float(cfg.get("fd_step", 0.01))
     r = float(cfg.get("radius", 0.05))
@@ -230,14 +230,15 @@ def _tr_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_it: int
 
 def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, budget_s: float | None = None,
              x0: np.ndarray | None = None) -> Stage1Result:
+    from hot_core.optimize import stage_optimizer
     ocfg = task.cfg["optimizer"]
-    if method not in ("cma", "trust_region"):
-        raise ValueError(f"optimizer must be 'cma' or 'trust_region', got {method!r}")
+    registered = stage_optimizer(method)
+    search = registered.load()
     mcfg = ocfg.get(method, {})
     total = float(budget_s if budget_s is not None else ocfg.get("budget_s", 10.0))
     shares = np.asarray(ocfg.get("stage_budget_s", [1.0] * len(task.stages)), dtype=float)
     shares = shares / shares.sum() * total
-    gens = mcfg.get("max_generations" if method == "cma" else "max_iterations", [50] * len(task.stages))
+    gens = mcfg.get(registered.steps_key, [50] * len(task.stages))
     x = np.zeros((sim.K, 4)) if x0 is None else np.array(x0, dtype=float)
     res = Stage1Result(action=x)
     carry = 0.0
@@ -245,10 +246,7 @@ def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, bud
         t0 = time.process_time()
         prob = _Problem(task, sim, x, s)
         budget = shares[s] + carry
-        if method == "cma":
-            loss, z, ok = _cma_stage(prob, mcfg, seed + 101 * s, budget, int(gens[s]))
-        else:
-            loss, z, ok = _tr_stage(prob, mcfg, seed + 101 * s, budget, int(gens[s]))
+        loss, z, ok = search(prob, mcfg, seed + 101 * s, budget, int(gens[s]))
         x = prob.expand(z)[0]
         spent = time.process_time() - t0
         carry = max(budget - spent, 0.0)    # a stage that passes early leaves time to the next

@@ -41,8 +41,16 @@ def rollout_config(task: str | None) -> dict:
     return ro
 
 
-def stages_for(task: str | None, cfg: dict) -> int:
-    return int((cfg.get("stages") or {}).get(task, cfg.get("default_stages", 3)))
+def stages_for(task: str | None, cfg: dict | None = None) -> int:
+    """BASS stages of a task: the number of milestones in its YAML (a success reaches all).
+    Without a task (toy and synthetic spaces): search.yaml's default_stages."""
+    if not task:
+        return int((cfg if cfg is not None else search_config()).get("default_stages", 3))
+    milestones = task_config(task).get("milestones")
+    if not isinstance(milestones, list) or not milestones:
+        raise ConfigError(task_yaml_path(task), "milestones",
+                          "missing or empty: the search's stage count is the task's milestone count")
+    return len(milestones)
 
 
 def bins_for(task: str | None, cfg: dict):

@@ -1,0 +1,86 @@
+"""One place per task: its YAML holds the reference tool and the milestone count the
+search uses; one function names the file; optimizers sit behind one registry."""
+from __future__ import annotations
+
+import copy
+
+import pytest
+import yaml
+
+import hot_core
+from hot_core import task_yaml_path
+from hot_core.design import reference_design
+from hot_core.errors import ConfigError, UnknownTask
+from hot_core.optimize import OPTIMIZERS, optimizer_names, stage_optimizer
+from hot_core.search.config import stages_for
+from hot_core.sim.scene import load_task_config
+
+TASKS = ("torque_bolt", "sweep_balls", "scoop_balls", "hammer_extract_nail")
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_reference_tool_is_the_task_yamls(task):
+    raw = yaml.safe_load(task_yaml_path(task).read_text())
+    assert reference_design(task).structure == raw["reference_tool"]
+
+
+def _task_copy(tmp_path, task, edit):
+    raw = yaml.safe_load(task_yaml_path(task).read_text())
+    edit(raw)
+    p = tmp_path / f"{task}_edited.yaml"
+    p.write_text(yaml.safe_dump(raw))
+    return p
+
+
+def test_a_malformed_or_illegal_reference_tool_names_the_key(tmp_path):
+    p = _task_copy(tmp_path, "torque_bolt", lambda r: r["reference_tool"]["links"][0].pop("facing"))
+    with pytest.raises(ValueError, match=r"reference_tool\.links\[0\]\.facing: missing"):
+        reference_design(str(p))
+    p = _task_copy(tmp_path, "torque_bolt", lambda r: r["reference_tool"]["links"][0].update(parent_face=2))
+    with pytest.raises(ConfigError, match=r"reference_tool: design: grammar: link 1: handle has no free out-dock face 2"):
+        reference_design(str(p))
+    p = _task_copy(tmp_path, "torque_bolt", lambda r: r.pop("reference_tool"))
+    with pytest.raises(ValueError, match="has no reference_tool section"):
+        reference_design(str(p))
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_search_stages_are_the_milestone_count(task):
+    assert stages_for(task) == len(load_task_config(task)["milestones"])
+
+
+def test_a_new_task_gets_its_milestone_count_without_a_search_yaml_entry(tmp_path, monkeypatch):
+    (tmp_path / "tasks").mkdir()
+    four = copy.deepcopy(load_task_config("torque_bolt"))
+    four["name"] = "four_steps"
+    four["milestones"] = [{"name": f"m{i}", "end_knot": 3 * (i + 1)} for i in range(4)]
+    (tmp_path / "tasks" / "four_steps.yaml").write_text(yaml.safe_dump(four))
+    (tmp_path / "tasks" / "no_milestones.yaml").write_text(yaml.safe_dump({"name": "no_milestones"}))
+    monkeypatch.setattr(hot_core, "config_dir", lambda: tmp_path)
+    assert stages_for("four_steps") == 4
+    with pytest.raises(ConfigError, match=r"no_milestones\.yaml: milestones: missing or empty"):
+        stages_for("no_milestones")
+
+
+def test_unknown_task_names_the_known_ones():
+    with pytest.raises(UnknownTask, match="unknown task 'no_such_task'.*torque_bolt") as exc:
+        task_yaml_path("no_such_task")
+    assert isinstance(exc.value, ValueError) and isinstance(exc.value, FileNotFoundError)
+    assert not task_yaml_path("no_such_task", must_exist=False).exists()
+
+
+def test_optimizers_come_from_one_registry():
+    from hot_core.cli import build_parser
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command")
+    evaluate_opt = next(a for a in sub.choices["evaluate"]._actions if a.dest == "optimizer")
+    assert list(evaluate_opt.choices) == optimizer_names() == list(OPTIMIZERS)
+    bench_sub = next(a for a in sub.choices["bench"]._actions if isinstance(a.choices, dict))
+    bench_opt = next(a for a in bench_sub.choices["evaluate"]._actions if a.dest == "optimizer")
+    assert list(bench_opt.choices) == [*optimizer_names(), "all"]
+    for name in optimizer_names():
+        assert callable(stage_optimizer(name).load())
+        for task in TASKS:   # every task YAML configures every registered optimizer
+            assert stage_optimizer(name).steps_key in load_task_config(task)["optimizer"][name]
+    with pytest.raises(ValueError, match="optimizer must be one of cma, trust_region, got 'sgd'"):
+        stage_optimizer("sgd")
