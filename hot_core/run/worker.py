@@ -98,7 +98,10 @@ def run_job(job: dict) -> dict:
     try:
         from hot_core.design import Design
         fn = load_evaluator(job["evaluator"])
-        design = Design.from_dict(job["design"], f"proposal {job.get('proposal_id')}")
+        try:
+            design = Design.from_dict(job["design"], "design")
+        except ValueError as exc:   # e.g. a terminal no dock sequence builds: refused, as hot_core.validate does
+            return invalid_result(job, str(exc), time.perf_counter() - t0, worker_name(), started)
         raw = fn(job["task"], design, seed=int(job["seed"]), **(job.get("options") or {}))
     except Exception as exc:  # any evaluator failure is an invalid evaluation, never a dead run
         tb = traceback.format_exc(limit=4)
