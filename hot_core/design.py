@@ -97,8 +97,10 @@ class Design:
         return grammar_for(self.task)
 
     def validate(self):
-        """Replays the structure through the task grammar; ValueError names the first illegal link."""
-        self.grammar().actions_from_structure(self.structure)
+        """Every check of hot_core.validate (grammar replay, groups, geometry); DesignInvalid
+        (a ValueError) names the first broken rule."""
+        from hot_core.validate import validated_geometry
+        validated_geometry(self.task, self)
         return self
 
     def space_key(self) -> str:

@@ -87,8 +87,8 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
     timed-out run is returned with valid=False, an impossible start with feasible=False."""
     from hot_core.optimize.stage1 import optimize
     from hot_core.sim.rollout import SimulationInvalid
-    t0 = time.process_time()
     from hot_core.validate import check_tool
+    t0 = time.process_time()
     cfg = built_cfg(task_name, overrides)
     # an illegal tool is refused before any simulation: no evidence, and it must not stop a run
     geometry, refused = check_tool(task_name, design_or_geometry)

@@ -1,5 +1,5 @@
-"""Simulator honesty: divergence is invalid (not a crash), initial overlap is
-infeasible, contact sensors agree with MuJoCo's contact list, water floats balls."""
+"""Simulator honesty: divergence is invalid (not a crash), initial overlap with the
+scene is infeasible, a self-overlapping tool is refused before simulation, contact sensors agree with MuJoCo's contact list, water floats balls."""
 import mujoco
 import numpy as np
 
@@ -18,11 +18,12 @@ def test_exploding_model_is_reported_invalid():
 
 
 def test_tool_starting_inside_the_bolt_is_infeasible():
-    handle = Body("handle", np.zeros(3), np.array([0.0045, 0.04, 0.0045]), np.eye(3), -1, None, False)
-    # a long bar reaching from the end cap through the bolt head at x = 0.23
-    bar = Body("cube", np.array([0.0, -0.07, 0.0]), np.array([0.002, 0.03, 0.002]), np.eye(3), 0, 0, True)
-    g = ToolGeometry("roll", (handle, bar), (Group("torque", 1, (1,), np.array([0.0, -0.1, 0.0])),))
-    ev = evaluate("torque_bolt", g)
+    # two cubes in a row on the end cap (legal) reach 4 mm into the bolt head at x = 0.227
+    links = [{"asset": "cube", "parent": p, "parent_face": f, "parent_dock": 0, "child_face": 0, "child_dock": 0,
+              "facing": 0, "starts_group": p == 0} for p, f in ((0, 5), (1, 4))]
+    d = Design(task="torque_bolt", structure={"rotation_mode": "roll", "links": links,
+                                              "groups": [{"label": "torque", "root": 1, "leaves": [2]}]})
+    ev = evaluate("torque_bolt", d)
     assert ev.valid and not ev.feasible
     assert "initial penetration" in ev.reason
     assert ev.core_seconds < 1.0
@@ -75,10 +76,11 @@ def test_water_callback_runs_in_c_when_a_compiler_exists():
     assert water.install() == "c"
 
 
-def test_self_overlapping_tool_is_infeasible():
+def test_self_overlapping_tool_is_refused():
     handle = Body("handle", np.zeros(3), np.array([0.0045, 0.04, 0.0045]), np.eye(3), -1, None, False)
     a = Body("cube", np.array([0.0, -0.0505, 0.0]), np.full(3, 0.0105), np.eye(3), 0, None, False)
     b = Body("cube", np.array([0.0, -0.0505, 0.01]), np.full(3, 0.0105), np.eye(3), 0, 0, True)   # half inside a
     g = ToolGeometry("roll", (handle, a, b), (Group("torque", 2, (2,), np.array([0.0, -0.061, 0.01])),))
     ev = evaluate("torque_bolt", g)
-    assert not ev.feasible and "self-overlap" in ev.reason
+    assert not ev.valid and not ev.feasible
+    assert ev.reason == "design: body 1 (cube) and body 2 (cube) overlap by 11.000 mm (parts may touch, never overlap)"

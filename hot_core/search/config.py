@@ -7,6 +7,7 @@ import yaml
 
 from hot_core import config_dir, task_yaml_path
 from hot_core.errors import ConfigError
+from hot_core.grammar import load_task_yaml
 
 _CACHE: dict[str, dict] = {}
 
@@ -27,8 +28,7 @@ def search_config(path: str | Path | None = None) -> dict:
 
 
 def task_config(task: str) -> dict:
-    with open(task_yaml_path(task)) as f:
-        return yaml.safe_load(f) or {}
+    return load_task_yaml(task)[1]
 
 
 def rollout_config(task: str | None) -> dict:
@@ -37,7 +37,7 @@ def rollout_config(task: str | None) -> dict:
         return {}
     ro = (task_config(task).get("grammar") or {}).get("rollout") or {}
     if not isinstance(ro, dict):
-        raise ConfigError(f"config/tasks/{task}.yaml", "grammar.rollout", "must be a mapping")
+        raise ConfigError(task_yaml_path(task), "grammar.rollout", "must be a mapping")
     return ro
 
 
