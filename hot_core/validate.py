@@ -14,11 +14,13 @@ ToolGeometry handed in directly, must then hold the grammar's physical rules:
 
 - body 0 is the handle, at the origin, with the library's half-extents;
 - every other body is one of the task's assets with the library's half-extents
-  (in any axis order), hangs from an earlier body and touches it, its attach
-  face on the parent (no gap, no overlap: a floating head is refused);
+  (in any axis order), hangs from an earlier body and is welded to it face to
+  face, its attach face on the parent: touching with positive contact area, no
+  gap (a floating head is refused), no overlap. The one exception is the
+  grammar's panel-on-panel-edge butt joint, which touches along a seam line
+  (the reference scoop's side walls on its base panel);
 - one connected body: the parts, joined wherever two share a face with
-  positive area, form one piece (the reference scoop's side walls touch their
-  parent panel along a seam line only, and the floor by a face);
+  positive area, form one piece (the scoop's side walls are held by its floor);
 - no two parts overlap by more than the library's weld tolerance;
 - the function groups are exactly the task's functions, each the whole subtree
   of its root, no body in two groups, every leaf in a group, the leaf depths
@@ -227,6 +229,10 @@ def _head_problem(tg, bodies, i, q, tol) -> str:
     if np.all(depth > tol):
         return (f"{_name(bodies, i)}: overlaps its parent {parent} by {_mm(depth.min())} mm "
                 f"(a weld touches, it does not overlap)")
+    seam = int((np.abs(depth) <= tol).sum()) == 2 and _butt_joint(tg.library, b.asset, p.asset)
+    if _contact_area(b, p, tol) == 0.0 and not seam:
+        return (f"{_name(bodies, i)}: touches its parent {parent} only along an edge or at a corner "
+                f"(no contact area; only an edge port butt-joined on an edge port meets its parent along a seam)")
     if b.attach_normal is not None:
         # the face it hangs by lies on its parent: its outward normal points across a touching axis
         n = np.asarray(b.attach_normal, float)
@@ -235,6 +241,13 @@ def _head_problem(tg, bodies, i, q, tol) -> str:
         if toward == 0.0 or np.abs(n - toward * np.eye(3)[a]).max() > 1e-6:
             return (f"{_name(bodies, i)}: its attach face (normal {n.tolist()}) does not lie on its parent {parent}")
     return ""
+
+
+def _butt_joint(lib, child: str, parent: str) -> bool:
+    """The grammar joins these two edge to edge (hot_facts 1.4, edge-corner butt joint: a panel on
+    a panel's edge), so the child touches its parent along a seam line, not a face."""
+    profiles = {p.edge_profile for p in lib.assets[parent].out_docks if p.edge_profile}
+    return any(p.edge_profile in profiles for p in lib.assets[child].in_docks if p.edge_profile)
 
 
 def _contact_area(a, b, tol) -> float:

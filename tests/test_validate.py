@@ -102,7 +102,8 @@ def test_edge_contact_only_and_wrong_attach_face_are_refused():
     edge = dataclasses.replace(edge, bodies=edge.bodies[:2], groups=(dataclasses.replace(
         g.groups[0], leaves=(1,), marker=edge.bodies[1].center),))
     edge = with_body(edge, 1, is_leaf=True)
-    assert "touches the rest of the tool only along edges or at corners" in refused("torque_bolt", edge)
+    assert ("body 1 (cube): touches its parent body 0 (handle) only along an edge or at a corner (no contact "
+            "area") in refused("torque_bolt", edge)
     flipped = with_body(g, 2, attach_normal=np.array([0.0, -1.0, 0.0]))
     assert ("body 2 (small_cuboid): its attach face (normal [0.0, -1.0, 0.0]) does not lie on its parent "
             "body 1 (cube)") in refused("torque_bolt", flipped)
@@ -180,3 +181,14 @@ def test_design_run_worker_records_the_refusal():
            "evaluator": "hot_core.evaluate:evaluate", "options": {}}
     res = run_job(job)
     assert res["valid"] is False and res["reason"].startswith("design: structure.groups: body 1")
+
+
+def test_a_panel_held_by_a_seam_alone_is_refused():
+    """The scoop's side walls touch their base panel along a seam line (the grammar's edge
+    butt joint) and are held by the floor's faces; without the floor they hang by lines."""
+    g = reference_design("scoop_balls").geometry()
+    assert check_tool("scoop_balls", g)[1] == ""
+    walls = dataclasses.replace(g, bodies=g.bodies[:4], groups=(dataclasses.replace(
+        g.groups[0], leaves=(2, 3), marker=np.mean([g.bodies[2].center, g.bodies[3].center], axis=0)),))
+    assert ("body 2 (panel): touches the rest of the tool only along edges or at corners"
+            in refused("scoop_balls", walls))
