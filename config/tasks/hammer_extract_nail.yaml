@@ -122,7 +122,8 @@ optimizer:
 render: {lookat: [0.17, -0.04, -0.04], distance: 0.38, azimuth: 150.0, elevation: -25.0}   # hot render's offscreen camera (metres, degrees)
 
 # ---- reference tool (hot_facts.md section 4), in the Design structure format ----
-# read by hot_core.design.reference_design; checked against the grammar on load
+# read by hot_core.design.reference_design; checked by hot_core.validate on load
+# a cube hammer head on the handle's -X side, and a claw: a cube on +X with two small cuboids
 reference_tool:
   rotation_mode: roll
   links:

@@ -111,7 +111,9 @@ optimizer:
 render: {lookat: [0.13, 0.065, -0.06], distance: 0.26, azimuth: 130.0, elevation: -30.0}   # hot render's offscreen camera (metres, degrees)
 
 # ---- reference tool (hot_facts.md section 4), in the Design structure format ----
-# read by hot_core.design.reference_design; checked against the grammar on load
+# read by hot_core.design.reference_design; checked by hot_core.validate on load
+# open box scoop: a base panel on the end cap and three panels butt-joined on its edges
+# (the side walls meet the base along a seam line; the floor's faces hold them)
 reference_tool:
   rotation_mode: pitch
   links:

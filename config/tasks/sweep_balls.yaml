@@ -102,7 +102,8 @@ optimizer:
 render: {lookat: [0.08, 0.0, -0.04], distance: 0.32, azimuth: 120.0, elevation: -35.0}   # hot render's offscreen camera (metres, degrees)
 
 # ---- reference tool (hot_facts.md section 4), in the Design structure format ----
-# read by hot_core.design.reference_design; checked against the grammar on load
+# read by hot_core.design.reference_design; checked by hot_core.validate on load
+# one panel on the handle's end cap, facing 1
 reference_tool:
   rotation_mode: pitch
   links:

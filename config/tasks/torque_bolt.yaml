@@ -110,7 +110,8 @@ optimizer:
 render: {lookat: [0.215, 0.0, 0.0], distance: 0.14, azimuth: 150.0, elevation: -20.0}   # hot render's offscreen camera (metres, degrees)
 
 # ---- reference tool (hot_facts.md section 4), in the Design structure format ----
-# read by hot_core.design.reference_design; checked against the grammar on load
+# read by hot_core.design.reference_design; checked by hot_core.validate on load
+# two-prong wrench: a cube on the end cap, two small cuboids on its far face at +-7 mm
 reference_tool:
   rotation_mode: roll
   links:
