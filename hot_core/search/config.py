@@ -5,8 +5,9 @@ from pathlib import Path
 
 import yaml
 
-from hot_core import config_dir
+from hot_core import config_dir, task_yaml_path
 from hot_core.errors import ConfigError
+from hot_core.grammar import load_task_yaml
 
 _CACHE: dict[str, dict] = {}
 
@@ -27,11 +28,7 @@ def search_config(path: str | Path | None = None) -> dict:
 
 
 def task_config(task: str) -> dict:
-    p = config_dir() / "tasks" / f"{task}.yaml"
-    if not p.is_file():
-        raise FileNotFoundError(f"unknown task {task!r}: no {p.name} in config/tasks")
-    with open(p) as f:
-        return yaml.safe_load(f) or {}
+    return load_task_yaml(task)[1]
 
 
 def rollout_config(task: str | None) -> dict:
@@ -40,12 +37,20 @@ def rollout_config(task: str | None) -> dict:
         return {}
     ro = (task_config(task).get("grammar") or {}).get("rollout") or {}
     if not isinstance(ro, dict):
-        raise ConfigError(f"config/tasks/{task}.yaml", "grammar.rollout", "must be a mapping")
+        raise ConfigError(task_yaml_path(task), "grammar.rollout", "must be a mapping")
     return ro
 
 
-def stages_for(task: str | None, cfg: dict) -> int:
-    return int((cfg.get("stages") or {}).get(task, cfg.get("default_stages", 3)))
+def stages_for(task: str | None, cfg: dict | None = None) -> int:
+    """BASS stages of a task: the number of milestones in its YAML (a success reaches all).
+    Without a task (toy and synthetic spaces): search.yaml's default_stages."""
+    if not task:
+        return int((cfg if cfg is not None else search_config()).get("default_stages", 3))
+    milestones = task_config(task).get("milestones")
+    if not isinstance(milestones, list) or not milestones:
+        raise ConfigError(task_yaml_path(task), "milestones",
+                          "missing or empty: the search's stage count is the task's milestone count")
+    return len(milestones)
 
 
 def bins_for(task: str | None, cfg: dict):
