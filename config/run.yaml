@@ -34,6 +34,16 @@ ray:
   poll_s: 0.2                # ray.wait timeout while waiting for results
 progress:
   refresh_s: 0.5             # tqdm's minimum interval between redraws
+  status_interval_s: 1.0     # least time between two space-sweep statuses (hot/progress, phase "space")
+schedule:
+  # in_order: results reach the searcher in proposal order, and proposal n is made right
+  # after the result of proposal n - window is observed. The same task, seed and worker count
+  # then give the same evaluations in the same order and the same first success, whichever
+  # worker finishes first, and after a resume. false: in arrival order (workers never wait for
+  # an older proposal; runs do not repeat themselves).
+  in_order: true
+  window_per_worker: 2       # proposals outstanding per worker: the one it runs and one queued
+                             # behind it (local.prefetch), so it starts the next without a gap
 plot:
   window: 100                # rolling window of Fig. 3 (evaluations)
   dpi: 120

@@ -2,21 +2,56 @@
 
 Never imports rclpy; the ROS 2 nodes in hot_ros are thin adapters over this package.
 """
+import os
 from pathlib import Path
 
 __version__ = "0.1.0"
 
 PACKAGE_ROOT = Path(__file__).resolve().parent
+SHARE_NAME = "hot_ros"   # the ROS package that installs config/ under share/hot_ros/
+
+
+def _config_candidates():
+    """Where config/ may be, in order, each with the name of the rule that found it."""
+    if os.environ.get("HOT_CONFIG_DIR"):
+        yield "HOT_CONFIG_DIR", Path(os.environ["HOT_CONFIG_DIR"])
+    yield "source tree", PACKAGE_ROOT.parent / "config"
+    # Installed: hot_core sits in <prefix>/lib/pythonX.Y/site-packages/ (a colcon install
+    # space, a pip install, a venv) and setup.py's data_files put config in <prefix>/share/hot_ros/.
+    if len(PACKAGE_ROOT.parents) > 3:
+        yield "install prefix", PACKAGE_ROOT.parents[3] / "share" / SHARE_NAME / "config"
+    # The ament index (what `source install/setup.bash` puts on AMENT_PREFIX_PATH).
+    for prefix in filter(None, os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep)):
+        if (Path(prefix) / "share" / "ament_index" / "resource_index" / "packages" / SHARE_NAME).is_file():
+            yield "ament index", Path(prefix) / "share" / SHARE_NAME / "config"
+    import sys
+    yield "sys.prefix", Path(sys.prefix) / "share" / SHARE_NAME / "config"
 
 
 def config_dir() -> Path:
-    """Where config/*.yaml lives: beside the package in a checkout, or in share/ when installed."""
-    here = PACKAGE_ROOT.parent / "config"
-    if here.is_dir():
-        return here
-    import sys
-    for prefix in (sys.prefix, *sys.path):
-        cand = Path(prefix) / "share" / "hot_ros" / "config"
-        if cand.is_dir():
+    """HOT's config/ directory: $HOT_CONFIG_DIR, beside the package in a checkout, or
+    share/hot_ros/config of the prefix it is installed in (colcon, pip) or of the ament index."""
+    tried = []
+    for _rule, cand in _config_candidates():
+        if (cand / "run.yaml").is_file() and (cand / "tasks").is_dir():
             return cand
-    raise FileNotFoundError("cannot find HOT's config/ directory")
+        tried.append(str(cand))
+    raise FileNotFoundError("cannot find HOT's config/ directory (looked in " + ", ".join(tried)
+                            + "); set HOT_CONFIG_DIR, or source the install space's setup.bash")
+
+
+def task_dirs() -> list[Path]:
+    """Directories that hold task YAML files: config/tasks, then each entry of $HOT_TASK_PATH
+    (os.pathsep-separated; the test suite's grammar-only fixtures live there)."""
+    extra = [Path(p) for p in os.environ.get("HOT_TASK_PATH", "").split(os.pathsep) if p]
+    return [config_dir() / "tasks", *extra]
+
+
+def task_file(task: str) -> Path:
+    """The YAML file of a task by name; ValueError naming the known tasks when there is none."""
+    for d in task_dirs():
+        p = d / f"{task}.yaml"
+        if p.is_file():
+            return p
+    from hot_core.tasks import TASKS
+    raise ValueError(f"unknown task {task!r}; known tasks: {', '.join(sorted(TASKS))}")

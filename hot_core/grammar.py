@@ -21,7 +21,6 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from hot_core import config_dir
 from hot_core.errors import ConfigError
 from hot_core.library import Asset, Library, Port, face_frame, load_library
 
@@ -86,11 +85,8 @@ class TaskGrammar:
 
 
 def task_yaml_path(task: str) -> Path:
-    path = config_dir() / "tasks" / f"{task}.yaml"
-    if not path.is_file():
-        known = sorted(p.stem for p in (config_dir() / "tasks").glob("*.yaml"))
-        raise ValueError(f"unknown task {task!r}; known tasks: {', '.join(known)}")
-    return path
+    from hot_core import task_file
+    return task_file(task)
 
 
 def load_task_yaml(task_or_path: str | Path) -> tuple[Path, dict]:

@@ -98,20 +98,25 @@ def _rss_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def count_space(g: Grammar, progress=None) -> SpaceCount:
-    """Exact sweep of one rotation mode's DAG; see the module docstring."""
+def count_space(g: Grammar, progress=None, tick=None) -> SpaceCount:
+    """Exact sweep of one rotation mode's DAG; see the module docstring.
+    progress(layer, states, next_states, terminals) after each layer; tick(layer, done, states,
+    terminals) every TICK_STATES states inside a layer (a layer of the 3-head space takes seconds)."""
     # Millions of live key tuples make every cyclic-GC pass walk them all; keys hold
     # no cycles, so collection is paused for the sweep (it dominated the run time).
     was_enabled = gc.isenabled()
     gc.disable()
     try:
-        return _count_space(g, progress)
+        return _count_space(g, progress, tick)
     finally:
         if was_enabled:
             gc.enable()
 
 
-def _count_space(g: Grammar, progress) -> SpaceCount:
+TICK_STATES = 20000
+
+
+def _count_space(g: Grammar, progress, tick=None) -> SpaceCount:
     t0 = time.perf_counter()
     mode = g.tg.rotation_modes[0]
     layer_states = [g.initial_state(mode)]
@@ -130,6 +135,8 @@ def _count_space(g: Grammar, progress) -> SpaceCount:
         children = array("i")
         append = children.append
         for i, state in enumerate(layer_states):
+            if tick is not None and i % TICK_STATES == 0:
+                tick(depth, i, len(layer_states), len(term_index))
             for action, child in g.transitions(state):
                 # setdefault hashes the (deep) key once, where get-then-set hashes it twice.
                 if child[0] == "T":
@@ -326,11 +333,21 @@ class Space:
 
     # -- terminals -------------------------------------------------------------------
 
-    def count(self, progress=None) -> SpaceCount:
+    @property
+    def cache_path(self) -> Path:
+        """Where the exact sweep is cached. Keyed by the grammar alone: SweepBalls and
+        TorqueBolt share one space and one sweep."""
+        return cache_dir() / f"space-{space_fingerprint(self.grammar)}.npz"
+
+    @property
+    def counted(self) -> bool:
+        """The exact sweep is in memory or in the cache (count() will not sweep)."""
+        return self._count is not None or self.cache_path.is_file()
+
+    def count(self, progress=None, tick=None) -> SpaceCount:
         """The exact sweep, cached on disk per grammar (HOT_CACHE_DIR, default ~/.cache/hot)."""
         if self._count is None:
-            # Keyed by the grammar alone: SweepBalls and TorqueBolt share one space and one sweep.
-            path = cache_dir() / f"space-{space_fingerprint(self.grammar)}.npz"
+            path = self.cache_path
             if path.is_file():
                 try:
                     self._count = SpaceCount.load(path)
@@ -338,7 +355,7 @@ class Space:
                 except Exception:   # a damaged cache is recomputed, never trusted
                     self._count = None
             if self._count is None:
-                self._count = count_space(self.grammar, progress)
+                self._count = count_space(self.grammar, progress, tick)
                 try:
                     self._count.save(path)
                 except OSError:

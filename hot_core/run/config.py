@@ -8,7 +8,7 @@ import yaml
 from hot_core import config_dir
 from hot_core.errors import ConfigError
 
-_REQUIRED = ("defaults", "timeouts", "local", "ray", "progress", "plot", "seeds")
+_REQUIRED = ("defaults", "timeouts", "local", "ray", "progress", "plot", "seeds", "schedule")
 
 
 def run_config(path: str | Path | None = None) -> dict:
@@ -27,4 +27,12 @@ def run_config(path: str | Path | None = None) -> dict:
     t = data["timeouts"].get("evaluation_s")
     if not isinstance(t, (int, float)) or t <= 0:
         raise ConfigError(p, "timeouts.evaluation_s", f"must be a positive number of seconds, got {t!r}")
+    w = data["schedule"].get("window_per_worker")
+    if isinstance(w, bool) or not isinstance(w, int) or w < 1:
+        raise ConfigError(p, "schedule.window_per_worker", f"must be a positive integer, got {w!r}")
+    if not isinstance(data["schedule"].get("in_order"), bool):
+        raise ConfigError(p, "schedule.in_order", f"must be true or false, got {data['schedule'].get('in_order')!r}")
+    iv = data["progress"].get("status_interval_s")
+    if not isinstance(iv, (int, float)) or iv < 0:
+        raise ConfigError(p, "progress.status_interval_s", f"must be a non-negative number of seconds, got {iv!r}")
     return data

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import sys
 import threading
 import time
@@ -36,6 +37,18 @@ def _write_atomic(path: Path, text: str):
     os.replace(tmp, path)
 
 
+def reason_key(reason: str) -> str:
+    """The kind of an invalid result, as its stored reason names it: the config-style key it
+    names ("structure.unrealizable: ..." and "raised ValueError: proposal 7:
+    structure.unrealizable: ..." -> "structure.unrealizable"), else the text before the first
+    colon ("raised RuntimeError", "timed out after 120 s; ...")."""
+    parts = [p.strip() for p in (reason or "invalid").split(":")]
+    for p in parts[:3]:
+        if re.fullmatch(r"[a-z_]+(\.[a-z_]+)+", p):
+            return p
+    return parts[0][:60] or "invalid"
+
+
 def _rank(row: dict):
     """Best design order: valid success, then milestones, progress, lower loss."""
     loss = row.get("loss")
@@ -45,7 +58,7 @@ def _rank(row: dict):
 
 class DesignRun:
     def __init__(self, out_dir, settings: dict, *, workers=None, backend=None, timeout_s=None,
-                 budget=None, progress: bool = True, on_evaluation=None, config=None):
+                 budget=None, progress: bool = True, on_evaluation=None, on_status=None, config=None):
         self.cfg = run_config(config)
         d = self.cfg["defaults"]
         self.out_dir = Path(out_dir)
@@ -66,6 +79,7 @@ class DesignRun:
             raise ValueError(f"timeout must be positive, got {self.timeout_s}")
         self.progress = progress
         self.on_evaluation = on_evaluation
+        self.on_status = on_status    # on_status(dict): the sweep, workers starting, a new phase
         self._stop = threading.Event()
         load_evaluator(self.settings["evaluator"])  # a typo fails here, not in every worker
 
@@ -77,10 +91,8 @@ class DesignRun:
         for a smaller space, as Space.for_task takes them."""
         cfg = run_config(config)
         d = cfg["defaults"]
-        from hot_core.tasks import TASKS
-        from hot_core import config_dir
-        if not (config_dir() / "tasks" / f"{task}.yaml").is_file():
-            raise ValueError(f"unknown task {task!r}; known: {', '.join(sorted(TASKS))}")
+        from hot_core import task_file
+        task_file(task)   # an unknown task fails here, naming the known ones
         if store_path(out_dir).exists():
             raise ValueError(f"{out_dir} already holds a design run; use --resume {out_dir} or another --out")
         settings = {"task": task, "method": method or d["method"],
@@ -149,11 +161,15 @@ class DesignRun:
 
         self.store = store = RunStore(self.out_dir)
         store.init_settings(s)
+        self._status("starting", f"loading the {s['task']} design space")
         try:
             self.space = space = Space.for_task(s["task"], **s["grammar"])
         except TypeError as exc:
             raise ValueError(f"grammar overrides {s['grammar']}: {exc}") from None
-        searcher = make_searcher(s["method"], space, s["calibration"], s["seed"], store=str(store.path))
+        self._sweep(space)
+        # The rollout policy comes from the grammar already loaded (the task YAML's grammar.rollout).
+        searcher = make_searcher(s["method"], space, s["calibration"], s["seed"], store=str(store.path),
+                                 rollout=space.grammar.tg.rollout)
         self.searcher = searcher
         self.stages = searcher.stages
         rows = store.rows()
@@ -163,49 +179,55 @@ class DesignRun:
             if not r["valid"]:
                 self._count_reason(r["reason"])
         self.best = max(rows, key=_rank) if rows else None
-        # Results stored before a kill but never observed: feed them back, never re-run them.
+        # Results stored before a kill but never observed: feed them back, never re-run them;
+        # results parked while earlier proposals ran wait for their turn again.
         recovered = 0
+        parked = store.parked()
+        self._arrived: dict[int, dict] = {}
         for pid in sorted(searcher.pending):
             r = store.row(pid)
             if r is not None:
                 searcher.observe(pid, self._outcome(r)[0])
                 recovered += 1
+            elif pid in parked:
+                self._arrived[pid] = parked[pid]
+                recovered += 1
+        sched = self.cfg["schedule"]
+        self.in_order = bool(sched["in_order"])
+        self.window = max(1, self.workers * int(sched["window_per_worker"]))
         session = store.begin_session(self.backend_name, self.workers, searcher.evaluations)
         backend = make_backend(self.backend_name, self.workers, self.timeout_s, self.cfg, s["evaluator"])
         self._designs: dict[int, dict] = {}
         self._t_run0, self._t_success = t_run0, None
+        self._phase = searcher.phase
         busy = 0.0
         status = "finished"
-        bar = self._bar(searcher)
+        self._status("workers", f"starting {self.workers} {self.backend_name} worker(s)")
+        bar = None
         t_loop0 = time.monotonic()
         try:
             backend.start()
             t_loop0 = time.monotonic()  # utilization counts from the moment workers can take jobs
-            starved = False
-            while not self._done(searcher):
+            bar = self._bar(searcher)
+            self._status(searcher.phase, self._phase_text(searcher))
+            # Proposals still pending from a killed session go first, in id order.
+            self._queue = [p for pid, p in sorted(searcher.pending.items()) if pid not in self._arrived]
+            self._blocked = False
+            while True:
+                self._advance(session, bar)
+                if self._done(searcher):
+                    break
                 if self._stop.is_set():
                     status = "stopped"
                     break
-                free = backend.free()
-                room = self.budget - searcher.evaluations - len(backend.in_flight)
-                k = min(free, room)
-                if k > 0:
-                    # Pending proposals first: those left from a killed session, in id order.
-                    todo = [p for pid, p in sorted(searcher.pending.items()) if pid not in backend.in_flight][:k]
-                    if len(todo) < k and not starved:
-                        new = searcher.propose(k - len(todo))
-                        starved = len(new) < k - len(todo)
-                        todo += new
-                    for p in todo:
-                        backend.submit(self._job(p))
-                    if not todo and not backend.in_flight and not searcher.pending:
-                        status = "exhausted"  # the searcher has nothing left to propose
-                        break
-                results = backend.wait(0.5)
-                for res in results:
+                while self._queue and backend.free() > 0:
+                    backend.submit(self._job(self._queue.pop(0)))
+                if not searcher.pending:
+                    status = "exhausted"  # the searcher has nothing left to propose
+                    break
+                for res in backend.wait(0.5):
                     busy += float(res.get("wall_s") or 0.0)
-                    self._finish(res, session, bar)
-                    starved = False
+                    self._arrive(res)
             if status == "finished" and searcher.evaluations < self.budget and not (
                     s["stop_on_success"] and searcher.first_success_index is not None):
                 status = "exhausted"
@@ -220,7 +242,7 @@ class DesignRun:
             loop_s = max(1e-9, now - t_loop0)
             backend.close()
             if bar is not None:
-                bar.close()
+                self._end_bar(bar, searcher, status)
             store.end_session(session, searcher.evaluations, loop_s, busy, status)
         summary = self.summary(status=status, wall_seconds=time.monotonic() - t_run0, loop_seconds=loop_s,
                                startup_seconds=t_loop0 - t_run0, first_success_seconds=self._t_success,
@@ -228,6 +250,93 @@ class DesignRun:
         _write_atomic(self.out_dir / SUMMARY_NAME, json.dumps(summary, indent=1) + "\n")
         store.close()
         return summary
+
+    # -- reproducible order ---------------------------------------------------------
+    # The searcher is deterministic given the order of its calls (hot_core.search). With
+    # schedule.in_order, results are observed in proposal order, and proposals keep `window`
+    # outstanding: proposal n is made right after the observation of proposal n - window.
+    # So the same task, seed and worker count give the same proposals, evaluations and first
+    # success index, whichever worker finishes first, and after a resume. The price: a worker
+    # may idle while the oldest proposal is still running (`hot design --json`: worker_utilization).
+    def _arrive(self, res: dict):
+        pid = res["proposal_id"]
+        if self.in_order and pid != min(self.searcher.pending):
+            self.store.park(res)   # survives a kill; moved to run_evaluations in its turn
+        self._arrived[pid] = res
+
+    def _next_ready(self):
+        pending = self.searcher.pending
+        if not pending:
+            return None
+        if self.in_order:
+            first = min(pending)
+            return first if first in self._arrived else None
+        return next(iter(self._arrived), None)
+
+    def _advance(self, session: int, bar):
+        """Refill the window, then observe every result whose turn it is, refilling after each."""
+        sr = self.searcher
+        while not self._done(sr):
+            while (not self._blocked and len(sr.pending) < self.window
+                   and sr.evaluations + len(sr.pending) < self.budget):
+                new = sr.propose(1)
+                if not new:   # the last calibration outcomes are outstanding, or the space is spent
+                    self._blocked = True
+                    break
+                self._queue += new
+            pid = self._next_ready()
+            if pid is None:
+                return
+            self._finish(self._arrived.pop(pid), session, bar)
+            self._blocked = False
+
+    # -- progress -------------------------------------------------------------------
+    def _status(self, phase: str, message: str, **values):
+        """A status that is not an evaluation (the space sweep, workers starting, a new phase)."""
+        if self.on_status is not None:
+            self.on_status(dict(task=self.settings["task"], phase=phase, status="running", message=message,
+                                budget=self.budget, **values))
+
+    def _phase_text(self, sr) -> str:
+        if sr.phase == "calibration":
+            return f"calibration: {self.settings['calibration']} uniformly random structures, then guided search"
+        return f"guided search ({self.settings['method']}) after {self.settings['calibration']} calibration evaluations"
+
+    def _sweep(self, space):
+        """The one-off exact sweep of a sweepable space (cached afterwards), with its own progress:
+        a bar of states swept on the CLI, a status with phase "space" for the node."""
+        if not space.sweepable or space.counted:
+            return
+        every = float(self.cfg["progress"]["status_interval_s"])
+        bar = None
+        if self.progress:
+            from tqdm import tqdm
+            bar = tqdm(total=None, file=sys.stderr, unit="state", dynamic_ncols=True,
+                       desc=f"hot design {self.settings['task']}: sweeping the design space (once, then cached)",
+                       mininterval=float(self.cfg["progress"]["refresh_s"]))
+        swept, last = [0], [-math.inf]
+
+        def tick(layer, done, states, terminals):
+            if bar is not None:
+                bar.update(swept[0] + done - bar.n)
+                bar.set_postfix_str(f"layer {layer}, {terminals:,} terminals", refresh=False)
+            if time.monotonic() - last[0] >= every:
+                last[0] = time.monotonic()
+                self._status("space", f"sweeping the design space: layer {layer}, {done:,}/{states:,} states, "
+                                      f"{terminals:,} terminals so far", layer=layer, layer_states_done=done,
+                             layer_states=states, terminals_so_far=terminals)
+
+        def layer_done(layer, states, nxt, terminals):
+            swept[0] += states
+
+        t0 = time.monotonic()
+        try:
+            c = space.count(progress=layer_done, tick=tick)
+        finally:
+            if bar is not None:
+                bar.close()
+        self._status("space", f"design space swept: {c.terminals:,} terminals in {time.monotonic() - t0:.0f} s "
+                              "(cached for later runs)", terminals=c.terminals)
 
     def _done(self, searcher) -> bool:
         if self.settings["stop_on_success"] and searcher.first_success_index is not None:
@@ -256,7 +365,7 @@ class DesignRun:
             return Outcome(milestones=0, valid=False), f"inconsistent result: {exc}"
 
     def _count_reason(self, reason: str):
-        key = (reason or "invalid").split(":")[0][:60]
+        key = reason_key(reason)
         self.reasons[key] = self.reasons.get(key, 0) + 1
 
     def _finish(self, res: dict, session: int, bar):
@@ -314,6 +423,9 @@ class DesignRun:
                                 f"succ {event['successes']} inv {self.invalid} {event['phase_now']}", refresh=False)
         if self.on_evaluation is not None:
             self.on_evaluation(event, design if improved else None)
+        if searcher.phase != self._phase:
+            self._phase = searcher.phase
+            self._status(searcher.phase, self._phase_text(searcher), evaluations=searcher.evaluations)
 
     def state(self) -> dict:
         sr = self.searcher
@@ -332,6 +444,20 @@ class DesignRun:
         return tqdm(total=self.budget, initial=searcher.evaluations, file=sys.stderr, unit="eval",
                     desc=f"hot design {self.settings['task']}", mininterval=float(self.cfg["progress"]["refresh_s"]),
                     dynamic_ncols=True, smoothing=0.1)
+
+    def _end_bar(self, bar, searcher, status):
+        """A run that stops before its budget ends its bar saying why, not at "0% 5/2000" with an ETA."""
+        if searcher.evaluations < self.budget:
+            first = searcher.first_success_index
+            if status == "finished" and first is not None:
+                why = f"stopped at the first success (evaluation {first})"
+            else:
+                why = {"interrupted": "interrupted (resume with --resume)", "stopped": "stopped",
+                       "exhausted": "the searcher has nothing left to propose"}.get(status, status)
+            bar.total = bar.n
+            bar.set_postfix_str(f"{why}; budget was {self.budget}", refresh=False)
+        bar.refresh()
+        bar.close()
 
     def summary(self, **extra) -> dict:
         sr, st = self.searcher, self.state()

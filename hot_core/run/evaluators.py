@@ -27,9 +27,13 @@ def _unit(text: str, salt: str) -> float:
 
 
 def synthetic(task: str, design, seed: int = 0, sleep_s: float = 0.0, success_rate: float = 0.05,
-              stages: int | None = None, busy: bool = False) -> Evaluation:
+              stages: int | None = None, busy: bool = False, jitter_s: float = 0.0) -> Evaluation:
     """Milestones from a hash of the structure's canonical id (not the seed: the same tool
-    scores the same). sleep_s of wall time per call; busy=True spins the CPU instead."""
+    scores the same). sleep_s of wall time per call; busy=True spins the CPU instead.
+    jitter_s adds a sleep drawn from the OS's entropy (never repeatable), so that results
+    come back in another order each run, as real evaluations of different lengths do."""
+    if jitter_s > 0:
+        sleep_s = sleep_s + jitter_s * int.from_bytes(os.urandom(4), "big") / 2 ** 32
     from hot_core.search.config import search_config, stages_for
     n = int(stages if stages is not None else stages_for(task, search_config()))
     key = design.space_key() if hasattr(design, "space_key") else str(design)

@@ -11,6 +11,12 @@ Crash order: a result is committed here *before* the searcher observes it. If
 the process dies between the two, the resumed run finds the proposal pending
 in the searcher but finished here, and feeds the stored outcome back instead
 of evaluating it again. So no finished evaluation is lost or repeated.
+
+Results are recorded in proposal order (so that a run repeats itself, see
+design_run.py). A result that arrives before those of earlier proposals is
+parked (run_parked) the moment it arrives and moved to run_evaluations, in the
+same transaction, when its turn comes; a resumed run takes parked results as
+finished instead of evaluating them again.
 """
 from __future__ import annotations
 
@@ -34,6 +40,8 @@ CREATE TABLE IF NOT EXISTS run_sessions (
     id INTEGER PRIMARY KEY, started_at REAL NOT NULL, ended_at REAL, backend TEXT NOT NULL,
     workers INTEGER NOT NULL, evaluations_before INTEGER NOT NULL, evaluations_after INTEGER,
     loop_seconds REAL, busy_seconds REAL, status TEXT);
+CREATE TABLE IF NOT EXISTS run_parked (
+    proposal_id INTEGER PRIMARY KEY, result TEXT NOT NULL, parked_at REAL NOT NULL);
 """
 
 COLUMNS = ("proposal_id", "eval_index", "phase", "space_id", "valid", "feasible", "success", "milestones",
@@ -82,6 +90,7 @@ class RunStore:
         try:
             self.db.execute(f"INSERT INTO run_evaluations ({', '.join(COLUMNS)}, design) "
                             f"VALUES ({', '.join('?' * (len(COLUMNS) + 1))})", vals)
+            self.db.execute("DELETE FROM run_parked WHERE proposal_id = ?", (int(row["proposal_id"]),))
             self.db.execute("COMMIT")
         except BaseException:
             self.db.execute("ROLLBACK")
@@ -111,6 +120,15 @@ class RunStore:
     def design(self, proposal_id: int) -> dict | None:
         r = self.db.execute("SELECT design FROM run_evaluations WHERE proposal_id = ?", (int(proposal_id),)).fetchone()
         return None if r is None else json.loads(r[0])
+
+    # -- results waiting for their turn ----------------------------------------
+    def park(self, result: dict):
+        """Keep a finished result whose earlier proposals are still running (survives a kill)."""
+        self.db.execute("INSERT OR REPLACE INTO run_parked VALUES (?, ?, ?)",
+                        (int(result["proposal_id"]), json.dumps(result, separators=(",", ":"), default=str), time.time()))
+
+    def parked(self) -> dict[int, dict]:
+        return {int(pid): json.loads(r) for pid, r in self.db.execute("SELECT proposal_id, result FROM run_parked")}
 
     def count(self) -> int:
         return int(self.db.execute("SELECT COUNT(*) FROM run_evaluations").fetchone()[0])

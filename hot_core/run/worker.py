@@ -98,7 +98,12 @@ def run_job(job: dict) -> dict:
     try:
         from hot_core.design import Design
         fn = load_evaluator(job["evaluator"])
-        design = Design.from_dict(job["design"], f"proposal {job.get('proposal_id')}")
+        try:
+            design = Design.from_dict(job["design"], "design")
+        except ValueError as exc:   # a structure no dock sequence builds, as the space marked it
+            msg = str(exc)
+            return invalid_result(job, msg[len("design: "):] if msg.startswith("design: ") else msg,
+                                  time.perf_counter() - t0, worker_name(), started)
         raw = fn(job["task"], design, seed=int(job["seed"]), **(job.get("options") or {}))
     except Exception as exc:  # any evaluator failure is an invalid evaluation, never a dead run
         tb = traceback.format_exc(limit=4)
