@@ -1,9 +1,17 @@
 """The HOT designer node: a design run (hot_core.run) behind ROS 2 topics.
 
 Publishes (all latched, TRANSIENT_LOCAL, so a late subscriber gets the latest)
-  hot/progress        diagnostic_msgs/DiagnosticStatus: one per finished evaluation; key/values
-                      evaluation, budget, milestones, best_milestones, successes, invalid, phase, ...
-  hot/design          std_msgs/String: the best Design so far as JSON (hot.design v1)
+  hot/progress        diagnostic_msgs/DiagnosticStatus: from the first second: phase "starting",
+                      "space" (the one-off sweep of the design space), "workers", then one per
+                      finished evaluation (phase "calibration" or "guided"), and a last one with
+                      status finished | exhausted | stopped | failed. Key/values (JSON): task,
+                      phase, status, evaluations, budget, eval_index, milestones (reached, of
+                      milestones_total), milestones_reached (their names), progress (0..1: how
+                      far it got within its first unmet milestone, the task's own measure),
+                      success, valid, reason, best_milestones, best_progress, successes,
+                      first_success_index, invalid, wall_s (that evaluation), elapsed_s (run)
+  hot/design          std_msgs/String: the best Design so far as JSON; its "schema" and "version"
+                      keys name the format (hot.design, version 1: hot_core/design.py)
   hot/design_markers  visualization_msgs/MarkerArray: its boxes and function markers
   hot/trajectory      trajectory_msgs/MultiDOFJointTrajectory: its timed SE(3) handle trajectory
   hot/path            nav_msgs/Path: the same poses, for RViz
@@ -15,13 +23,11 @@ hot_core; this file declares parameters and converts results to messages.
 import json
 import math
 import threading
-from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PoseStamped, Transform, Twist
 from nav_msgs.msg import Path as PathMsg
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
@@ -57,18 +63,39 @@ def _stamp_from(t: float):
     return Duration(sec=sec, nanosec=int(round((t - sec) * 1e9)) % 1_000_000_000)
 
 
+STATUS_KEYS = ("task", "phase", "status", "evaluations", "budget", "eval_index", "milestones", "milestones_total",
+               "milestones_reached", "progress", "success", "valid", "reason", "best_milestones", "best_progress",
+               "successes", "first_success_index", "invalid", "wall_s", "elapsed_s", "terminals",
+               "terminals_so_far", "layer", "layer_states_done", "layer_states")
+
+
+def _names(names, n):
+    return f" ({', '.join(names[:n])})" if names and n else ""
+
+
 def progress_msg(ev: dict) -> DiagnosticStatus:
-    """A finished evaluation (DesignRun event or reference result) as a readable status."""
+    """A DesignRun event (a finished evaluation, a status, the end) as a readable DiagnosticStatus."""
     st = DiagnosticStatus(name="hot designer", hardware_id=str(ev.get("task", "")))
     st.level = DiagnosticStatus.OK if ev.get("valid", True) else DiagnosticStatus.WARN
-    total = ev.get("milestones_total") or ev.get("stages") or 0
-    st.message = (f"evaluation {ev.get('evaluations')}/{ev.get('budget')} ({ev.get('phase')}): "
-                  f"{ev.get('milestones')}/{total} milestones; best {ev.get('best_milestones')}/{total}; "
-                  f"{ev.get('successes')} successes, {ev.get('invalid')} invalid")
-    for key in ("task", "phase", "evaluations", "budget", "eval_index", "milestones", "milestones_total",
-                "progress", "success", "valid", "reason", "best_milestones", "best_progress", "successes",
-                "first_success_index", "invalid", "status"):
-        if key in ev:
+    if ev.get("status") == "failed":
+        st.level = DiagnosticStatus.ERROR
+    names = ev.get("milestone_names") or []
+    if "eval_index" in ev or ev.get("status") in ("finished", "exhausted", "stopped", "interrupted"):
+        total = ev.get("milestones_total") or ev.get("stages") or 0
+        head = (f"evaluation {ev.get('eval_index')}/{ev.get('budget')} ({ev.get('phase')}): "
+                f"{ev.get('milestones')}/{total} milestones{_names(names, ev.get('milestones') or 0)}"
+                + (", success" if ev.get("success") else "") + "; " if "eval_index" in ev
+                else f"{ev.get('status')} after {ev.get('evaluations')} evaluations: ")
+        st.message = (head + f"best {ev.get('best_milestones')}/{total}{_names(names, ev.get('best_milestones') or 0)}; "
+                      f"{ev.get('successes')} successes, {ev.get('invalid')} invalid")
+        if ev.get("first_success_index") is not None:
+            st.message += f"; first success at evaluation {ev['first_success_index']}"
+        if names:
+            ev = dict(ev, milestones_reached=names[:ev.get("milestones") or 0])
+    else:
+        st.message = str(ev.get("message", ""))
+    for key in STATUS_KEYS:
+        if key in ev and ev[key] is not None or key in ("first_success_index",) and key in ev:
             st.values.append(KeyValue(key=key, value=json.dumps(ev[key]) if not isinstance(ev[key], str) else ev[key]))
     return st
 
@@ -144,16 +171,29 @@ class DesignerNode(Node):
         self.pub_path = self.create_publisher(PathMsg, "hot/path", LATCHED)
         self.run = None
         self.summary = None
+        self.closing = threading.Event()
+        self.done = threading.Event()        # the work ended (finished, stopped or failed)
         self.worker = threading.Thread(target=self._work, daemon=True)
         self.worker.start()
 
     def param(self, name):
         return self.get_parameter(name).value
 
-    def close(self):
+    def publish(self, pub, msg):
+        """Publish unless the node is past shutdown (a late callback of the work thread)."""
+        try:
+            if self.context.ok():
+                pub.publish(msg)
+        except Exception:  # the context went away between the check and the call
+            pass
+
+    def close(self, timeout_s: float = 30.0) -> bool:
+        """Stop a running design run after the evaluations in hand; True if the work ended."""
+        self.closing.set()
         if self.run is not None:
             self.run.stop()
-        self.worker.join(timeout=30.0)
+        self.worker.join(timeout=timeout_s)
+        return not self.worker.is_alive()
 
     # -- the work (a thread, so the node keeps spinning and serving its latched topics) --
     def _work(self):
@@ -164,9 +204,10 @@ class DesignerNode(Node):
                 self._design()
         except Exception as exc:  # a bad parameter must end in a clear status, not a silent thread
             self.get_logger().error(f"{type(exc).__name__}: {exc}")
-            st = DiagnosticStatus(name="hot designer", level=DiagnosticStatus.ERROR,
-                                  message=f"failed: {type(exc).__name__}: {exc}")
-            self.pub_progress.publish(st)
+            self.publish(self.pub_progress, progress_msg({"task": self.param("task"), "status": "failed", "phase": "failed",
+                                                          "message": f"failed: {type(exc).__name__}: {exc}"}))
+        finally:
+            self.done.set()
 
     def _design(self):
         from hot_core.run import DesignRun
@@ -174,7 +215,7 @@ class DesignerNode(Node):
         out = self.param("output_dir") or f"runs/{task}-s{seed}"
         common = dict(budget=int(self.param("budget")) or None, workers=int(self.param("workers")),
                       backend=self.param("backend"), timeout_s=float(self.param("timeout_s")) or None,
-                      progress=False, on_evaluation=self._on_evaluation)
+                      progress=False, on_evaluation=self._on_evaluation, on_status=self._on_status)
         if self.param("resume"):
             self.run = DesignRun.resume(out, **common)
         else:
@@ -185,17 +226,23 @@ class DesignerNode(Node):
                                         grammar=json.loads(self.param("grammar") or "{}"), **common)
         self.get_logger().info(f"design run for {task} in {out}: budget {self.run.budget}, "
                                f"{self.run.workers} {self.run.backend_name} worker(s)")
+        if self.closing.is_set():
+            return
         s = self.summary = self.run.run()
         final = dict(self.run.state(), status=s["status"], phase=s["status"], milestones=s["best_milestones"],
                      milestones_total=s["stages"], valid=True)
-        self.pub_progress.publish(progress_msg(final))
+        self.publish(self.pub_progress, progress_msg(final))
         self.get_logger().info(f"{s['status']}: {s['evaluations']} evaluations, {s['successes']} successes, "
                                f"first success {s['first_success_index']}, {s['invalid']} invalid, "
                                f"{s['wall_seconds']:.1f} s; best design {s['best_design']}")
 
+    def _on_status(self, status: dict):
+        self.publish(self.pub_progress, progress_msg(status))
+        if status["phase"] != "space" or "terminals" in status:
+            self.get_logger().info(status["message"])
+
     def _on_evaluation(self, event, design):
-        ev = dict(event, phase=event["phase"])
-        self.pub_progress.publish(progress_msg(ev))
+        self.publish(self.pub_progress, progress_msg(event))
         if design is not None:
             from hot_core.design import Design
             self._publish_design(Design.from_dict(design))
@@ -217,39 +264,51 @@ class DesignerNode(Node):
             design.evaluation = {k: v for k, v in ev.to_dict().items() if k not in ("action", "trajectory", "details")}
         e = design.evaluation or {}
         total = e.get("milestones_total") or 0
+        from hot_core.run.design_run import milestone_names
         status = {"task": design.task, "phase": "reference" if self.param("reference") else "design_file",
+                  "milestone_names": milestone_names(design.task),
                   "evaluations": 1 if ev else 0, "budget": 1, "milestones": e.get("milestones"),
                   "milestones_total": total, "success": e.get("success"), "valid": e.get("valid", True),
                   "best_milestones": e.get("milestones"), "successes": int(bool(e.get("success"))), "invalid": 0,
                   "status": "finished"}
         self._publish_design(design)
-        self.pub_progress.publish(progress_msg(status))
+        self.publish(self.pub_progress, progress_msg(status))
         self.get_logger().info(f"published the {design.task} tool: {e.get('milestones')}/{total} milestones, "
                                f"success {e.get('success')}")
 
     def _publish_design(self, design):
         stamp = self.get_clock().now().to_msg()
         frame = self.param("frame_id")
-        self.pub_design.publish(String(data=design.to_json(indent=None)))
-        self.pub_markers.publish(markers_msg(design, frame, stamp))
+        self.publish(self.pub_design, String(data=design.to_json(indent=None)))
+        self.publish(self.pub_markers, markers_msg(design, frame, stamp))
         if design.trajectory and design.trajectory.get("t"):
             mdof, path = trajectory_msgs(design.trajectory, frame, stamp)
-            self.pub_traj.publish(mdof)
-            self.pub_path.publish(path)
+            self.publish(self.pub_traj, mdof)
+            self.publish(self.pub_path, path)
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    from rclpy.signals import SignalHandlerOptions
+    from hot_core.stopping import stop_on_signals
+    from hot_ros.spinning import spin_until_stopped
+    # rclpy's own handlers would shut the context down under the work thread's feet
+    # (tracebacks from a publish on an invalid context): ours only ask the work to stop.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = stop_on_signals()
     node = DesignerNode()
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        ex = spin_until_stopped(node, stop)
+        if not node.done.is_set():
+            node.get_logger().info("stopping: finishing the evaluations in hand, then closing the run store")
+        ended = node.close()
+        ex.spin_once(timeout_sec=0.2)   # let the last (latched) status go out
+        if not ended:
+            node.get_logger().warning("the work did not stop within 30 s; exiting anyway")
     finally:
-        node.close()
         node.destroy_node()
         rclpy.try_shutdown()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -26,7 +26,6 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Duration
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -50,6 +49,9 @@ PARAMETERS = {
     "trajectory_grace_s": (1.0, "a hot/trajectory equal to a Design's trajectory received within this long "
                                 "is skipped: the Design (with its tool) is executed instead"),
 }
+
+# hot/arm/report's JSON names its format, as the Design JSON does ("schema": "hot.design").
+REPORT_SCHEMA, REPORT_VERSION = "hot.execution_report", 1
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -222,7 +224,8 @@ class ExecutorNode(Node):
             self.pub_joints.publish(msg)
 
     def _publish_report(self, report: dict, source: str):
-        report = {"sequence": self.sequence, "source": source, **report}
+        report = {"schema": REPORT_SCHEMA, "version": REPORT_VERSION, "sequence": self.sequence, "source": source,
+                  **report}
         self.pub_report.publish(String(data=json.dumps(report, default=float)))
         st = DiagnosticStatus(name="hot executor", hardware_id="rm75b_mujoco")
         if report.get("refused"):
@@ -237,27 +240,35 @@ class ExecutorNode(Node):
                 f"{source} #{self.sequence} {st.message}: tracking RMS {report['tracking_rms_m'] * 1e3:.3f} mm, "
                 f"{report['limit_violations']} limit violations, plan {report['plan_seconds'] * 1e3:.0f} ms, "
                 f"duration {report['duration_s']:.2f} s")
-        for key in ("success", "refused", "reason", "tracking_rms_m", "tracking_max_m", "limit_violations",
-                    "plan_seconds", "duration_s", "sequence", "task_success", "milestones"):
+        # units in the key names (m, s); time_stretch is a ratio (executed / designed duration)
+        for key in ("success", "refused", "reason", "task", "tracking_rms_m", "tracking_max_m", "limit_violations",
+                    "plan_seconds", "duration_s", "nominal_duration_s", "time_stretch", "sequence", "task_success",
+                    "milestones", "milestones_total"):
             if key in report:
                 st.values.append(KeyValue(key=key, value=str(report[key])))
         arr = DiagnosticArray(status=[st])
         arr.header.stamp = self.get_clock().now().to_msg()
+        arr.header.frame_id = self.param("frame_id")
         self.pub_status.publish(arr)
 
 
 def main(args=None):
-    rclpy.init(args=args)
+    from rclpy.signals import SignalHandlerOptions
+    from hot_core.stopping import stop_on_signals
+    from hot_ros.spinning import spin_until_stopped
+    # Our handlers only ask the work to stop; rclpy's would invalidate the context under a
+    # publish of the work thread (a traceback on Ctrl-C).
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = stop_on_signals()
     node = ExecutorNode()
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
+        spin_until_stopped(node, stop)
         node.close()
+    finally:
         node.destroy_node()
         rclpy.try_shutdown()
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

@@ -37,6 +37,18 @@ def _write_atomic(path: Path, text: str):
     os.replace(tmp, path)
 
 
+def milestone_names(task: str) -> list[str]:
+    """The task's milestone names in order (its YAML's milestones[].name; [] where it has none)."""
+    from hot_core.grammar import load_task_yaml
+    _, raw = load_task_yaml(task)
+    return [str(m.get("name", f"milestone {i + 1}")) if isinstance(m, dict) else str(m)
+            for i, m in enumerate(raw.get("milestones") or [])]
+
+
+class _Stopped(Exception):
+    """stop() during the space sweep: the sweep is abandoned (nothing cached), the store closed."""
+
+
 def reason_key(reason: str) -> str:
     """The kind of an invalid result, as its stored reason names it: the config-style key it
     names ("structure.unrealizable: ..." and "raised ValueError: proposal 7:
@@ -160,18 +172,29 @@ class DesignRun:
         from hot_core.space import Space
 
         self.store = store = RunStore(self.out_dir)
-        store.init_settings(s)
-        self._status("starting", f"loading the {s['task']} design space")
         try:
-            self.space = space = Space.for_task(s["task"], **s["grammar"])
-        except TypeError as exc:
-            raise ValueError(f"grammar overrides {s['grammar']}: {exc}") from None
-        self._sweep(space)
+            store.init_settings(s)
+            self._status("starting", f"loading the {s['task']} design space")
+            try:
+                self.space = space = Space.for_task(s["task"], **s["grammar"])
+            except TypeError as exc:
+                raise ValueError(f"grammar overrides {s['grammar']}: {exc}") from None
+            self._sweep(space)
+        except _Stopped:
+            store.close()
+            return {"task": s["task"], "status": "stopped", "evaluations": 0, "budget": self.budget,
+                    "successes": 0, "first_success_index": None, "invalid": 0, "best_design": None,
+                    "best_milestones": 0, "stages": None, "wall_seconds": round(time.monotonic() - t_run0, 3),
+                    "run_dir": str(self.out_dir)}
+        except BaseException:
+            store.close()
+            raise
         # The rollout policy comes from the grammar already loaded (the task YAML's grammar.rollout).
         searcher = make_searcher(s["method"], space, s["calibration"], s["seed"], store=str(store.path),
                                  rollout=space.grammar.tg.rollout)
         self.searcher = searcher
         self.stages = searcher.stages
+        self.milestone_names = milestone_names(s["task"])
         rows = store.rows()
         self.invalid = sum(1 for r in rows if not r["valid"])
         self.reasons: dict[str, int] = {}
@@ -244,6 +267,8 @@ class DesignRun:
             if bar is not None:
                 self._end_bar(bar, searcher, status)
             store.end_session(session, searcher.evaluations, loop_s, busy, status)
+            if status == "error":
+                store.close()
         summary = self.summary(status=status, wall_seconds=time.monotonic() - t_run0, loop_seconds=loop_s,
                                startup_seconds=t_loop0 - t_run0, first_success_seconds=self._t_success,
                                busy_seconds=busy, replaced_workers=backend.replaced, recovered=recovered)
@@ -317,6 +342,8 @@ class DesignRun:
         swept, last = [0], [-math.inf]
 
         def tick(layer, done, states, terminals):
+            if self._stop.is_set():
+                raise _Stopped()
             if bar is not None:
                 bar.update(swept[0] + done - bar.n)
                 bar.set_postfix_str(f"layer {layer}, {terminals:,} terminals", refresh=False)
@@ -435,6 +462,7 @@ class DesignRun:
                 "best_milestones": int(b["milestones"]) if b else 0, "best_progress": float(b["progress"]) if b else 0.0,
                 "best_eval_index": int(b["eval_index"]) if b else None, "phase_now": sr.phase,
                 "calibration": self.settings["calibration"], "stages": self.stages,
+                "milestone_names": self.milestone_names, "elapsed_s": round(time.monotonic() - self._t_run0, 3),
                 "best_design": str(self.out_dir / BEST_NAME) if b else None}
 
     def _bar(self, searcher):
