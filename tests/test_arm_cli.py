@@ -47,12 +47,17 @@ def test_execute_refusal_exit_code_and_json(tmp_path, capsys):
     tr["t"][10] = tr["t"][9]
     path = tmp_path / "bad.json"
     path.write_text(json.dumps({"trajectory": tr}))
-    assert main(["execute", str(path), "--json"]) == 3
+    assert main(["execute", str(path), "--json"]) == 2
     out = json.loads(capsys.readouterr().out)
     assert out["refused"] is True and out["success"] is False and out["reason"] == "invalid"
+    assert main(["execute", str(path)]) == 2    # as every subcommand's bad input reads
+    assert capsys.readouterr().err.startswith("hot: error: refused (invalid): ")
     path.write_text(json.dumps({"trajectory": None}))
-    assert main(["execute", str(path), "--json"]) == 3
+    assert main(["execute", str(path), "--json"]) == 2
     assert "no 'trajectory'" in json.loads(capsys.readouterr().out)["message"]
+    path.write_text(json.dumps({"trajectory": {"t": [], "position": [], "quaternion": []}}))
+    assert main(["execute", str(path)]) == 2
+    assert "is empty" in capsys.readouterr().err
 
 
 def test_bench_arm_json(capsys):

@@ -243,4 +243,7 @@ def check_limits(q: np.ndarray, qd: np.ndarray, qdd: np.ndarray | None, dt: floa
         kinds["jerk"] = int(np.sum(np.any(jerk > lim.j * (1 + tol) + 1e-9, axis=1)))
     else:
         am = jm = np.full(q.shape[1], np.nan)
+    # A margin inside the tolerance the violations are counted with is rounding noise, not a
+    # violation (a jerk margin of -6.8e-14 read as one): it is reported as 0.
+    vm, am, jm = (np.where(np.abs(m) < tol, 0.0, m) for m in (vm, am, jm))
     return LimitCheck(sum(kinds.values()), kinds, pos_margin, vm, am, jm)

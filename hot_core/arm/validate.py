@@ -34,6 +34,8 @@ def _array(traj: dict, key: str, width: int | None, n_max: int) -> np.ndarray:
         n = len(raw)
     except TypeError:
         raise InvalidTrajectoryError(f"trajectory {key!r} is not a list") from None
+    if n == 0:
+        raise InvalidTrajectoryError(f"trajectory {key!r} is empty (0 points); a trajectory needs at least 2")
     if n > n_max:
         raise InvalidTrajectoryError(f"trajectory has {n} points; at most {n_max} are accepted",
                                      points=n, max_points=n_max)

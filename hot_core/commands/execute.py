@@ -7,7 +7,8 @@ also needs the task's milestones achieved under the arm. A bare trajectory
 file, or --free-space, is executed in free space (planning and tracking only).
 
 Exit status: 0 executed within tolerance and limits (and the task achieved),
-1 executed but not, 3 refused (nothing was commanded), 2 bad file or config."""
+1 executed but not, 2 refused (nothing was commanded: "hot: error: refused (REASON):
+..." on stderr, or the refusal as JSON with --json), a bad file or config."""
 import json
 import math
 import sys
@@ -48,12 +49,7 @@ def run(args):
         report = plan_and_execute(traj, tool, base_pose=base, base_z=args.base_z,
                                   follow_timing=False if args.fastest else None)
     except TrajectoryRefused as exc:
-        out = {"success": False, "refused": True, **exc.as_dict()}
-        if args.json:
-            print(json.dumps(out))
-        else:
-            print(f"refused ({exc.reason}): {exc}", file=sys.stderr)
-        return 3
+        return _refused({"success": False, "refused": True, **exc.as_dict()}, args)
     summary = report.as_dict(full=args.full)
     summary["refused"] = False
     summary["task"] = task if report.task is None else report.task
@@ -84,10 +80,10 @@ def _run_in_task(args):
     base = None if args.base is None else (args.base[:3], math.radians(args.base[3]))
     out = execute_in_task(None, design, base_pose=base, base_z=args.base_z,
                           follow_timing=False if args.fastest else None)
+    if out["refused"]:
+        return _refused(out, args)
     if args.json:
         print(json.dumps(out))
-    elif out["refused"]:
-        print(f"refused ({out['reason']}): {out['message']}", file=sys.stderr)
     else:
         _print_human(out)
         ideal = out["ideal"] or {}
@@ -97,9 +93,16 @@ def _run_in_task(args):
         print(f"{'arm-scene clearance':>22}: "
               + (f"{c['min_distance_m'] * 1e3:.1f} mm ({' / '.join(c['worst_pair'])})" if c["worst_pair"]
                  else f"more than {c['min_distance_m'] * 1e3:.0f} mm"))
-    if out["refused"]:
-        return 3
     return 0 if out["success"] else 1
+
+
+def _refused(out: dict, args) -> int:
+    """A refusal reads like every other subcommand's error: "hot: error: ..." and exit 2."""
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"hot: error: refused ({out.get('reason')}): {out.get('message')}", file=sys.stderr)
+    return 2
 
 
 def _print_human(s):

@@ -22,7 +22,7 @@ from pathlib import Path
 
 from hot_core.run.backends import BACKENDS, make_backend
 from hot_core.run.config import run_config
-from hot_core.run.store import RunStore, store_path
+from hot_core.run.store import RunStore, find_run_dir, store_path
 from hot_core.run.worker import invalid_result, load_evaluator
 
 BEST_NAME = "best_design.json"
@@ -120,6 +120,7 @@ class DesignRun:
     @classmethod
     def resume(cls, out_dir, **kw) -> "DesignRun":
         """Continue the run stored in out_dir; budget, workers, backend and timeout may change."""
+        out_dir = find_run_dir(out_dir)
         store = RunStore(out_dir, create=False)
         try:
             stored = store.settings()

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from hot_core.run.config import run_config
-from hot_core.run.store import RunStore
+from hot_core.run.store import RunStore, find_run_dir
 
 
 def rolling_fractions(milestones: np.ndarray, levels: int, window: int) -> np.ndarray:
@@ -34,6 +34,7 @@ def plot_run(run_dir, out_png=None, window: int | None = None) -> Path:
     window = int(window or cfg["window"])
     if window < 1:
         raise ValueError(f"window must be at least 1 evaluation, got {window}")
+    run_dir = find_run_dir(run_dir)
     store = RunStore(run_dir, create=False)
     try:
         rows, settings = store.rows(), store.settings()
@@ -79,9 +80,8 @@ def plot_run(run_dir, out_png=None, window: int | None = None) -> Path:
 
 
 def _milestone_names(task: str) -> list[str]:
-    from hot_core.search.config import task_config
+    from hot_core.run.design_run import milestone_names
     try:
-        ms = task_config(task).get("milestones") or []
+        return milestone_names(task)
     except (FileNotFoundError, ValueError):
         return []
-    return [str(m["name"]) if isinstance(m, dict) else str(m) for m in ms]

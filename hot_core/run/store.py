@@ -53,6 +53,20 @@ def store_path(run_dir) -> Path:
     return Path(run_dir) / STORE_NAME
 
 
+def find_run_dir(path) -> Path:
+    """The run directory at `path`, or the one run directory directly inside it (`hot demo`
+    keeps its run in OUT/run): `hot plot demo_out` and `hot design --resume demo_out` work."""
+    path = Path(path)
+    if store_path(path).is_file() or not path.is_dir():
+        return path
+    inside = sorted(p for p in path.iterdir() if store_path(p).is_file())
+    if len(inside) == 1:
+        return inside[0]
+    if inside:
+        raise ValueError(f"{path} holds {len(inside)} design runs ({', '.join(p.name for p in inside)}); name one")
+    return path
+
+
 class RunStore:
     def __init__(self, run_dir, busy_timeout_s: float = 30.0, create: bool = True):
         self.path = store_path(run_dir)
