@@ -2,7 +2,8 @@
 
 Designs a tool for the demo task from scratch (calibration, then BASS-guided
 search with real MuJoCo evaluations), then writes the best Design, its STL
-and the milestone plot into the output folder, and checks it on the arm.
+and the milestone plot into the output folder, and checks it on the arm. Each
+step calls the library (hot_core.run, hot_core.shape, hot_core.arm) directly.
 """
 import json
 import sys
@@ -23,63 +24,69 @@ def _step(title):
     print(f"\n== {title}", flush=True)
 
 
+def _settings(path: Path) -> dict:
+    from hot_core.errors import ConfigError
+    cfg = yaml.safe_load(path.read_text()) or {}
+    for key, kind in (("task", str), ("workers", int), ("budget", int), ("calibration", int), ("seed", int)):
+        if not isinstance(cfg.get(key), kind) or isinstance(cfg.get(key), bool):
+            raise ConfigError(path, key, f"missing or not a {kind.__name__}")
+    return cfg
+
+
 def run(args):
     from hot_core import config_dir
-    from hot_core.cli import main as hot
+    from hot_core.design import Design
+    from hot_core.run import DesignRun, plot_run
+    from hot_core.run.store import store_path
+    from hot_core.shape.export import as_shape, export_stl
 
+    import signal
+    from hot_core.commands.design import _interrupt
+    signal.signal(signal.SIGTERM, _interrupt)   # a kill ends the run like Ctrl-C: resumable
     cfg_path = Path(args.config) if args.config else config_dir() / "demo.yaml"
-    cfg = yaml.safe_load(cfg_path.read_text())
+    cfg = _settings(cfg_path)
     out = Path(args.out)
     run_dir = out / "run"
     t0 = time.time()
     _step(f"designing a {cfg['task']} tool from scratch ({cfg['workers']} workers, budget {cfg['budget']})")
-    if (run_dir / "run.sqlite").exists():   # a demo that was interrupted continues where it stopped
-        argv = ["design", "--resume", str(run_dir), "--json"]
-    else:
-        argv = ["design", cfg["task"], "--budget", str(cfg["budget"]), "--workers", str(cfg["workers"]),
-                "--seed", str(cfg["seed"]), "--calibration", str(cfg["calibration"]), "--out", str(run_dir), "--json"]
-    summary_path = out / "design_summary.json"
     out.mkdir(parents=True, exist_ok=True)
-    import contextlib
-    import io
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        rc = hot(argv)
-    text = buf.getvalue().strip()
-    summary = json.loads(text.splitlines()[-1]) if text else {}
-    summary_path.write_text(json.dumps(summary, indent=1) + "\n")
-    if rc != 0 or not summary.get("best_design"):
-        print(f"hot demo: the design run failed (exit {rc}); see {run_dir}", file=sys.stderr)
-        return rc or 1
-    best = Path(summary["best_design"])
+    if store_path(run_dir).exists():   # a demo that was interrupted continues where it stopped
+        dr = DesignRun.resume(run_dir, workers=cfg["workers"])
+    else:
+        dr = DesignRun.create(cfg["task"], run_dir, budget=cfg["budget"], workers=cfg["workers"], seed=cfg["seed"],
+                              calibration=cfg["calibration"])
+    summary = dr.run()
+    (out / "design_summary.json").write_text(json.dumps(summary, indent=1) + "\n")
+    if summary["status"] == "interrupted":
+        print(f"hot demo: interrupted; `hot demo --out {out}` continues the run in {run_dir}", file=sys.stderr)
+        return 130
+    if not summary.get("best_design"):
+        print(f"hot demo: the design run produced no design ({summary['status']}); see {run_dir}", file=sys.stderr)
+        return 1
     final = out / "best_design.json"
-    final.write_text(best.read_text())
-    print(f"evaluations: {summary.get('evaluations')}, first success at: {summary.get('first_success_index')}, "
-          f"successes: {summary.get('successes')}, wall: {summary.get('wall_seconds')} s")
+    final.write_text(Path(summary["best_design"]).read_text())
+    print(f"evaluations: {summary['evaluations']}, first success at: {summary['first_success_index']}, "
+          f"successes: {summary['successes']}, wall: {summary['wall_seconds']} s")
 
     _step("printable mesh")
-    hot(["export", str(final), "--stl", str(out / "best_design.stl")])
+    design = Design.from_json(final)
+    stl = export_stl(as_shape(design), out / "best_design.stl").as_dict()
+    print(f"{stl['path']}: {stl['triangles']} triangles, watertight {stl['watertight']}, solids {stl['bodies']}")
     _step("milestone plot")
-    hot(["plot", str(run_dir), "--out", str(out / "milestones.png")])
-    if summary.get("first_success_index") is not None and cfg.get("execute_on_arm", True):
+    print(plot_run(run_dir, out / "milestones.png"))
+    if summary["first_success_index"] is not None and cfg.get("execute_on_arm", True):
         _step("executing the best design on the RM75-B in the task scene (MuJoCo)")
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf):
-            hot(["execute", str(final), "--task-scene", "--json"])
-        report = buf.getvalue().strip()
-        (out / "execution_report.json").write_text(report + "\n")
-        try:
-            r = json.loads(report.splitlines()[-1])
-            if r.get("refused"):
-                print(f"arm execution refused ({r.get('reason')}): {r.get('message')}")
-            else:
-                print(f"arm execution: success={r.get('success')} milestones={r.get('milestones')}/"
-                      f"{r.get('milestones_total')} tracking_rms={1000 * r.get('tracking_rms_m', float('nan')):.2f} mm "
-                      f"limit_violations={r.get('limit_violations')} slowed_by={r.get('time_stretch', float('nan')):.2f}x")
-                for why in r.get("reasons") or []:
-                    print(f"  {why}")
-        except (ValueError, IndexError, TypeError):
-            print("arm execution: no report")
-    ok = summary.get("first_success_index") is not None
+        from hot_core.arm.task_scene import execute_in_task
+        r = execute_in_task(None, design)
+        (out / "execution_report.json").write_text(json.dumps(r, default=float) + "\n")
+        if r["refused"]:
+            print(f"arm execution refused ({r.get('reason')}): {r.get('message')}")
+        else:
+            print(f"arm execution: success={r['success']} milestones={r['milestones']}/{r['milestones_total']} "
+                  f"tracking_rms={1000 * r['tracking_rms_m']:.2f} mm limit_violations={r['limit_violations']} "
+                  f"slowed_by={r['time_stretch']:.2f}x")
+            for why in r.get("reasons") or []:
+                print(f"  {why}")
+    ok = summary["first_success_index"] is not None
     print(f"\n{'SUCCESS' if ok else 'NO SUCCESS'}: {final} ({time.time() - t0:.0f} s); outputs in {out}/")
     return 0 if ok else 1

@@ -485,7 +485,6 @@ class DesignRun:
                        "exhausted": "the searcher has nothing left to propose"}.get(status, status)
             bar.total = bar.n
             bar.set_postfix_str(f"{why}; budget was {self.budget}", refresh=False)
-        bar.refresh()
         bar.close()
 
     def summary(self, **extra) -> dict:
