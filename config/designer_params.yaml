@@ -1,6 +1,7 @@
 # Parameters of the designer node (hot_ros/designer.py):
-#   python -m hot_ros.designer --ros-args --params-file config/designer_params.yaml
-#   (ros2 run hot_ros designer --ros-args --params-file ... on a ROS 2 install)
+#   install/hot_ros/lib/hot_ros/designer --ros-args --params-file config/designer_params.yaml
+#   (after colcon build; ros2 run hot_ros designer ... on a ROS 2 install;
+#   python -m hot_ros.designer ... from the checkout)
 # 0 / -1 / empty mean "the default in config/run.yaml".
 hot_designer:
   ros__parameters:
@@ -16,3 +17,4 @@ hot_designer:
     design_file: ""
     timeout_s: 0.0
     frame_id: world
+    progress_history: 10 # statuses hot/progress keeps for late subscribers (latched depth)

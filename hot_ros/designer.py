@@ -52,6 +52,8 @@ PARAMETERS = {
     "grammar": ("{}", "JSON object of task-grammar overrides, e.g. {\"max_head_links\": 2}"),
     "timeout_s": (0.0, "wall seconds per evaluation before its worker is killed; 0: config/run.yaml"),
     "frame_id": ("world", "frame of the task world, for message headers"),
+    "progress_history": (10, "statuses hot/progress keeps for a late subscriber (TRANSIENT_LOCAL depth): "
+                             "how the run started, not only where it is"),
 }
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
@@ -85,7 +87,8 @@ def progress_msg(ev: dict) -> DiagnosticStatus:
         head = (f"evaluation {ev.get('eval_index')}/{ev.get('budget')} ({ev.get('phase')}): "
                 f"{ev.get('milestones')}/{total} milestones{_names(names, ev.get('milestones') or 0)}"
                 + (", success" if ev.get("success") else "") + "; " if "eval_index" in ev
-                else f"{ev.get('status')} after {ev.get('evaluations')} evaluations: ")
+                else f"{ev.get('status')} after {ev.get('evaluations')} evaluation"
+                     f"{'' if ev.get('evaluations') == 1 else 's'}: ")
         st.message = (head + f"best {ev.get('best_milestones')}/{total}{_names(names, ev.get('best_milestones') or 0)}; "
                       f"{ev.get('successes')} successes, {ev.get('invalid')} invalid")
         if ev.get("first_success_index") is not None:
@@ -164,7 +167,11 @@ class DesignerNode(Node):
         super().__init__("hot_designer")
         for name, (default, _text) in PARAMETERS.items():
             self.declare_parameter(name, default)
-        self.pub_progress = self.create_publisher(DiagnosticStatus, "hot/progress", LATCHED)
+        history = int(self.param("progress_history"))
+        if history < 1:
+            raise ValueError(f"parameter progress_history must be at least 1, got {history}")
+        self.pub_progress = self.create_publisher(DiagnosticStatus, "hot/progress", QoSProfile(
+            depth=history, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE))
         self.pub_design = self.create_publisher(String, "hot/design", LATCHED)
         self.pub_markers = self.create_publisher(MarkerArray, "hot/design_markers", LATCHED)
         self.pub_traj = self.create_publisher(MultiDOFJointTrajectory, "hot/trajectory", LATCHED)

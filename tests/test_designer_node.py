@@ -72,6 +72,14 @@ def test_designer_runs_a_search_and_publishes_progress_and_best(tmp_path, peer):
         assert f["evaluations"] == 10 and f["budget"] == 10 and f["task"] == "holding"
         steps = [p for p in progress if "eval_index" in p]
         assert steps and [p["eval_index"] for p in steps] == sorted(p["eval_index"] for p in steps)
+        # progress from the first second: what the run does before its first evaluation, in order
+        before = [p["phase"] for p in progress[:progress.index(steps[0])]]
+        assert before[0] == "starting" and "space" in before and "workers" in before, before
+        assert before.index("space") < before.index("workers") < len(before)
+        swept = [p for p in progress if p["phase"] == "space" and "terminals" in p]
+        assert swept and swept[0]["terminals"] > 0 and "design space swept" in swept[0]["message"]
+        assert [p["phase"] for p in progress if "eval_index" not in p and p["phase"] in ("calibration", "guided")] \
+            == ["calibration", "guided"]   # each phase announced once, when it starts
         assert {p["phase"] for p in steps} <= {"calibration", "guided"} and steps[-1]["eval_index"] == 10
         assert "milestones" in steps[-1]["message"]
         for _ in range(20):

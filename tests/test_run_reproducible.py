@@ -14,7 +14,7 @@ import pytest
 from processes import ROOT, repo_env
 
 SYNTH = ["--evaluator", "hot_core.run.evaluators:synthetic", "--evaluator-option", "sleep_s=0.02",
-         "--evaluator-option", "jitter_s=0.12", "--evaluator-option", "success_rate=0.004"]
+         "--evaluator-option", "jitter_s=0.12", "--evaluator-option", "success_rate=0.02"]
 
 
 def _design(*args, **kw):
@@ -43,7 +43,7 @@ def _finish(proc, timeout=240):
 
 @pytest.mark.timeout(300)
 def test_parallel_runs_and_a_resumed_run_repeat_themselves(tmp_path):
-    args = ["holding", "--grammar", "max_head_links=2", "--budget", "48", "--calibration", "8", "--workers", "2",
+    args = ["torque_bolt", "--grammar", "max_head_links=2", "--budget", "48", "--calibration", "8", "--workers", "2",
             "--seed", "6", "--keep-going", *SYNTH]
     a = _finish(_design(*args, "--out", str(tmp_path / "a")))
     b = _finish(_design(*args, "--out", str(tmp_path / "b")))
@@ -61,6 +61,7 @@ def test_parallel_runs_and_a_resumed_run_repeat_themselves(tmp_path):
     seqs = {k: _sequence(tmp_path / k) for k in "abc"}
     same = {k: [r[:7] for r in s] for k, s in seqs.items()}
     assert len(same["a"]) == 48 and same["a"] == same["b"] == same["c"]
+    assert sum(r[5] for r in same["a"]) == 48 and {r[3] for r in same["a"]} >= {0, 1}   # valid, varied outcomes
     assert a["first_success_index"] == b["first_success_index"] == c["first_success_index"]
     # ... although results came back out of proposal order (the check above could fail)
     inversions = sum(1 for k in "ab" for x, y in zip(seqs[k], seqs[k][1:]) if x[7] > y[7])

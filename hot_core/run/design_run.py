@@ -318,7 +318,11 @@ class DesignRun:
 
     # -- progress -------------------------------------------------------------------
     def _status(self, phase: str, message: str, **values):
-        """A status that is not an evaluation (the space sweep, workers starting, a new phase)."""
+        """A status that is not an evaluation (the space sweep, workers starting, a new phase):
+        to on_status, and with progress=True a line on stderr (the sweep has a bar of its own)."""
+        if self.progress and (phase != "space" or "terminals" in values):
+            from tqdm import tqdm
+            tqdm.write(f"hot design {self.settings['task']}: {message}", file=sys.stderr)
         if self.on_status is not None:
             self.on_status(dict(task=self.settings["task"], phase=phase, status="running", message=message,
                                 budget=self.budget, **values))
