@@ -42,8 +42,10 @@ schedule:
   # worker finishes first, and after a resume. false: in arrival order (workers never wait for
   # an older proposal; runs do not repeat themselves).
   in_order: true
-  window_per_worker: 2       # proposals outstanding per worker: the one it runs and one queued
-                             # behind it (local.prefetch), so it starts the next without a gap
+  window_per_worker: 3       # proposals outstanding per worker (the one it runs, one queued behind
+                             # it: local.prefetch, and one spare). Measured (README, issue 13), 2
+                             # workers, 0.1-0.6 s evaluations: utilization 93.9% with 2, 96.6% with 3,
+                             # 96.7% in arrival order
 plot:
   window: 100                # rolling window of Fig. 3 (evaluations)
   dpi: 120

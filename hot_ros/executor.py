@@ -124,7 +124,7 @@ class ExecutorNode(Node):
     def close(self):
         self.stopping.set()
         self.jobs.put(None)
-        self.worker.join(timeout=5.0)
+        self.worker.join(timeout=30.0)   # an execution in hand ends at its next joint state
 
     # -- the work -------------------------------------------------------------
     def _work(self):
@@ -136,6 +136,8 @@ class ExecutorNode(Node):
             try:
                 self._run(*job)
             except Exception as exc:   # a bad input must never take the node down
+                if self.stopping.is_set():
+                    return   # shutting down: the context may be gone; nothing left to report to
                 self._publish_report({"success": False, "refused": True, "reason": "error",
                                       "message": f"{type(exc).__name__}: {exc}"}, job[0])
 

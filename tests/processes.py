@@ -1,6 +1,7 @@
 """Shared by the tests that start the package's commands and nodes as real processes."""
 import os
 import signal
+import sqlite3
 import subprocess
 import sys
 from pathlib import Path
@@ -38,3 +39,17 @@ def stop(proc: subprocess.Popen, timeout: float = 15.0) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+def stored_evaluations(db_path) -> int:
+    """Rows in a live run store's run_evaluations (read-only; 0 before the tables exist)."""
+    if not Path(db_path).exists():
+        return 0
+    try:
+        con = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True, timeout=5)
+        try:
+            return con.execute("SELECT COUNT(*) FROM run_evaluations").fetchone()[0]
+        finally:
+            con.close()
+    except sqlite3.OperationalError:
+        return 0  # tables not created yet

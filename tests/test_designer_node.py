@@ -57,7 +57,8 @@ def test_designer_runs_a_search_and_publishes_progress_and_best(tmp_path, peer):
     node.create_subscription(String, "hot/design", lambda m: designs.append(json.loads(m.data)), LATCHED)
     node.create_subscription(MarkerArray, "hot/design_markers", markers.append, LATCHED)
     out_dir = tmp_path / "run"
-    proc = _designer("task:=holding", "budget:=10", "calibration:=4", "workers:=2", "backend:=local", "seed:=5",
+    # progress_history:=50 keeps every status of this short run for a subscriber that matches late
+    proc = _designer("task:=holding", "budget:=10", "progress_history:=50", "calibration:=4", "workers:=2", "backend:=local", "seed:=5",
                      f"output_dir:={out_dir}", "evaluator:=hot_core.run.evaluators:synthetic",
                      # rcl reads -p values as YAML: quote a JSON object to pass it as a string
                      "evaluator_options:='{\"sleep_s\": 0.1, \"success_rate\": 0.0}'")

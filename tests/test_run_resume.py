@@ -3,7 +3,6 @@ evaluation is lost or repeated (the synthetic evaluator keeps this to seconds)."
 import json
 import os
 import signal
-import sqlite3
 import subprocess
 import sys
 import time
@@ -12,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from hot_core.run import RunStore
-from processes import repo_env
+from processes import repo_env, stored_evaluations
 
 ROOT = Path(__file__).resolve().parents[1]
 BUDGET = 48
@@ -20,19 +19,6 @@ BUDGET = 48
 
 def _cmd(*args):
     return [sys.executable, "-m", "hot_core.cli", "design", *args]
-
-
-def _count(db_path):
-    if not db_path.exists():
-        return 0
-    try:
-        con = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True, timeout=5)
-        try:
-            return con.execute("SELECT COUNT(*) FROM run_evaluations").fetchone()[0]
-        finally:
-            con.close()
-    except sqlite3.OperationalError:
-        return 0  # tables not created yet
 
 
 def test_kill9_then_resume_loses_and_repeats_nothing(tmp_path):
@@ -44,7 +30,7 @@ def test_kill9_then_resume_loses_and_repeats_nothing(tmp_path):
              "--evaluator-option", "success_rate=0", "--out", str(run_dir), "--no-progress"),
         cwd=ROOT, env=repo_env(), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + 120
-    while _count(db) < 12:
+    while stored_evaluations(db) < 12:
         assert first.poll() is None, first.stderr.read().decode()
         assert time.monotonic() < deadline, "the first run made no progress"
         time.sleep(0.1)

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 import pytest
-from processes import domain_id, ros_env
+from processes import domain_id, ros_env, stored_evaluations
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -21,17 +21,6 @@ pytest.importorskip("rclpy")
 def _popen(args, domain):
     return subprocess.Popen(args, cwd=ROOT, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
-
-
-def _rows(db: Path) -> int:
-    try:
-        con = sqlite3.connect(f"file:{db}?mode=ro", uri=True, timeout=5)
-        try:
-            return con.execute("SELECT COUNT(*) FROM run_evaluations").fetchone()[0]
-        finally:
-            con.close()
-    except sqlite3.OperationalError:
-        return 0
 
 
 @pytest.mark.timeout(150)
@@ -49,7 +38,7 @@ def test_nodes_and_echo_stop_cleanly_mid_run(tmp_path, sig, base):
     procs = {"designer": designer, "executor": executor, "echo": echo}
     try:
         end = time.monotonic() + 90
-        while _rows(run_dir / "run.sqlite") < 4:   # mid-run: evaluations stored, many to go
+        while stored_evaluations(run_dir / "run.sqlite") < 4:   # mid-run: evaluations stored, many to go
             for name, p in procs.items():
                 assert p.poll() is None, f"{name} exited early: {p.communicate()}"
             assert time.monotonic() < end, "the design run made no progress"

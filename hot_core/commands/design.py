@@ -5,7 +5,6 @@ Exit status: 0 a successful tool was found, 1 the budget ran out without one,
 2 bad arguments or config, 130 interrupted (resume with --resume DIR)."""
 import json
 import signal
-import sys
 import time
 
 
