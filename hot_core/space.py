@@ -113,7 +113,7 @@ def count_space(g: Grammar, progress=None, tick=None) -> SpaceCount:
             gc.enable()
 
 
-TICK_STATES = 20000
+TICK_STATES = 512   # a state of an early layer can take a millisecond: tick often, it is cheap
 
 
 def _count_space(g: Grammar, progress, tick=None) -> SpaceCount:

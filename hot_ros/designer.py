@@ -89,8 +89,9 @@ def progress_msg(ev: dict) -> DiagnosticStatus:
                 + (", success" if ev.get("success") else "") + "; " if "eval_index" in ev
                 else f"{ev.get('status')} after {ev.get('evaluations')} evaluation"
                      f"{'' if ev.get('evaluations') == 1 else 's'}: ")
-        st.message = (head + f"best {ev.get('best_milestones')}/{total}{_names(names, ev.get('best_milestones') or 0)}; "
-                      f"{ev.get('successes')} successes, {ev.get('invalid')} invalid")
+        best = (f"best {ev.get('best_milestones')}/{total}{_names(names, ev.get('best_milestones') or 0)}; "
+                if total else "")
+        st.message = head + best + f"{ev.get('successes')} successes, {ev.get('invalid')} invalid"
         if ev.get("first_success_index") is not None:
             st.message += f"; first success at evaluation {ev['first_success_index']}"
         if names:
@@ -236,7 +237,9 @@ class DesignerNode(Node):
         if self.closing.is_set():
             return
         s = self.summary = self.run.run()
-        final = dict(self.run.state(), status=s["status"], phase=s["status"], milestones=s["best_milestones"],
+        # stopped during the space sweep, the run has no searcher and no state yet
+        state = self.run.state() if hasattr(self.run, "searcher") else dict(s, best_milestones=0)
+        final = dict(state, status=s["status"], phase=s["status"], milestones=s["best_milestones"],
                      milestones_total=s["stages"], valid=True)
         self.publish(self.pub_progress, progress_msg(final))
         self.get_logger().info(f"{s['status']}: {s['evaluations']} evaluations, {s['successes']} successes, "
