@@ -7,7 +7,8 @@ Subscribes
 Publishes
   hot/arm/plan          trajectory_msgs/JointTrajectory (latched): the timed joint plan
   hot/arm/joint_states  sensor_msgs/JointState: the simulated arm while it executes
-  hot/arm/report        std_msgs/String (latched): the execution report (or refusal) as JSON
+  hot/arm/report        std_msgs/String (latched): the execution report (or refusal) as JSON whose
+                        "schema" and "version" keys name its format (hot.execution_report, 1)
   hot/arm/status        diagnostic_msgs/DiagnosticArray (latched): the same, for rqt/diagnostics
 
 All planning and simulation is hot_core.arm.plan_and_execute; this file only

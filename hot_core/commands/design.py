@@ -93,7 +93,9 @@ def _print_summary(s, wall):
     print(f"{s['task']}: {s['evaluations']} evaluations ({s['calibration']} calibration), "
           f"{s['successes']} successful, {s['invalid']} invalid, {wall:.1f} s, status {s['status']}")
     print(f"  first success: {'none' if first is None else f'evaluation {first}'}")
-    print(f"  best: {s['best_milestones']}/{s['stages']} milestones (progress {s['best_progress']:.3f}) -> {s['best_design']}")
+    toward = ("" if s["best_milestones"] >= (s["stages"] or 0)
+              else f" and {s['best_progress']:.0%} of the way to milestone {s['best_milestones'] + 1}")
+    print(f"  best: {s['best_milestones']}/{s['stages']} milestones{toward} -> {s['best_design']}")
     if s["invalid_reasons"]:
         print("  invalid: " + ", ".join(f"{k} x{v}" for k, v in sorted(s["invalid_reasons"].items())))
     u = s["worker_utilization"]
