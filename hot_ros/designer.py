@@ -196,7 +196,7 @@ class DesignerNode(Node):
             pass
 
     def close(self, timeout_s: float = 30.0) -> bool:
-        """Stop a running design run after the evaluations in hand; True if the work ended."""
+        """Stop a running design run (finished evaluations kept, running ones stopped); True if the work ended."""
         self.closing.set()
         if self.run is not None:
             self.run.stop()
@@ -309,7 +309,8 @@ def main(args=None):
     try:
         ex = spin_until_stopped(node, stop)
         if not node.done.is_set():
-            node.get_logger().info("stopping: finishing the evaluations in hand, then closing the run store")
+            node.get_logger().info("stopping: keeping the finished evaluations, stopping the running ones "
+                                   "(a resume runs them again), closing the run store")
         ended = node.close()
         ex.spin_once(timeout_sec=0.2)   # let the last (latched) status go out
         if not ended:
