@@ -78,7 +78,9 @@ def test_designer_runs_a_search_and_publishes_progress_and_best(tmp_path, peer):
         assert before[0] == "starting" and "space" in before and "workers" in before, before
         assert before.index("space") < before.index("workers") < len(before)
         swept = [p for p in progress if p["phase"] == "space" and "terminals" in p]
-        assert swept and swept[0]["terminals"] > 0 and "design space swept" in swept[0]["message"]
+        # swept now, or loaded from the sweep an earlier test cached
+        assert swept and swept[0]["terminals"] == 120, swept
+        assert "design space swept" in swept[0]["message"] or "the cached sweep" in swept[0]["message"]
         assert [p["phase"] for p in progress if "eval_index" not in p and p["phase"] in ("calibration", "guided")] \
             == ["calibration", "guided"]   # each phase announced once, when it starts
         assert {p["phase"] for p in steps} <= {"calibration", "guided"} and steps[-1]["eval_index"] == 10

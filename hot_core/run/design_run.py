@@ -335,7 +335,15 @@ class DesignRun:
     def _sweep(self, space):
         """The one-off exact sweep of a sweepable space (cached afterwards), with its own progress:
         a bar of states swept on the CLI, a status with phase "space" for the node."""
-        if not space.sweepable or space.counted:
+        if not space.sweepable:
+            self._status("space", "design space too large for an exact sweep (config/space.yaml): calibration "
+                                  "draws structures by uniform walks", terminals=None)
+            return
+        if space.counted:
+            t0 = time.monotonic()
+            c = space.count()
+            self._status("space", f"design space: {c.terminals:,} terminals (the cached sweep, loaded in "
+                                  f"{time.monotonic() - t0:.1f} s)", terminals=c.terminals)
             return
         every = float(self.cfg["progress"]["status_interval_s"])
         bar = None
