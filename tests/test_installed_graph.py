@@ -19,7 +19,9 @@ import pytest
 from processes import domain_id, ros_env
 
 REPO = Path(__file__).resolve().parents[1]
-DOMAIN = domain_id(83)
+# 20: differs from the other tests' bases (26, 36, 67, 71, 84) by no difference between two
+# checkouts' HOT_TEST_DOMAIN_OFFSETs (0, 11-14), so no other checkout's test shares its domain
+DOMAIN = domain_id(20)
 
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402

@@ -24,7 +24,8 @@ def _popen(args, domain):
 
 
 @pytest.mark.timeout(150)
-@pytest.mark.parametrize("sig,base", [(signal.SIGINT, 61), (signal.SIGTERM, 62)], ids=["SIGINT", "SIGTERM"])
+# bases 26 and 36: see test_installed_graph.py's DOMAIN
+@pytest.mark.parametrize("sig,base", [(signal.SIGINT, 26), (signal.SIGTERM, 36)], ids=["SIGINT", "SIGTERM"])
 def test_nodes_and_echo_stop_cleanly_mid_run(tmp_path, sig, base):
     domain = domain_id(base)
     run_dir = tmp_path / "run"
