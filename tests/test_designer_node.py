@@ -57,7 +57,8 @@ def test_designer_runs_a_search_and_publishes_progress_and_best(tmp_path, peer):
     node.create_subscription(String, "hot/design", lambda m: designs.append(json.loads(m.data)), LATCHED)
     node.create_subscription(MarkerArray, "hot/design_markers", markers.append, LATCHED)
     out_dir = tmp_path / "run"
-    proc = _designer("task:=holding", "budget:=10", "calibration:=4", "workers:=2", "backend:=local", "seed:=5",
+    # progress_history:=50 keeps every status of this short run for a subscriber that matches late
+    proc = _designer("task:=holding", "budget:=10", "progress_history:=50", "calibration:=4", "workers:=2", "backend:=local", "seed:=5",
                      f"output_dir:={out_dir}", "evaluator:=hot_core.run.evaluators:synthetic",
                      # rcl reads -p values as YAML: quote a JSON object to pass it as a string
                      "evaluator_options:='{\"sleep_s\": 0.1, \"success_rate\": 0.0}'")
@@ -72,6 +73,16 @@ def test_designer_runs_a_search_and_publishes_progress_and_best(tmp_path, peer):
         assert f["evaluations"] == 10 and f["budget"] == 10 and f["task"] == "holding"
         steps = [p for p in progress if "eval_index" in p]
         assert steps and [p["eval_index"] for p in steps] == sorted(p["eval_index"] for p in steps)
+        # progress from the first second: what the run does before its first evaluation, in order
+        before = [p["phase"] for p in progress[:progress.index(steps[0])]]
+        assert before[0] == "starting" and "space" in before and "workers" in before, before
+        assert before.index("space") < before.index("workers") < len(before)
+        swept = [p for p in progress if p["phase"] == "space" and "terminals" in p]
+        # swept now, or loaded from the sweep an earlier test cached
+        assert swept and swept[0]["terminals"] == 120, swept
+        assert "design space swept" in swept[0]["message"] or "the cached sweep" in swept[0]["message"]
+        assert [p["phase"] for p in progress if "eval_index" not in p and p["phase"] in ("calibration", "guided")] \
+            == ["calibration", "guided"]   # each phase announced once, when it starts
         assert {p["phase"] for p in steps} <= {"calibration", "guided"} and steps[-1]["eval_index"] == 10
         assert "milestones" in steps[-1]["message"]
         for _ in range(20):

@@ -65,17 +65,20 @@ scene:
         armature: 0.01
       geoms:
         - {name: nail_up_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
-        # The cap in four quarters, split on the shaft's axis: a pry needs every quarter pushed up
-        # from below. A slot straddling the shaft does that; one convex block cannot (it would
-        # have to contain the shaft's axis under the cap: 2 mm into the shank, past the 1 mm
-        # limit), and one block under one side tips a real nail and binds it in the wood.
-        # Smooth steel like the shank: a block pressed against the cap's rim cannot drag it up
-        # by friction (the slide joint takes the side load that would bend a real nail).
-        - {name: nail_up_cap_near_px, type: box, pos: [0.0045, 0.0045, 0.032], size: [0.0045, 0.0045, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
-        - {name: nail_up_cap_near_mx, type: box, pos: [-0.0045, 0.0045, 0.032], size: [0.0045, 0.0045, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.25, 0.25, 0.7, 1], contype: 0, conaffinity: 2}
-        - {name: nail_up_cap_far_px, type: box, pos: [0.0045, -0.0045, 0.032], size: [0.0045, 0.0045, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.25, 0.25, 0.7, 1], contype: 0, conaffinity: 2}
-        - {name: nail_up_cap_far_mx, type: box, pos: [-0.0045, -0.0045, 0.032], size: [0.0045, 0.0045, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
-contact_force_geoms: [nail_up_cap_near_px, nail_up_cap_near_mx, nail_up_cap_far_px, nail_up_cap_far_mx]
+        # The cap in five parts around the shaft's column: left (-x) and right (+x) of the shaft,
+        # and in front of (near, +y), over (mid) and behind (far) it. A pry needs the cap pushed
+        # up on the left and on the right with nothing under the middle column: a slot that
+        # straddles the shaft. One convex block pushing on both sides would have material under
+        # the column in front of or behind the shaft; one block under one side tips a real nail
+        # and binds it in the wood. Smooth steel like the shank: a block pressed against the
+        # cap's rim cannot drag it up by friction (the slide joint takes the side load that
+        # would bend a real nail).
+        - {name: nail_up_cap_left, type: box, pos: [-0.0055, 0.0, 0.032], size: [0.0035, 0.009, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
+        - {name: nail_up_cap_right, type: box, pos: [0.0055, 0.0, 0.032], size: [0.0035, 0.009, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.3, 0.3, 0.8, 1], contype: 0, conaffinity: 2}
+        - {name: nail_up_cap_near, type: box, pos: [0.0, 0.0055, 0.032], size: [0.002, 0.0035, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.25, 0.25, 0.7, 1], contype: 0, conaffinity: 2}
+        - {name: nail_up_cap_mid, type: box, pos: [0.0, 0.0, 0.032], size: [0.002, 0.002, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.25, 0.25, 0.7, 1], contype: 0, conaffinity: 2}
+        - {name: nail_up_cap_far, type: box, pos: [0.0, -0.0055, 0.032], size: [0.002, 0.0035, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.25, 0.25, 0.7, 1], contype: 0, conaffinity: 2}
+contact_force_geoms: [nail_up_cap_left, nail_up_cap_right, nail_up_cap_near, nail_up_cap_mid, nail_up_cap_far]
 mount:
   root_pos: [0.123, 0.0, 0.0]               # reference root (12.3, 0, 0)
   root_quat: [0.0, 1.0, 0.0, 0.0]           # flipped 180 deg about X: root-frame y and z are mirrored
@@ -98,11 +101,13 @@ milestones:
   - {name: extract, end_knot: 24}
 thresholds:
   cap_top_down: [0.185, 0.03, -0.014]       # top face centre of the down-nail cap
-  # up-nail cap: centre (0.185, -0.12, -0.019), 18 x 18 x 4 mm; the hook zone spans the cap's
-  # footprint, from 6 mm below its underside up to its mid-plane
-  hook_zone_lo: [0.176, -0.129, -0.027]
-  hook_zone_hi: [0.194, -0.111, -0.019]
-  engage_point: [0.185, -0.120, -0.025]     # the IK start for engage: a slot centred on the shaft, just under the cap
+  # up-nail cap: centre (0.185, -0.12, -0.019), 18 x 18 x 4 mm, shaft 4 x 4 mm. The hook zone is
+  # where a claw's marker (its slot's centre) sits when the slot straddles the shaft under the
+  # cap: within 3 mm of the shaft's axis across the slot (x), from 0.5 mm past the axis to 7.5 mm
+  # on the tool's side of it along the slot (y), from 6 mm below the cap's underside to its mid-plane
+  hook_zone_lo: [0.182, -0.1195, -0.027]
+  hook_zone_hi: [0.188, -0.1125, -0.019]
+  engage_point: [0.185, -0.1165, -0.0245]   # the IK start for engage: the slot around the shaft, just under the cap
   pre_engage_offset: [0.0, 0.025, 0.0]      # transfer: the hook zone moved 2.5 cm toward the tool
   contact_distance: 0.012                   # the hammer marker this close to the cap top while touching it
   down_depth: 0.0159                        # reference 1.6 - 0.01 goal tolerance
@@ -112,7 +117,8 @@ thresholds:
   premature_lift: 0.0009                    # reference 0.09
   up_lift: 0.0179                           # reference 1.8 - 0.01
   up_target: 0.018
-  pry_force: 2.0                            # N up under each quarter of the cap during extraction
+  pry_force: 2.0                            # N up under the cap left and right of the shaft at once, less what pushes under its middle column: the claw's grip
+  pried_share: 0.8                          # of the up-nail's rise made with that grip (a pry, not a wedge)
   approach_scale: 0.05                      # progress 1 - d / 5 cm
   transfer_scale: 0.15
   engage_progress_scale: 0.02

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import sys
 import threading
 import time
@@ -21,7 +22,7 @@ from pathlib import Path
 
 from hot_core.run.backends import BACKENDS, make_backend
 from hot_core.run.config import run_config
-from hot_core.run.store import RunStore, store_path
+from hot_core.run.store import RunStore, find_run_dir, store_path
 from hot_core.run.worker import invalid_result, load_evaluator
 
 BEST_NAME = "best_design.json"
@@ -36,6 +37,30 @@ def _write_atomic(path: Path, text: str):
     os.replace(tmp, path)
 
 
+def milestone_names(task: str) -> list[str]:
+    """The task's milestone names in order (its YAML's milestones[].name; [] where it has none)."""
+    from hot_core.grammar import load_task_yaml
+    _, raw = load_task_yaml(task)
+    return [str(m.get("name", f"milestone {i + 1}")) if isinstance(m, dict) else str(m)
+            for i, m in enumerate(raw.get("milestones") or [])]
+
+
+class _Stopped(Exception):
+    """stop() during the space sweep: the sweep is abandoned (nothing cached), the store closed."""
+
+
+def reason_key(reason: str) -> str:
+    """The kind of an invalid result, as its stored reason names it: the config-style key it
+    names ("structure.unrealizable: ..." and "raised ValueError: proposal 7:
+    structure.unrealizable: ..." -> "structure.unrealizable"), else the text before the first
+    colon ("raised RuntimeError", "timed out after 120 s; ...")."""
+    parts = [p.strip() for p in (reason or "invalid").split(":")]
+    for p in parts[:3]:
+        if re.fullmatch(r"[a-z_]+(\.[a-z_]+)+", p):
+            return p
+    return parts[0][:60] or "invalid"
+
+
 def _rank(row: dict):
     """Best design order: valid success, then milestones, progress, lower loss."""
     loss = row.get("loss")
@@ -45,7 +70,7 @@ def _rank(row: dict):
 
 class DesignRun:
     def __init__(self, out_dir, settings: dict, *, workers=None, backend=None, timeout_s=None,
-                 budget=None, progress: bool = True, on_evaluation=None, config=None):
+                 budget=None, progress: bool = True, on_evaluation=None, on_status=None, config=None):
         self.cfg = run_config(config)
         d = self.cfg["defaults"]
         self.out_dir = Path(out_dir)
@@ -66,6 +91,7 @@ class DesignRun:
             raise ValueError(f"timeout must be positive, got {self.timeout_s}")
         self.progress = progress
         self.on_evaluation = on_evaluation
+        self.on_status = on_status    # on_status(dict): the sweep, workers starting, a new phase
         self._stop = threading.Event()
         load_evaluator(self.settings["evaluator"])  # a typo fails here, not in every worker
 
@@ -94,6 +120,7 @@ class DesignRun:
     @classmethod
     def resume(cls, out_dir, **kw) -> "DesignRun":
         """Continue the run stored in out_dir; budget, workers, backend and timeout may change."""
+        out_dir = find_run_dir(out_dir)
         store = RunStore(out_dir, create=False)
         try:
             stored = store.settings()
@@ -146,14 +173,29 @@ class DesignRun:
         from hot_core.space import Space
 
         self.store = store = RunStore(self.out_dir)
-        store.init_settings(s)
         try:
-            self.space = space = Space.for_task(s["task"], **s["grammar"])
-        except TypeError as exc:
-            raise ValueError(f"grammar overrides {s['grammar']}: {exc}") from None
-        searcher = make_searcher(s["method"], space, s["calibration"], s["seed"], store=str(store.path))
+            store.init_settings(s)
+            self._status("starting", f"loading the {s['task']} design space")
+            try:
+                self.space = space = Space.for_task(s["task"], **s["grammar"])
+            except TypeError as exc:
+                raise ValueError(f"grammar overrides {s['grammar']}: {exc}") from None
+            self._sweep(space)
+        except _Stopped:
+            store.close()
+            return {"task": s["task"], "status": "stopped", "evaluations": 0, "budget": self.budget,
+                    "successes": 0, "first_success_index": None, "invalid": 0, "best_design": None,
+                    "best_milestones": 0, "stages": None, "wall_seconds": round(time.monotonic() - t_run0, 3),
+                    "run_dir": str(self.out_dir)}
+        except BaseException:
+            store.close()
+            raise
+        # The rollout policy comes from the grammar already loaded (the task YAML's grammar.rollout).
+        searcher = make_searcher(s["method"], space, s["calibration"], s["seed"], store=str(store.path),
+                                 rollout=space.grammar.tg.rollout)
         self.searcher = searcher
         self.stages = searcher.stages
+        self.milestone_names = milestone_names(s["task"])
         rows = store.rows()
         self.invalid = sum(1 for r in rows if not r["valid"])
         self.reasons: dict[str, int] = {}
@@ -161,49 +203,55 @@ class DesignRun:
             if not r["valid"]:
                 self._count_reason(r["reason"])
         self.best = max(rows, key=_rank) if rows else None
-        # Results stored before a kill but never observed: feed them back, never re-run them.
+        # Results stored before a kill but never observed: feed them back, never re-run them;
+        # results parked while earlier proposals ran wait for their turn again.
         recovered = 0
+        parked = store.parked()
+        self._arrived: dict[int, dict] = {}
         for pid in sorted(searcher.pending):
             r = store.row(pid)
             if r is not None:
                 searcher.observe(pid, self._outcome(r)[0])
                 recovered += 1
+            elif pid in parked:
+                self._arrived[pid] = parked[pid]
+                recovered += 1
+        sched = self.cfg["schedule"]
+        self.in_order = bool(sched["in_order"])
+        self.window = max(1, self.workers * int(sched["window_per_worker"]))
         session = store.begin_session(self.backend_name, self.workers, searcher.evaluations)
         backend = make_backend(self.backend_name, self.workers, self.timeout_s, self.cfg, s["evaluator"])
         self._designs: dict[int, dict] = {}
         self._t_run0, self._t_success = t_run0, None
+        self._phase = searcher.phase
         busy = 0.0
         status = "finished"
-        bar = self._bar(searcher)
+        self._status("workers", f"starting {self.workers} {self.backend_name} worker(s)")
+        bar = None
         t_loop0 = time.monotonic()
         try:
             backend.start()
             t_loop0 = time.monotonic()  # utilization counts from the moment workers can take jobs
-            starved = False
-            while not self._done(searcher):
+            bar = self._bar(searcher)
+            self._status(searcher.phase, self._phase_text(searcher))
+            # Proposals still pending from a killed session go first, in id order.
+            self._queue = [p for pid, p in sorted(searcher.pending.items()) if pid not in self._arrived]
+            self._blocked = False
+            while True:
+                self._advance(session, bar)
+                if self._done(searcher):
+                    break
                 if self._stop.is_set():
                     status = "stopped"
                     break
-                free = backend.free()
-                room = self.budget - searcher.evaluations - len(backend.in_flight)
-                k = min(free, room)
-                if k > 0:
-                    # Pending proposals first: those left from a killed session, in id order.
-                    todo = [p for pid, p in sorted(searcher.pending.items()) if pid not in backend.in_flight][:k]
-                    if len(todo) < k and not starved:
-                        new = searcher.propose(k - len(todo))
-                        starved = len(new) < k - len(todo)
-                        todo += new
-                    for p in todo:
-                        backend.submit(self._job(p))
-                    if not todo and not backend.in_flight and not searcher.pending:
-                        status = "exhausted"  # the searcher has nothing left to propose
-                        break
-                results = backend.wait(0.5)
-                for res in results:
+                while self._queue and backend.free() > 0:
+                    backend.submit(self._job(self._queue.pop(0)))
+                if not searcher.pending:
+                    status = "exhausted"  # the searcher has nothing left to propose
+                    break
+                for res in backend.wait(0.5):
                     busy += float(res.get("wall_s") or 0.0)
-                    self._finish(res, session, bar)
-                    starved = False
+                    self._arrive(res)
             if status == "finished" and searcher.evaluations < self.budget and not (
                     s["stop_on_success"] and searcher.first_success_index is not None):
                 status = "exhausted"
@@ -218,14 +266,117 @@ class DesignRun:
             loop_s = max(1e-9, now - t_loop0)
             backend.close()
             if bar is not None:
-                bar.close()
+                self._end_bar(bar, searcher, status)
             store.end_session(session, searcher.evaluations, loop_s, busy, status)
+            if status == "error":
+                store.close()
         summary = self.summary(status=status, wall_seconds=time.monotonic() - t_run0, loop_seconds=loop_s,
                                startup_seconds=t_loop0 - t_run0, first_success_seconds=self._t_success,
                                busy_seconds=busy, replaced_workers=backend.replaced, recovered=recovered)
         _write_atomic(self.out_dir / SUMMARY_NAME, json.dumps(summary, indent=1) + "\n")
         store.close()
         return summary
+
+    # -- reproducible order ---------------------------------------------------------
+    # The searcher is deterministic given the order of its calls (hot_core.search). With
+    # schedule.in_order, results are observed in proposal order, and proposals keep `window`
+    # outstanding: proposal n is made right after the observation of proposal n - window.
+    # So the same task, seed and worker count give the same proposals, evaluations and first
+    # success index, whichever worker finishes first, and after a resume. The price: a worker
+    # may idle while the oldest proposal is still running (`hot design --json`: worker_utilization).
+    def _arrive(self, res: dict):
+        pid = res["proposal_id"]
+        if self.in_order and pid != min(self.searcher.pending):
+            self.store.park(res)   # survives a kill; moved to run_evaluations in its turn
+        self._arrived[pid] = res
+
+    def _next_ready(self):
+        pending = self.searcher.pending
+        if not pending:
+            return None
+        if self.in_order:
+            first = min(pending)
+            return first if first in self._arrived else None
+        return next(iter(self._arrived), None)
+
+    def _advance(self, session: int, bar):
+        """Refill the window, then observe every result whose turn it is, refilling after each."""
+        sr = self.searcher
+        while not self._done(sr):
+            while (not self._blocked and len(sr.pending) < self.window
+                   and sr.evaluations + len(sr.pending) < self.budget):
+                new = sr.propose(1)
+                if not new:   # the last calibration outcomes are outstanding, or the space is spent
+                    self._blocked = True
+                    break
+                self._queue += new
+            pid = self._next_ready()
+            if pid is None:
+                return
+            self._finish(self._arrived.pop(pid), session, bar)
+            self._blocked = False
+
+    # -- progress -------------------------------------------------------------------
+    def _status(self, phase: str, message: str, **values):
+        """A status that is not an evaluation (the space sweep, workers starting, a new phase):
+        to on_status, and with progress=True a line on stderr (the sweep has a bar of its own)."""
+        if self.progress and (phase != "space" or "terminals" in values):
+            from tqdm import tqdm
+            tqdm.write(f"hot design {self.settings['task']}: {message}", file=sys.stderr)
+        if self.on_status is not None:
+            self.on_status(dict(task=self.settings["task"], phase=phase, status="running", message=message,
+                                budget=self.budget, **values))
+
+    def _phase_text(self, sr) -> str:
+        if sr.phase == "calibration":
+            return f"calibration: {self.settings['calibration']} uniformly random structures, then guided search"
+        return f"guided search ({self.settings['method']}) after {self.settings['calibration']} calibration evaluations"
+
+    def _sweep(self, space):
+        """The one-off exact sweep of a sweepable space (cached afterwards), with its own progress:
+        a bar of states swept on the CLI, a status with phase "space" for the node."""
+        if not space.sweepable:
+            self._status("space", "design space too large for an exact sweep (config/space.yaml): calibration "
+                                  "draws structures by uniform walks", terminals=None)
+            return
+        if space.counted:
+            t0 = time.monotonic()
+            c = space.count()
+            self._status("space", f"design space: {c.terminals:,} terminals (the cached sweep, loaded in "
+                                  f"{time.monotonic() - t0:.1f} s)", terminals=c.terminals)
+            return
+        every = float(self.cfg["progress"]["status_interval_s"])
+        bar = None
+        if self.progress:
+            from tqdm import tqdm
+            bar = tqdm(total=None, file=sys.stderr, unit="state", dynamic_ncols=True,
+                       desc=f"hot design {self.settings['task']}: sweeping the design space (once, then cached)",
+                       mininterval=float(self.cfg["progress"]["refresh_s"]))
+        swept, last = [0], [-math.inf]
+
+        def tick(layer, done, states, terminals):
+            if self._stop.is_set():
+                raise _Stopped()
+            if bar is not None:
+                bar.update(swept[0] + done - bar.n)
+                bar.set_postfix_str(f"layer {layer}, {terminals:,} terminals", refresh=False)
+            if time.monotonic() - last[0] >= every:
+                last[0] = time.monotonic()
+                self._status("space", f"sweeping the design space: layer {layer}, {done:,}/{states:,} states, "
+                                      f"{terminals:,} terminals so far", layer=layer, layer_states_done=done,
+                             layer_states=states, terminals_so_far=terminals)
+
+        def layer_done(layer, states, nxt, terminals):
+            swept[0] += states
+
+        t0 = time.monotonic()
+        try:
+            c = space.count(progress=layer_done, tick=tick)
+        finally:
+            if bar is not None:
+                bar.close()
+        self._status("space", f"design space swept: {c.terminals:,} terminals in {time.monotonic() - t0:.0f} s "
+                              "(cached for later runs)", terminals=c.terminals)
 
     def _done(self, searcher) -> bool:
         if self.settings["stop_on_success"] and searcher.first_success_index is not None:
@@ -254,7 +405,7 @@ class DesignRun:
             return Outcome(milestones=0, valid=False), f"inconsistent result: {exc}"
 
     def _count_reason(self, reason: str):
-        key = (reason or "invalid").split(":")[0][:60]
+        key = reason_key(reason)
         self.reasons[key] = self.reasons.get(key, 0) + 1
 
     def _finish(self, res: dict, session: int, bar):
@@ -312,6 +463,9 @@ class DesignRun:
                                 f"succ {event['successes']} inv {self.invalid} {event['phase_now']}", refresh=False)
         if self.on_evaluation is not None:
             self.on_evaluation(event, design if improved else None)
+        if searcher.phase != self._phase:
+            self._phase = searcher.phase
+            self._status(searcher.phase, self._phase_text(searcher), evaluations=searcher.evaluations)
 
     def state(self) -> dict:
         sr = self.searcher
@@ -321,6 +475,7 @@ class DesignRun:
                 "best_milestones": int(b["milestones"]) if b else 0, "best_progress": float(b["progress"]) if b else 0.0,
                 "best_eval_index": int(b["eval_index"]) if b else None, "phase_now": sr.phase,
                 "calibration": self.settings["calibration"], "stages": self.stages,
+                "milestone_names": self.milestone_names, "elapsed_s": round(time.monotonic() - self._t_run0, 3),
                 "best_design": str(self.out_dir / BEST_NAME) if b else None}
 
     def _bar(self, searcher):
@@ -330,6 +485,19 @@ class DesignRun:
         return tqdm(total=self.budget, initial=searcher.evaluations, file=sys.stderr, unit="eval",
                     desc=f"hot design {self.settings['task']}", mininterval=float(self.cfg["progress"]["refresh_s"]),
                     dynamic_ncols=True, smoothing=0.1)
+
+    def _end_bar(self, bar, searcher, status):
+        """A run that stops before its budget ends its bar saying why, not at "0% 5/2000" with an ETA."""
+        if searcher.evaluations < self.budget:
+            first = searcher.first_success_index
+            if status == "finished" and first is not None:
+                why = f"stopped at the first success (evaluation {first})"
+            else:
+                why = {"interrupted": "interrupted (resume with --resume)", "stopped": "stopped",
+                       "exhausted": "the searcher has nothing left to propose"}.get(status, status)
+            bar.total = bar.n
+            bar.set_postfix_str(f"{why}; budget was {self.budget}", refresh=False)
+        bar.close()
 
     def summary(self, **extra) -> dict:
         sr, st = self.searcher, self.state()

@@ -100,8 +100,10 @@ def run_job(job: dict) -> dict:
         fn = load_evaluator(job["evaluator"])
         try:
             design = Design.from_dict(job["design"], "design")
-        except ValueError as exc:   # e.g. a terminal no dock sequence builds: refused, as hot_core.validate does
-            return invalid_result(job, str(exc), time.perf_counter() - t0, worker_name(), started)
+        except ValueError as exc:   # a structure no dock sequence builds, as the space marked it
+            msg = str(exc)
+            return invalid_result(job, msg[len("design: "):] if msg.startswith("design: ") else msg,
+                                  time.perf_counter() - t0, worker_name(), started)
         raw = fn(job["task"], design, seed=int(job["seed"]), **(job.get("options") or {}))
     except Exception as exc:  # any evaluator failure is an invalid evaluation, never a dead run
         tb = traceback.format_exc(limit=4)

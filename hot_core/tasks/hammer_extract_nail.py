@@ -35,19 +35,30 @@ class HammerExtractNail(Task):
                 3: ("extract", self.engage)}.get(s)
 
 
-    QUARTERS = ("near_px", "near_mx", "far_px", "far_mx")
+    CAP_PARTS = ("left", "right", "near", "mid", "far")
 
-    def cap_lift_force(self, tr, quarter):
-        """(B, N) upward force of the tool on one quarter of the up-nail's cap (N, >= 0)."""
-        a = self.b.force_sensor[f"nail_up_cap_{quarter}"]
+    def cap_lift_force(self, tr, part):
+        """(B, N) upward force of the tool on one part of the up-nail's cap (N, >= 0)."""
+        a = self.b.force_sensor[f"nail_up_cap_{part}"]
         found, fz = tr.sensor[:, :, a], tr.sensor[:, :, a + 3]
         return np.where(found > 0, np.maximum(self.force_sign * fz, 0.0), 0.0)
 
-    def pried(self, tr, k0, j):
-        """(B,) the claw pushed up under every quarter of the cap (around the shaft) within
-        steps [k0, j]: a pry, not a push under one side or a squeeze of the shank."""
-        need = self.thr("pry_force")
-        return np.all([self.cap_lift_force(tr, q)[:, max(k0, 0):j + 1].max(axis=1) >= need for q in self.QUARTERS], axis=0)
+    def pry_grip(self, tr) -> np.ndarray:
+        """(B, N) the claw's grip at each step: the smaller of the upward forces on the cap left
+        and right of the shaft, less whatever pushes up under the cap's middle column (in front
+        of, over or behind the shaft). Positive only for a slot that straddles the shaft."""
+        f = {p: self.cap_lift_force(tr, p) for p in self.CAP_PARTS}
+        return np.minimum(f["left"], f["right"]) - (f["near"] + f["mid"] + f["far"])
+
+    def pried_share(self, tr, k0, j) -> np.ndarray:
+        """(B,) the share of the up-nail's rise in steps [k0, j] made while every quarter of
+        its cap was gripped (pry_grip >= pry_force): a pry by a slot straddling the shaft, not a
+        push under one side, a wedge at its rim or a squeeze of the shank."""
+        up = self.scene_q(tr, "nail_up")[:, max(k0, 0):j + 1]
+        grip = self.pry_grip(tr)[:, max(k0, 0):j + 1] >= self.thr("pry_force")
+        rise = np.maximum(np.diff(up, axis=1), 0.0)
+        # the force sampled at the start of a step is the one that acts during it
+        return np.sum(rise * grip[:, 1:], axis=1) / np.maximum(np.sum(rise, axis=1), 1e-9)
 
     def _touch(self, tr):
         a = self.b.contact_sensor["nail_down"]
@@ -97,9 +108,11 @@ class HammerExtractNail(Task):
                     + self.wt("outcome") * (keep + premature ** 2) + eff + reg + pen_cost)
         out = ((self.thr("up_target") + 0.002 - up[:, j]) / 0.01) ** 2
         follow = self._zone_dist(e - np.array([0.0, 0.0, 1.0]) * up[..., None]) / ps
-        # the pry: every quarter of the cap pushed up (a one-sided lift does not count)
+        # the pry: the cap pushed up on both sides of the shaft at once (a one-sided lift does not count)
         need = self.thr("pry_force")
-        pry = np.mean([np.maximum(need - self.cap_lift_force(tr, q).max(axis=1), 0.0) / need for q in self.QUARTERS], axis=0)
+        k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
+        grip = np.maximum(need - self.pry_grip(tr).max(axis=1), 0.0) / need
+        pry = grip + (1.0 - self.pried_share(tr, k0, j))
         return (self.wt("outcome") * (out + keep + pry ** 2) + self.wt("geometry") * np.mean(follow ** 2, axis=1)
                 + eff + reg + pen_cost)
 
@@ -124,11 +137,13 @@ class HammerExtractNail(Task):
             ok = (d <= self.thr("engage_distance")) & held & pen_ok & (up[:, j] <= self.thr("premature_lift"))
             return ok, 1 - d / self.thr("engage_progress_scale")
         k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
-        pried = self.pried(tr, k0, j)
+        pried = self.pried_share(tr, k0, j) >= self.thr("pried_share")
         lift = up[:, j] / self.thr("up_target")
         return (up[:, j] >= self.thr("up_lift")) & held & pen_ok & pried, np.where(pried, lift, 0.5 * lift)
 
     def final_details(self, tr):
-        return {**{f"cap_lift_{q}_max_n": float(self.cap_lift_force(tr, q)[0].max()) for q in self.QUARTERS},
+        k0 = self.knot_index(self.stages[-1].k0 - 1, 0) + 1
+        return {"pry_grip_max_n": float(self.pry_grip(tr)[0].max()),
+                "pried_share": float(self.pried_share(tr, k0, tr.qpos.shape[1] - 1)[0]),
                 "down_final_m": float(self.scene_q(tr, "nail_down")[0, -1]),
                 "up_final_m": float(self.scene_q(tr, "nail_up")[0, -1])}
