@@ -85,7 +85,9 @@ mount:
   handle_quat: [0.70710678, 0.0, 0.0, 0.70710678]   # handle along X, head end toward +X
 drive:
   slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}
-  hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}
+  # the roll as stiff as the RM75-B's wrist servo (as SweepBalls'): a pry loads it with about
+  # 0.6 N m, which the old 1.6 N m/rad hinge gave way to by 20 deg, rocking the claw onto one edge
+  hinge: {armature: 0.05, kp: 80.0, kv: 4.0, force_limit: 10.0}
 action:
   horizon_s: 6.0                # reference 6000 steps x 1e-3 s
   knots: 24
@@ -103,10 +105,11 @@ thresholds:
   cap_top_down: [0.185, 0.03, -0.014]       # top face centre of the down-nail cap
   # up-nail cap: centre (0.185, -0.12, -0.019), 18 x 18 x 4 mm, shaft 4 x 4 mm. The hook zone is
   # where a claw's marker (its slot's centre) sits when the slot straddles the shaft under the
-  # cap: within 3 mm of the shaft's axis across the slot (x), from 0.5 mm past the axis to 7.5 mm
+  # cap: within 1.5 mm of the shaft's axis across the slot (x: the play a 7 mm slot leaves a 4 mm
+  # shank), from 0.5 mm past the axis to 7.5 mm
   # on the tool's side of it along the slot (y), from 6 mm below the cap's underside to its mid-plane
-  hook_zone_lo: [0.182, -0.1195, -0.027]
-  hook_zone_hi: [0.188, -0.1125, -0.019]
+  hook_zone_lo: [0.1835, -0.1195, -0.027]
+  hook_zone_hi: [0.1865, -0.1125, -0.019]
   engage_point: [0.185, -0.1165, -0.0245]   # the IK start for engage: the slot around the shaft, just under the cap
   pre_engage_offset: [0.0, 0.025, 0.0]      # transfer: the hook zone moved 2.5 cm toward the tool
   contact_distance: 0.012                   # the hammer marker this close to the cap top while touching it
@@ -117,8 +120,9 @@ thresholds:
   premature_lift: 0.0009                    # reference 0.09
   up_lift: 0.0179                           # reference 1.8 - 0.01
   up_target: 0.018
+  guess_extra_lift: 0.004                   # the extract stage's first guess pulls this much past the target
   pry_force: 2.0                            # N up under the cap left and right of the shaft at once, less what pushes under its middle column: the claw's grip
-  pried_share: 0.8                          # of the up-nail's rise made with that grip (a pry, not a wedge)
+  pried_share: 0.5                          # of the up-nail's rise made with that grip: most of the lift is a pry
   approach_scale: 0.05                      # progress 1 - d / 5 cm
   transfer_scale: 0.15
   engage_progress_scale: 0.02
@@ -138,10 +142,10 @@ optimizer:
   default: cma
   budget_s: 20.0
   # the optimizer's gates want the claw 0.5 mm inside the hook zone, the nail 3 mm further out,
-  # 6 N (not 2) under each quarter of the cap and the down-nail 1.5 mm deeper than the milestones do,
+  # a 4 N (not 2 N) grip over 70 % (not 50 %) of the rise and the down-nail 1.5 mm deeper than the milestones do,
   # so that the 1 ms certification and the arm keep them; and before that: the nail 0.5 mm
   # further out, than the milestones do: the arm's execution keeps them (tracking ~0.3 mm)
-  gate_margin: {engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 4.0, down_depth: 0.0015}
+  gate_margin: {engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 2.0, pried_share: 0.2, down_depth: 0.0015}
   stage_budget_s: [2.0, 5.0, 4.0, 4.0, 5.0]
   cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}

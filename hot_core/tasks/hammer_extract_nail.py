@@ -23,12 +23,29 @@ class HammerExtractNail(Task):
         self.offset = np.asarray(self.th["pre_engage_offset"], dtype=float)
         self.engage = np.asarray(self.th["engage_point"], dtype=float)
         self.pre = self.engage + self.offset
-        # the contact sensor's net force is the one on the cap geom (its first object); up is +z
-        self.force_sign = 1.0
+        # the contact sensor's net force is the one its second object (the tool) receives, in
+        # the world frame: the force on the cap is its negative (measured: a block pushing a cap
+        # up from below reads -z)
+        self.force_sign = -1.0
 
     def _zone_dist(self, p, shift=None):
         lo, hi = (self.zone_lo, self.zone_hi) if shift is None else (self.zone_lo + shift, self.zone_hi + shift)
         return np.linalg.norm(np.maximum(lo - p, 0.0) + np.maximum(p - hi, 0.0), axis=-1)
+
+    def stage_guess(self, s, x, a, b):
+        """The extract stage starts from a straight pull: the engaged claw raised along world +z
+        by the lift the milestone needs (plus its margin), the other set-points held."""
+        if s != len(self.stages) - 1:
+            return None
+        import mujoco
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, np.asarray(self.cfg["mount"]["root_quat"], dtype=float))
+        up_in_root = R.reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])   # the drive's x, y, z are root-frame
+        n = b - a
+        blk = np.repeat(x[a - 1:a], n, axis=0)
+        lift = self.thr("up_target") + self.thr("guess_extra_lift")
+        blk[:, :3] += np.linspace(1.0 / n, 1.0, n)[:, None] * lift * up_in_root[None]
+        return np.clip(blk, -self.sim.bounds, self.sim.bounds)
 
     def stage_target(self, s):
         return {0: ("hammer", self.cap + np.array([0.0, 0.0, 0.004])), 2: ("extract", self.pre),
@@ -106,14 +123,16 @@ class HammerExtractNail(Task):
             off = np.linalg.norm(rel - (rel @ u)[..., None] * u, axis=-1) / ps
             return (self.wt("geometry") * (d[:, j] ** 2 + np.mean(off ** 2, axis=1))
                     + self.wt("outcome") * (keep + premature ** 2) + eff + reg + pen_cost)
-        out = ((self.thr("up_target") + 0.002 - up[:, j]) / 0.01) ** 2
-        follow = self._zone_dist(e - np.array([0.0, 0.0, 1.0]) * up[..., None]) / ps
-        # the pry: the cap pushed up on both sides of the shaft at once (a one-sided lift does not count)
+        # only the rise made while the claw grips the cap on both sides of the shaft counts
+        # (softly: weighted by the grip over the force it needs), so a one-sided lift earns nothing
         need = self.thr("pry_force")
-        k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
+        rise = np.maximum(np.diff(up[:, :j + 1], axis=1), 0.0)
+        held_by = np.clip(self.pry_grip(tr)[:, 1:j + 1] / need, 0.0, 1.0)
+        pried = up[:, 0] + np.sum(rise * held_by, axis=1)
+        out = ((self.thr("up_target") + 0.002 - pried) / 0.01) ** 2
         grip = np.maximum(need - self.pry_grip(tr).max(axis=1), 0.0) / need
-        pry = grip + (1.0 - self.pried_share(tr, k0, j))
-        return (self.wt("outcome") * (out + keep + pry ** 2) + self.wt("geometry") * np.mean(follow ** 2, axis=1)
+        follow = self._zone_dist(e - np.array([0.0, 0.0, 1.0]) * up[..., None]) / ps
+        return (self.wt("outcome") * (out + keep + grip ** 2) + self.wt("geometry") * np.mean(follow ** 2, axis=1)
                 + eff + reg + pen_cost)
 
     def _gate(self, tr, step0, s):
