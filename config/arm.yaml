@@ -157,6 +157,11 @@ execution:
   # critical damping of the armature alone (the links add inertia, so less).
   kp_n_m_rad: [4000, 4000, 2000, 2000, 800, 800, 400]
   kd_n_m_s_rad: [60, 60, 30, 30, 10, 10, 6]
+  # [EST] integral action of each joint's position loop, as ratio ki / kp (1/s): an
+  # industrial joint servo holds its position under a steady load (the tool pressing
+  # through the compliant wrist), where PD alone would yield kp^-1 of the load torque
+  # (33 N at the tool: 7 mm). 50 ms time constant, slow against the PD loop.
+  integral_rate_per_s: 20.0
   tracking_rms_tolerance_m: 0.002   # issue 7 target (goal 0.001)
   tracking_max_tolerance_m: 0.005
   velocity_violation_tolerance: 1.0e-6   # fraction over a published limit that counts as a violation
@@ -169,11 +174,63 @@ validation:
   quaternion_norm_range: [0.5, 2.0] # outside this the quaternion is not a rotation written with rounding
 
 task_scene:
-  # hot_core.arm.task_scene: a Design executed by the arm inside its task scene
+  # hot_core.execution.task_scene: a Design executed by the arm inside its task scene
   trajectory_rate_hz: 100           # a replayed action's handle path is sampled at this rate for planning (as hot_core.evaluate stores it)
-  # The arm's links and gripper do not collide in the model; they are measured
-  # against the scene's colliding geoms this often instead, and a penetration
-  # deeper than the tolerance fails the execution (a real arm would hit there).
+  # The executed motion is measured against the scene this often as well (the
+  # plan was checked before it was commanded; scene bodies move): a penetration
+  # deeper than safety.clearance_tolerance_m fails the execution.
   clearance_interval_s: 0.01
-  clearance_tolerance_m: 0.001
+
+compliant_wrist:
+  # hot_core.arm.model.Wrist: the tool is held through a compliant wrist (a
+  # compliance unit / compliant grasp between gripper and tool) instead of
+  # rigidly. Stage 1 holds the tool with a compliant, force-limited drive
+  # (hot_core/sim: config/tasks/*.yaml `drive`); a stiff arm pressing the same
+  # path into a table or a nail met 94-217 N where the drive met at most 40 N
+  # (README, issue 7). The wrist gives the arm the drive's compliance: three
+  # slides along the handle frame and one hinge about the drive's rotation axis,
+  # each a servo at zero with this stiffness (kp), damping (kv), force limit and
+  # armature (the moving mass of the unit, the drive's reflected mass).
+  enabled: true
+  # In a task scene the wrist takes the numbers of that task's own drive (they
+  # differ: SweepBalls' hinge is stiffer), so the tool meets the scene through
+  # exactly the compliance stage 1 assumed; these numbers are the free-space
+  # default (the drive of TorqueBolt, ScoopBalls and Hammer).
+  match_task_drive: true
+  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}     # kg, N/m, N s/m, N (per axis)
+  hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}     # kg m^2, N m/rad, N m s/rad, N m
+  hinge_axis_handle: [0.0, 1.0, 0.0]   # free space: the compliant turn is about the handle's own axis
+  # the unit's springs are preloaded for the tool's weight, as the sim's drive holds the tool
+  # gravity-compensated (MuJoCo gravcomp on the tool body)
+  gravity_compensated: true
+  # In a task scene, the arm moves the wrist's undeflected handle along the drive's
+  # set-points filtered by the drive's own time constant kv / kp: a relative
+  # spring-damper so moved exerts kp (s - x) - kv x' on the tool, the drive's force.
+  prefilter_setpoints: true
+
+safety:
+  # hot_core.arm.clearance: checked on the plan before anything is commanded
+  # (and the executed motion is measured the same way). The arm's links and
+  # gripper do not collide in the model; they are measured against the scene's
+  # colliding geoms (arm-scene) and against the tool (arm-tool).
+  check_interval_s: 0.01            # plan samples this far apart are checked
+  clearance_tolerance_m: 0.001      # a penetration deeper than this refuses the plan
   clearance_distmax_m: 0.05         # distances beyond this are not resolved (only "clear")
+  # geoms that hold the tool or stand on the ground are not measured against them
+  holds_tool: [link7_geom, gripper]
+  stands_on_ground: [base_geom, link1_geom]
+
+interface:
+  # The arm the executor commands (hot_core.arm.interface): `mujoco` simulates
+  # the RM75-B in-process; `joint_trajectory_controller` sends the timed plan
+  # as trajectory_msgs/JointTrajectory to a ros2_control
+  # joint_trajectory_controller and reads tracking back from
+  # sensor_msgs/JointState (hot_ros.arm_bridge). The ROS side may override
+  # every topic with node parameters.
+  kind: mujoco
+  controller_rate_hz: 100.0         # the plan is sent sampled at this rate (positions, velocities, accelerations)
+  trajectory_topic: /joint_trajectory_controller/joint_trajectory
+  joint_states_topic: /joint_states
+  joint_state_rate_hz: 100.0        # the MuJoCo arm node publishes its joint states this often
+  start_tolerance_rad: 0.01         # the arm must be this close to the plan's first point, or the plan is refused
+  feedback_timeout_s: 5.0           # after the plan's end, wait this long for the arm to report it

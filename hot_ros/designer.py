@@ -76,7 +76,7 @@ def progress_msg(ev: dict) -> DiagnosticStatus:
 def _world_pose(traj):
     """First handle pose of a trajectory (position, rotation matrix), or the identity."""
     import numpy as np
-    from hot_core.arm.rotations import quat_to_mat
+    from hot_core.rotations import quat_to_mat
     if not traj or not traj.get("t"):
         return np.zeros(3), np.eye(3), None
     return np.asarray(traj["position"][0], float), quat_to_mat(np.asarray(traj["quaternion"][0], float)), traj["quaternion"][0]

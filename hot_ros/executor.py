@@ -45,7 +45,7 @@ PARAMETERS = {
     # when the arm moves the tool (under a second per Design). A bare trajectory has no task and is
     # executed in free space; set it off to check only planning and tracking of a Design's motion.
     "task_scene": (True, "execute a Design inside its task scene and judge the task's milestones "
-                         "(hot_core.arm.task_scene): the report adds task_success, milestones and the "
+                         "(hot_core.execution.task_scene): the report adds task_success, milestones and the "
                          "task outcome, and success then also needs the task achieved"),
     "trajectory_grace_s": (1.0, "a hot/trajectory equal to a Design's trajectory received within this long "
                                 "is skipped: the Design (with its tool) is executed instead"),
@@ -174,7 +174,7 @@ class ExecutorNode(Node):
         self._publish_report(summary, source)
 
     def _run_in_task(self, payload, base, base_z):
-        from hot_core.arm.task_scene import execute_in_task
+        from hot_core.execution.task_scene import execute_in_task
         from hot_core.design import Design
 
         out = execute_in_task(None, Design.from_dict(json.loads(payload), "hot/design"), base_pose=base,

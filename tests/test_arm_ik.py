@@ -5,7 +5,7 @@ import pytest
 from hot_core.arm import ArmIndex, ToolMount, build_arm_spec, load_arm_config, synthetic
 from hot_core.arm.ik import PathIK
 from hot_core.arm.placement import place_base
-from hot_core.arm.rotations import axis_angle_quat, quat_mul
+from hot_core.rotations import axis_angle_quat, quat_mul
 
 
 def figure_eight(duration=30.0, rate=100.0):

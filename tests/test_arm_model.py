@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from hot_core.arm import ArmIndex, ToolMount, build_arm_spec, load_arm_config
-from hot_core.arm.rotations import quat_mul, quat_to_mat
+from hot_core.rotations import quat_mul, quat_to_mat
 from hot_core.design import reference_design
 
 

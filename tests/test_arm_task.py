@@ -1,4 +1,4 @@
-"""The arm executes a Design inside its task scene (hot_core.arm.task_scene): the
+"""The arm executes a Design inside its task scene (hot_core.execution.task_scene): the
 task's own milestones judge what the RM75-B, not the ideal drive, did."""
 import json
 from pathlib import Path
@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hot_core.arm.task_scene import drive_coordinates, execute_in_task
+from hot_core.execution.task_scene import drive_coordinates, execute_in_task
 from hot_core.cli import main
 from hot_core.design import reference_design
 from hot_core.evaluate import replay

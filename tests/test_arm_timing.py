@@ -97,7 +97,7 @@ def test_intermediate_waypoints_of_the_cloud_api_are_never_used():
 def test_path_points_follow_fast_motion_without_interpolating_between_dense_input():
     from hot_core.arm import synthetic
     from hot_core.arm.plan import _decimate
-    from hot_core.arm.rotations import quat_angle
+    from hot_core.rotations import quat_angle
     tr = synthetic.twist(angle_deg=360.0, push=0.0, duration=2.0)     # up to 5.9 rad/s in the middle
     t, p, q = (np.asarray(tr[k]) for k in ("t", "position", "quaternion"))
     keep = _decimate(t, 0.06, p, q, 0.03, 0.1, 5e-4, 0.06)

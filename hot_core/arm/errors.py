@@ -36,3 +36,13 @@ class UnreachableError(TrajectoryRefused):
 class LimitViolationError(TrajectoryRefused):
     """The motion needs the arm beyond a position, speed or time-stretch limit."""
     reason = "limit_violation"
+
+
+class CollisionError(TrajectoryRefused):
+    """The plan runs the arm's body into the scene or into the tool it holds."""
+    reason = "collision"
+
+
+class NotAtStartError(TrajectoryRefused):
+    """The arm is not at the plan's first point (no approach move is planned)."""
+    reason = "not_at_start"

@@ -21,7 +21,7 @@ import numpy as np
 from hot_core.arm.errors import LimitViolationError
 from hot_core.arm.model import ArmIndex, build_arm_spec
 from hot_core.arm.plan import ArmPlan
-from hot_core.arm.rotations import quat_angle
+from hot_core.rotations import quat_angle
 from hot_core.arm.timing import Limits, check_limits
 
 SceneHook = Callable[[mujoco.MjSpec], None]
@@ -60,6 +60,9 @@ class ExecutionReport:
     timestep_s: float
     task: dict | None = None
     reasons: list = field(default_factory=list)   # why success is False
+    wrist: dict | None = None                     # the compliant wrist's deflection and force (None: rigid)
+    clearance: dict = field(default_factory=dict)  # arm-scene / arm-tool clearance of the plan
+    placements_tried: list = field(default_factory=list)
     plan: object = field(default=None, repr=False)       # the ArmPlan (timed joint plan inside)
     executed: dict = field(default_factory=dict, repr=False)  # t, q, qd, tau, handle_position, handle_quaternion
 
@@ -78,19 +81,20 @@ class ExecutionReport:
 
 
 def build_execution_model(plan: ArmPlan, scene_hook: SceneHook | None = None) -> mujoco.MjModel:
-    """The arm at its placed base with the tool, plus whatever `scene_hook(spec)`
-    adds (a task scene in the task world frame) before compiling."""
-    spec = build_arm_spec(plan.cfg, plan.tool, plan.base.pos, plan.base.quat)
+    """The arm at its placed base with the tool (behind the plan's compliant
+    wrist, if any), plus whatever `scene_hook(spec)` adds (a task scene in the
+    task world frame) before compiling."""
+    spec = build_arm_spec(plan.cfg, plan.tool, plan.base.pos, plan.base.quat, wrist=plan.wrist)
     if scene_hook is not None:
         scene_hook(spec)
     return spec.compile()
 
 
-def feedforward(plan: ArmPlan, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    """Inverse dynamics torques of the plan samples on the arm-and-tool model."""
-    m = plan.model
+def feedforward(model: mujoco.MjModel, cfg, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
+    """Inverse dynamics torques of joint samples on an arm-and-tool model (the plan's rigid model)."""
+    m = model.model if hasattr(model, "model") else model   # an ArmPlan is accepted too
     d = mujoco.MjData(m)
-    ix = ArmIndex.of(m, plan.cfg)
+    ix = ArmIndex.of(m, cfg)
     tau = np.empty_like(q)
     for k in range(len(q)):
         d.qpos[ix.qpos] = q[k]
@@ -113,6 +117,87 @@ def _handle_poses_of(plan: ArmPlan, q: np.ndarray) -> np.ndarray:
     return out
 
 
+def servo_commands(ff_model: mujoco.MjModel, cfg, sample, grid: np.ndarray, dt: float):
+    """Set-points for the joint servos on the time grid: sample(t) -> (q, qd, qdd)
+    of the motion to follow. Raises LimitViolationError (nothing is commanded) if
+    holding the tool along it needs more than a joint's effort limit."""
+    ex = cfg.execution
+    # A step from t_k produces the state at t_{k+1}: command that one, or
+    # the arm trails the plan by one step (semi-implicit Euler).
+    q_cmd, qd_cmd, qdd_cmd = sample(grid + dt)
+    tau_ff = feedforward(ff_model, cfg, q_cmd, qd_cmd, qdd_cmd)
+    over = np.abs(tau_ff) > cfg.effort
+    if over.any():
+        k, j = (int(x) for x in np.argwhere(over)[0])
+        raise LimitViolationError(f"the plan needs {tau_ff[k, j]:.1f} N m at {cfg.joint_names[j]} "
+                                  f"(t = {grid[k]:.3f} s) with the tool held; its effort limit is "
+                                  f"{cfg.effort[j]:g} N m: not commanded", index=k, joint=cfg.joint_names[j])
+    kp = np.asarray(ex["kp_n_m_rad"], float)
+    kd = np.asarray(ex["kd_n_m_s_rad"], float)
+    return q_cmd + (kd * qd_cmd + tau_ff) / kp, q_cmd
+
+
+def run_servo(model: mujoco.MjModel, cfg, setpoint: np.ndarray, q0: np.ndarray, observer: Observer | None = None,
+              on_step: Callable | None = None, q_cmd: np.ndarray | None = None) -> dict:
+    """Step the arm in `model` from rest at q0 through the servo set-points (one per
+    step). Records joints, joint torques, the arm's (undeflected) handle and the tool's
+    handle, and the compliant wrist's deflection and force. on_step(k, data) is
+    called after each step (the MuJoCo arm node publishes from it)."""
+    data = mujoco.MjData(model)
+    ix = ArmIndex.of(model, cfg)
+    n_steps = len(setpoint)
+    data.qpos[ix.qpos] = q0
+    data.qvel[ix.qvel] = 0.0
+    mujoco.mj_forward(model, data)
+    Q = np.empty((n_steps + 1, 7))
+    QD = np.empty_like(Q)
+    TAU = np.zeros_like(Q)
+    HP, TP = np.empty((n_steps + 1, 3)), np.empty((n_steps + 1, 3))
+    HQ, TQ = np.empty((n_steps + 1, 4)), np.empty((n_steps + 1, 4))
+    wa = ix.wrist_actuators if ix.wrist_actuators is not None else np.zeros(0, int)
+    WF = np.zeros((n_steps + 1, len(wa)))
+    ref = ix.handle_ref_site if ix.handle_ref_site >= 0 else ix.handle_site
+    site = ix.handle_site
+    act = ix.actuators
+
+    def record(k):
+        Q[k] = data.qpos[ix.qpos]
+        QD[k] = data.qvel[ix.qvel]
+        HP[k] = data.site_xpos[ref]
+        mujoco.mju_mat2Quat(HQ[k], data.site_xmat[ref])
+        TP[k] = data.site_xpos[site]
+        mujoco.mju_mat2Quat(TQ[k], data.site_xmat[site])
+
+    # integral action of the joint position loops (config execution.integral_rate_per_s):
+    # a steady load (the tool pressing through the wrist) leaves no steady error
+    rate = np.asarray(cfg.execution.get("integral_rate_per_s", 0.0), float) * np.ones(7)
+    wind = cfg.effort / np.asarray(cfg.execution["kp_n_m_rad"], float)   # the integral's share at most the effort limit
+    integ = np.zeros(7)
+    dt = float(model.opt.timestep)
+    use_i = q_cmd is not None and np.any(rate > 0)
+    record(0)
+    for k in range(n_steps):
+        if use_i:
+            integ = np.clip(integ + rate * (q_cmd[k] - data.qpos[ix.qpos]) * dt, -wind, wind)
+            data.ctrl[act] = setpoint[k] + integ
+        else:
+            data.ctrl[act] = setpoint[k]
+        mujoco.mj_step(model, data)
+        TAU[k] = data.actuator_force[act]
+        if len(wa):
+            WF[k] = data.actuator_force[wa]
+        record(k + 1)
+        if observer is not None:
+            observer(model, data)
+        if on_step is not None:
+            on_step(k, data)
+    TAU[-1] = TAU[-2] if n_steps else 0.0
+    if n_steps and len(wa):
+        WF[-1] = WF[-2]
+    return {"q": Q, "qd": QD, "tau": TAU, "handle_position": HP, "handle_quaternion": HQ,
+            "tool_position": TP, "tool_quaternion": TQ, "wrist_force": WF}
+
+
 def execute_plan(plan: ArmPlan, scene_hook: SceneHook | None = None, observer: Observer | None = None) -> ExecutionReport:
     """Simulate the plan. Refuses (LimitViolationError) before the first step
     if holding the tool along the plan needs more than a joint's effort limit.
@@ -123,54 +208,46 @@ def execute_plan(plan: ArmPlan, scene_hook: SceneHook | None = None, observer: O
     ex = cfg.execution
     t_start = time.perf_counter()
     model = build_execution_model(plan, scene_hook)
-    data = mujoco.MjData(model)
-    ix = ArmIndex.of(model, cfg)
     dt = float(model.opt.timestep)
     n_steps = int(np.ceil((plan.duration + float(ex["settle_s"])) / dt))
     grid = np.arange(n_steps + 1) * dt
     q_ref = plan.timed.sample(grid)[0]
-    # A step from t_k produces the state at t_{k+1}: command that one, or
-    # the arm trails the plan by one step (semi-implicit Euler).
-    q_cmd, qd_cmd, qdd_cmd = plan.timed.sample(grid + dt)
-    tau_ff = feedforward(plan, q_cmd, qd_cmd, qdd_cmd)
-    over = np.abs(tau_ff) > cfg.effort
-    if over.any():
-        k, j = (int(x) for x in np.argwhere(over)[0])
-        raise LimitViolationError(f"the plan needs {tau_ff[k, j]:.1f} N m at {cfg.joint_names[j]} "
-                                  f"(t = {grid[k]:.3f} s) with the tool held; its effort limit is "
-                                  f"{cfg.effort[j]:g} N m: not commanded", index=k, joint=cfg.joint_names[j])
-    kp = np.asarray(ex["kp_n_m_rad"], float)
-    kd = np.asarray(ex["kd_n_m_s_rad"], float)
-    setpoint = q_cmd + (kd * qd_cmd + tau_ff) / kp
-
-    data.qpos[ix.qpos] = q_ref[0]
-    data.qvel[ix.qvel] = 0.0
-    mujoco.mj_forward(model, data)
-    Q = np.empty((n_steps + 1, 7))
-    QD = np.empty_like(Q)
-    TAU = np.zeros_like(Q)
-    HP = np.empty((n_steps + 1, 3))
-    HQ = np.empty((n_steps + 1, 4))
-    site = ix.handle_site
-    act = ix.actuators
-
-    def record(k):
-        Q[k] = data.qpos[ix.qpos]
-        QD[k] = data.qvel[ix.qvel]
-        HP[k] = data.site_xpos[site]
-        mujoco.mju_mat2Quat(HQ[k], data.site_xmat[site])
-
-    record(0)
-    for k in range(n_steps):
-        data.ctrl[act] = setpoint[k]
-        mujoco.mj_step(model, data)
-        TAU[k] = data.actuator_force[act]
-        record(k + 1)
-        if observer is not None:
-            observer(model, data)
-    TAU[-1] = TAU[-2] if n_steps else 0.0
+    setpoint, q_cmd = servo_commands(plan.model, cfg, plan.timed.sample, grid, dt)
+    rec = run_servo(model, cfg, setpoint[:n_steps], q_ref[0], observer, q_cmd=q_cmd)
     execute_seconds = time.perf_counter() - t_start
-    return _report(plan, grid, Q, QD, TAU, HP, HQ, q_ref, dt, execute_seconds, observer)
+    return _report(plan, grid, rec, q_ref, dt, execute_seconds, observer)
+
+
+def report_from_samples(plan: ArmPlan, t: np.ndarray, q: np.ndarray, qd: np.ndarray | None = None,
+                        effort: np.ndarray | None = None, execute_seconds: float = 0.0) -> ExecutionReport:
+    """An ExecutionReport from joint samples an arm reported (e.g. sensor_msgs/JointState
+    read back from a real arm's controller), resampled to the plan's execution step;
+    the handle is computed from the joints with the plan's (rigid) arm-and-tool model,
+    so the figures are those execute_plan gives for the simulated arm."""
+    cfg = plan.cfg
+    dt = float(cfg.execution["timestep_s"])
+    t = np.asarray(t, float) - float(t[0])
+    q = np.asarray(q, float)
+    grid = np.arange(0.0, t[-1] + 0.5 * dt, dt)
+    Q = np.column_stack([np.interp(grid, t, q[:, j]) for j in range(q.shape[1])])
+    if qd is not None and len(qd) == len(t):
+        QD = np.column_stack([np.interp(grid, t, np.asarray(qd)[:, j]) for j in range(q.shape[1])])
+    else:
+        QD = np.gradient(Q, dt, axis=0)
+    TAU = (np.column_stack([np.interp(grid, t, np.asarray(effort)[:, j]) for j in range(q.shape[1])])
+           if effort is not None and len(effort) == len(t) else np.zeros_like(Q))
+    m = plan.model
+    d = mujoco.MjData(m)
+    ix = ArmIndex.of(m, cfg)
+    HP, HQ = np.empty((len(grid), 3)), np.empty((len(grid), 4))
+    for k in range(len(grid)):
+        d.qpos[ix.qpos] = Q[k]
+        mujoco.mj_kinematics(m, d)
+        HP[k] = d.site_xpos[ix.handle_site]
+        mujoco.mju_mat2Quat(HQ[k], d.site_xmat[ix.handle_site])
+    rec = {"q": Q, "qd": QD, "tau": TAU, "handle_position": HP, "handle_quaternion": HQ,
+           "tool_position": HP, "tool_quaternion": HQ, "wrist_force": np.zeros((len(grid), 0))}
+    return _report(plan, grid, rec, plan.timed.sample(grid)[0], dt, execute_seconds, None)
 
 
 def _match_points(plan: ArmPlan, HP: np.ndarray, HQ: np.ndarray, dt: float):
@@ -206,7 +283,8 @@ def _match_points(plan: ArmPlan, HP: np.ndarray, HQ: np.ndarray, dt: float):
     return err, ang, k_match
 
 
-def _report(plan, grid, Q, QD, TAU, HP, HQ, q_ref, dt, execute_seconds, observer) -> ExecutionReport:
+def _report(plan, grid, rec, q_ref, dt, execute_seconds, observer) -> ExecutionReport:
+    Q, QD, TAU, HP, HQ = (rec[k] for k in ("q", "qd", "tau", "handle_position", "handle_quaternion"))
     cfg = plan.cfg
     ex = cfg.execution
     traj = plan.trajectory
@@ -249,6 +327,22 @@ def _report(plan, grid, Q, QD, TAU, HP, HQ, q_ref, dt, execute_seconds, observer
         nominal_duration_s=plan.timed.nominal_duration, time_stretch=plan.timed.time_stretch,
         n_points=len(traj.t), n_path_points=len(plan.path_t), ik_iterations=plan.ik.iterations,
         ik_max_joint_step_rad=plan.ik.max_joint_step, base=plan.base.as_dict(), timestep_s=dt,
-        task=task, reasons=reasons, plan=plan,
-        executed={"t": grid, "q": Q, "qd": QD, "tau": TAU, "handle_position": HP, "handle_quaternion": HQ},
+        task=task, reasons=reasons, plan=plan, wrist=_wrist_figures(plan, rec),
+        clearance=dict(plan.clearance), placements_tried=list(plan.placements_tried),
+        executed={"t": grid, **rec},
     )
+
+
+def _wrist_figures(plan, rec) -> dict | None:
+    """Deflection (tool handle vs the arm's undeflected handle) and force of the compliant wrist."""
+    if plan.wrist is None or not rec["wrist_force"].shape[1]:
+        return None
+    defl = np.linalg.norm(rec["tool_position"] - rec["handle_position"], axis=1)
+    turn = quat_angle(rec["tool_quaternion"], rec["handle_quaternion"])
+    f = rec["wrist_force"]
+    lim = np.array([plan.wrist.slide["force_limit"]] * 3 + [plan.wrist.hinge["force_limit"]])
+    return {"deflection_max_m": float(defl.max()), "deflection_rms_m": float(np.sqrt(np.mean(defl ** 2))),
+            "turn_max_rad": float(turn.max()), "force_max_n": float(np.linalg.norm(f[:, :3], axis=1).max()),
+            "torque_max_n_m": float(np.abs(f[:, 3]).max()),
+            "saturated_steps": int(np.sum(np.any(np.abs(f) >= lim * (1 - 1e-9), axis=1))),
+            **plan.wrist.as_dict()}

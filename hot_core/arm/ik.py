@@ -19,7 +19,7 @@ from scipy.linalg import lapack
 
 from hot_core.arm.config import ArmConfig
 from hot_core.arm.model import ArmIndex
-from hot_core.arm.rotations import quat_angle, quat_conj, quat_mul, rotation_vector, slerp
+from hot_core.rotations import quat_angle, quat_conj, quat_mul, rotation_vector, slerp
 
 _gesdd = lapack.dgesdd
 

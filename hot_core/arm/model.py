@@ -6,6 +6,15 @@ frame 7 (site `arm/flange`). The gripper and the tool are rigid children of
 link 7; the handle frame of the tool (hot_core.geometry) is the site
 `arm/handle`, which is what the IK drives and what execution records.
 
+Compliant wrist (config/arm.yaml compliant_wrist): between the gripper and
+the tool sit three slides (along the handle frame's axes) and one hinge (about
+the axis the task's drive turns the tool), each on a position servo at zero
+with the stiffness, damping, force limit and armature of hot_core/sim's tool
+drive, so that the tool meets the scene through the same compliance it met in
+stage 1 instead of through the stiff arm. The site `arm/handle_ref` is the
+undeflected handle (rigid on link 7): IK and the arm's tracking use it;
+`arm/handle` rides on the tool.
+
 Collision: the arm's own geoms have no contacts (self-collision is not
 modelled); the tool's heads carry contype 2, as in hot_core/sim, so a task
 scene whose geoms set conaffinity bit 2 is touched by the tool only.
@@ -18,14 +27,48 @@ import mujoco
 import numpy as np
 
 from hot_core.arm.config import ArmConfig, load_arm_config
-from hot_core.arm.rotations import quat_mul, quat_to_mat
+from hot_core.rotations import quat_mul, quat_to_mat
 from hot_core.geometry import ToolGeometry
 from hot_core.library import load_library
 
 PREFIX = "arm/"
 TOOL_CONTYPE = 2          # matches hot_core/sim: heads collide with scene geoms that set bit 2
 HANDLE_SITE = PREFIX + "handle"
+HANDLE_REF_SITE = PREFIX + "handle_ref"
 FLANGE_SITE = PREFIX + "flange"
+WRIST_JOINTS = ("wrist_x", "wrist_y", "wrist_z", "wrist_rot")
+
+
+@dataclass(frozen=True)
+class Wrist:
+    """A compliant wrist: per-joint servo numbers (armature, kp, kv, force_limit) of
+    its slides and its hinge, the hinge axis in the handle frame, and whether
+    the wrist carries the tool's weight (gravity compensation, as the sim's drive)."""
+    slide: dict
+    hinge: dict
+    hinge_axis: tuple
+    gravity_compensated: bool = True
+
+    @classmethod
+    def from_config(cls, cfg: ArmConfig, drive: dict | None = None, hinge_axis=None) -> "Wrist | None":
+        """The configured wrist (None when disabled). drive: a task's drive section
+        ({"slide": {...}, "hinge": {...}}), used instead of the arm's own numbers
+        when compliant_wrist.match_task_drive is set; hinge_axis: the drive's hinge
+        axis in the handle frame (default: compliant_wrist.hinge_axis_handle)."""
+        w = cfg.raw.get("compliant_wrist") or {}
+        if not w.get("enabled", False):
+            return None
+        src = drive if (drive is not None and w.get("match_task_drive", True)) else w
+        keys = ("armature", "kp", "kv", "force_limit")
+        slide = {k: float(src["slide"][k]) for k in keys}
+        hinge = {k: float(src["hinge"][k]) for k in keys}
+        axis = np.asarray(hinge_axis if hinge_axis is not None else w["hinge_axis_handle"], float)
+        axis = axis / np.linalg.norm(axis)
+        return cls(slide, hinge, tuple(float(x) for x in axis), bool(w.get("gravity_compensated", True)))
+
+    def as_dict(self) -> dict:
+        return {"slide": dict(self.slide), "hinge": dict(self.hinge), "hinge_axis_handle": list(self.hinge_axis),
+                "gravity_compensated": self.gravity_compensated}
 
 
 
@@ -75,11 +118,25 @@ def _mdh_child_frame(a: float, alpha: float, d: float) -> tuple[np.ndarray, np.n
 
 
 def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount,
-             density: float | None = None):
-    """Add the tool as a rigid child body of `parent` (the flange body) at the mount."""
+             density: float | None = None, wrist: Wrist | None = None, spec: mujoco.MjSpec | None = None):
+    """Add the tool as a child body of `parent` (the flange body) at the mount:
+    rigid, or behind a compliant `wrist` (its servos are added to `spec`)."""
     density = load_library().density if density is None else density
+    parent.add_site(name=HANDLE_REF_SITE, pos=mount.pos_flange_handle, quat=ToolMount.QUAT_FLANGE_HANDLE,
+                    size=[0.003, 0, 0])
     body = parent.add_body(name=PREFIX + "tool", pos=mount.pos_flange_handle,
                            quat=ToolMount.QUAT_FLANGE_HANDLE)
+    if wrist is not None:
+        body.gravcomp = 1.0 if wrist.gravity_compensated else 0.0
+        axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), wrist.hinge_axis]
+        for name, ax in zip(WRIST_JOINTS, axes):
+            d = wrist.hinge if name == "wrist_rot" else wrist.slide
+            j = body.add_joint(name=PREFIX + name, axis=list(ax), armature=d["armature"],
+                               type=mujoco.mjtJoint.mjJNT_HINGE if name == "wrist_rot" else mujoco.mjtJoint.mjJNT_SLIDE)
+            act = spec.add_actuator(name=PREFIX + name, target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+            act.set_to_position(kp=d["kp"], kv=d["kv"])
+            act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
+            act.forcerange = [-d["force_limit"], d["force_limit"]]
     if tool is None:
         radius = float(cfg.tool_mount["default_handle_radius_m"])
         half = mount.handle_half_length
@@ -108,12 +165,13 @@ def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount
 
 def build_arm_spec(cfg: ArmConfig | None = None, tool: ToolGeometry | None = None,
                    base_pos=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0),
-                   timestep: float | None = None) -> mujoco.MjSpec:
+                   timestep: float | None = None, wrist: Wrist | None = None) -> mujoco.MjSpec:
     """An MjSpec of the RM75-B on a fixed base at (base_pos, base_quat) in the
     world, with the gripper and `tool` (a ToolGeometry, or a bare default
     handle when None) at the flange. One actuator per joint: a position servo
     whose set-point also carries velocity and torque feed-forward (see
-    hot_core.arm.execute)."""
+    hot_core.arm.execute). wrist: a compliant Wrist between gripper and tool
+    (None: the tool is rigid in the gripper, as planning assumes)."""
     cfg = cfg or load_arm_config()
     spec = mujoco.MjSpec()
     spec.modelname = "rm75b"
@@ -164,7 +222,7 @@ def build_arm_spec(cfg: ArmConfig | None = None, tool: ToolGeometry | None = Non
                     size=[float(cfg.gripper["radius_m"]), 0.35 * gl, 0], pos=[0, 0, 0.35 * gl],
                     mass=float(cfg.gripper["mass_kg"]), contype=0, conaffinity=0,
                     rgba=[0.3, 0.3, 0.3, 1])
-    add_tool(parent, tool, cfg, ToolMount.from_config(cfg, tool))
+    add_tool(parent, tool, cfg, ToolMount.from_config(cfg, tool), wrist=wrist, spec=spec)
     return spec
 
 
@@ -178,6 +236,9 @@ class ArmIndex:
     handle_site: int
     flange_site: int
     tool_body: int
+    handle_ref_site: int = -1
+    wrist_actuators: np.ndarray | None = None   # the compliant wrist's servos (empty when rigid)
+    wrist_qpos: np.ndarray | None = None
 
     @classmethod
     def of(cls, model: mujoco.MjModel, cfg: ArmConfig) -> "ArmIndex":
@@ -189,4 +250,10 @@ class ArmIndex:
                    actuators=aid, joints=jid,
                    handle_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, HANDLE_SITE),
                    flange_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, FLANGE_SITE),
-                   tool_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, PREFIX + "tool"))
+                   tool_body=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, PREFIX + "tool"),
+                   handle_ref_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, HANDLE_REF_SITE),
+                   wrist_actuators=np.array([a for a in (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR,
+                                                                           PREFIX + n) for n in WRIST_JOINTS)
+                                             if a >= 0], int),
+                   wrist_qpos=np.array([model.jnt_qposadr[j] for j in (mujoco.mj_name2id(
+                       model, mujoco.mjtObj.mjOBJ_JOINT, PREFIX + n) for n in WRIST_JOINTS) if j >= 0], int))

@@ -8,7 +8,7 @@ import numpy as np
 from hot_core.arm.config import ArmConfig
 from hot_core.arm.errors import UnreachableError
 from hot_core.arm.model import ToolMount
-from hot_core.arm.rotations import quat_to_mat
+from hot_core.rotations import quat_to_mat
 
 
 @dataclass(frozen=True)

@@ -7,12 +7,13 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from hot_core.arm.clearance import Clearance, SceneHook
 from hot_core.arm.config import ArmConfig, load_arm_config
-from hot_core.arm.errors import LimitViolationError, UnreachableError
+from hot_core.arm.errors import CollisionError, LimitViolationError, UnreachableError
 from hot_core.arm.ik import IKResult, PathIK
-from hot_core.arm.model import ArmIndex, ToolMount, build_arm_spec
+from hot_core.arm.model import ArmIndex, ToolMount, Wrist, build_arm_spec
 from hot_core.arm.placement import BasePlacement, base_candidates
-from hot_core.arm.rotations import quat_angle, quat_to_mat, slerp
+from hot_core.rotations import quat_angle, quat_to_mat, slerp
 from hot_core.arm.timing import LimitCheck, Limits, TimedPlan, check_limits, parameterize
 from hot_core.arm.validate import HandleTrajectory, validate_trajectory
 from hot_core.geometry import ToolGeometry
@@ -37,6 +38,10 @@ class ArmPlan:
     model: mujoco.MjModel = field(repr=False)   # arm and tool only, base placed: IK and feed-forward
     plan_breakdown: dict = field(default_factory=dict)   # seconds per planning stage
     plan_cpu_seconds: float = 0.0                        # CPU time of this process while planning
+    wrist: Wrist | None = None                           # the compliant wrist execution holds the tool with
+    clearance: dict = field(default_factory=dict)        # arm-scene / arm-tool clearance of the timed plan
+    placements_tried: list = field(default_factory=list)  # why each base placement before the chosen one was not taken
+    scene_hook: SceneHook | None = field(default=None, repr=False)
 
     @property
     def duration(self) -> float:
@@ -112,7 +117,8 @@ def _densify(t, p, q, step_m: float, step_rad: float):
 
 def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, base_pose=None,
                     base_z: float | None = None, cfg: ArmConfig | None = None,
-                    follow_timing: bool | None = None) -> ArmPlan:
+                    follow_timing: bool | None = None, wrist="config", scene_hook: SceneHook | None = None,
+                    ground: str | None = None) -> ArmPlan:
     """Validate a handle trajectory {"t", "position", "quaternion"} in the task
     world and plan it for the RM75-B holding `tool_geometry`.
 
@@ -121,11 +127,20 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
     stands on (e.g. the task scene's ground); None: free (config default).
     follow_timing: keep the design's timing where feasible (default, config);
     False: the fastest uniform time scaling within the limits.
+    wrist: the compliant Wrist execution will hold the tool with ("config":
+    config/arm.yaml compliant_wrist; None: rigid).
+    scene_hook(spec): adds the scene the arm works in (task world frame) for
+    the clearance checks; ground: the name of its ground geom, which the
+    arm's base stands on.
     Raises a TrajectoryRefused subclass (InvalidTrajectoryError,
-    UnreachableError, LimitViolationError) instead of returning a plan the
-    arm could not follow within its limits.
+    UnreachableError, LimitViolationError, CollisionError) instead of
+    returning a plan the arm could not follow within its limits or that runs
+    the arm into the scene or the tool: every check passes before a plan is
+    returned, and nothing may be commanded without one.
     """
     cfg = cfg or load_arm_config()
+    if isinstance(wrist, str) and wrist == "config":
+        wrist = Wrist.from_config(cfg)
     clock = _Stopwatch()
     traj = validate_trajectory(trajectory, cfg)
     mount = ToolMount.from_config(cfg, tool_geometry)
@@ -138,8 +153,10 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
                           float(tc["max_gap_m"]), float(tc["max_gap_rad"]))
     clock.lap("validate_place")
     # Try the placements in turn; one whose path stays clear of limits and
-    # singularities ends the search, else the clearest of those that worked.
-    first_error, best = None, None
+    # singularities (and of the scene) ends the search, else the clearest of
+    # those that worked. A placement whose path runs the arm into the scene
+    # or the tool is not taken.
+    first_error, best, tried = None, None, []
     for base in bases:
         model = build_arm_spec(cfg, tool_geometry, base.pos, base.quat).compile()
         index = ArmIndex.of(model, cfg)
@@ -151,15 +168,26 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
             _check_reach(ik, cfg, pt)
         except (UnreachableError, LimitViolationError) as exc:
             first_error = first_error or exc
+            tried.append({"base": base.as_dict(), **exc.as_dict()})
             continue
+        collide = Clearance(cfg, tool_geometry, base, scene_hook, ground)
+        clock.lap("model")
+        try:
+            collide.check(ik.q, pt, what="path")
+        except CollisionError as exc:
+            first_error = first_error if isinstance(first_error, CollisionError) else exc
+            tried.append({"base": base.as_dict(), **exc.as_dict()})
+            clock.lap("clearance")
+            continue
+        clock.lap("clearance")
         clear = solver.clearance(ik.q)
         if best is None or clear > best[0]:
-            best = (clear, base, model, index, ik)
+            best = (clear, base, model, index, ik, collide)
         if clear >= float(cfg.ik["clear_enough"]):
             break
     if best is None:
         raise first_error
-    _, base, model, index, ik = best
+    _, base, model, index, ik, collide = best
     # the handle is the tool centre point: keep it under the TCP speed limit
     tcp = float(cfg.kinematics["tcp_speed_max_m_s"]) * float(tc["velocity_fraction"])
     timed = parameterize(ik.q, pt, cfg, follow_timing,
@@ -175,10 +203,15 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
         raise LimitViolationError(f"the timed plan would exceed the arm's limits ({lc.by_kind}); not commanded",
                                   by_kind=lc.by_kind)
     clock.lap("check")
+    # the whole timed motion, not only the path points, clear of the scene and the tool
+    from hot_core.arm.clearance import settings as safety
+    every = max(1, int(round(float(safety(cfg)["check_interval_s"]) / dt)))
+    clearance = collide.check(q[::every], grid[::every], what="timed plan")
+    clock.lap("clearance")
     plan_seconds = clock.total()
     plan_cpu_seconds = clock.cpu()
     return ArmPlan(cfg, traj, tool_geometry, mount, base, pt, pp, pq, ik, timed, point_times, lc,
-                   plan_seconds, model, clock.laps, plan_cpu_seconds)
+                   plan_seconds, model, clock.laps, plan_cpu_seconds, wrist, clearance, tried, scene_hook)
 
 
 class _Stopwatch:

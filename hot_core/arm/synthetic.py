@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from hot_core.arm.rotations import axis_angle_quat, quat_mul
+from hot_core.rotations import axis_angle_quat, quat_mul
 
 HANDLE_ALONG_X = np.array([np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5)])
 

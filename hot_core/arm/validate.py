@@ -7,7 +7,7 @@ import numpy as np
 
 from hot_core.arm.config import ArmConfig
 from hot_core.arm.errors import InvalidTrajectoryError, LimitViolationError
-from hot_core.arm.rotations import make_continuous
+from hot_core.rotations import make_continuous
 
 KEYS = ("t", "position", "quaternion")
 

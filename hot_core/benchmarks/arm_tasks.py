@@ -3,7 +3,7 @@ RM75-B, not the ideal drive, moves the tool?
 
 For each task and seed: stage 1 optimizes the reference tool's action (the
 task's own optimizer and seed), and a successful action is executed by the arm
-in the task scene (hot_core.arm.task_scene.execute_in_task). Reported per task:
+in the task scene (hot_core.execution.task_scene.execute_in_task). Reported per task:
 how many actions succeeded in simulation, how many of those kept success under
 the arm (the rate the issue asks about), and the medians of the arm's time
 stretch, tracking error and planning time, with the reasons of the failures.
@@ -27,7 +27,7 @@ def register(sub):
 
 
 def one_case(task: str, seed: int) -> dict:
-    from hot_core.arm.task_scene import execute_in_task
+    from hot_core.execution.task_scene import execute_in_task
     from hot_core.design import reference_design
     from hot_core.evaluate import evaluate
     ev = evaluate(task, reference_design(task), seed=seed)
@@ -41,6 +41,18 @@ def one_case(task: str, seed: int) -> dict:
                                       "time_stretch", "tracking_rms_m", "tracking_max_m", "limit_violations",
                                       "plan_seconds", "plan_cpu_seconds")})
     row["reasons"] = list(r.get("reasons") or ([r.get("message")] if r.get("refused") else []))
+    if not r.get("refused"):
+        s1, ua = r.get("stage1") or {}, r.get("under_arm") or {}
+        row.update(stage1_peak_force_n=s1.get("peak_contact_force_n"), arm_peak_force_n=ua.get("peak_contact_force_n"),
+                   force_ratio=r.get("force_ratio"),
+                   stage1_setpoint_error_max_m=s1.get("setpoint_error_max_m"),
+                   arm_setpoint_error_max_m=ua.get("setpoint_error_max_m"),
+                   tool_path_error_rms_m=ua.get("tool_path_error_rms_m"),
+                   tool_path_error_max_m=ua.get("tool_path_error_max_m"),
+                   arm_scene_overlaps=int(r["arm_scene_clearance"]["overlap_samples"]),
+                   wrist_force_max_n=(r.get("wrist") or {}).get("force_max_n"))
+    else:
+        row["arm_scene_overlaps"] = 0
     return row
 
 
@@ -60,6 +72,17 @@ def _summary(task: str, rows: list) -> dict:
             "max_tracking_m": max((r["tracking_max_m"] for r in ran), default=None),
             "limit_violations": sum(r["limit_violations"] or 0 for r in ran),
             "median_plan_seconds": med("plan_seconds"), "median_plan_cpu_seconds": med("plan_cpu_seconds"),
+            "refused": sum(1 for r in ideal if r.get("refused")),
+            "arm_scene_collisions": sum(1 for r in ran if r.get("arm_scene_overlaps")),
+            "max_force_ratio": max((r["force_ratio"] for r in ran if r.get("force_ratio") is not None), default=None),
+            "median_stage1_peak_force_n": med("stage1_peak_force_n"), "median_arm_peak_force_n": med("arm_peak_force_n"),
+            "max_arm_peak_force_n": max((r["arm_peak_force_n"] for r in ran if r.get("arm_peak_force_n") is not None),
+                                        default=None),
+            "median_stage1_setpoint_error_max_m": med("stage1_setpoint_error_max_m"),
+            "median_arm_setpoint_error_max_m": med("arm_setpoint_error_max_m"),
+            "median_tool_path_error_rms_m": med("tool_path_error_rms_m"),
+            "max_tool_path_error_m": max((r["tool_path_error_max_m"] for r in ran
+                                          if r.get("tool_path_error_max_m") is not None), default=None),
             "failures": dict(why)}
 
 
@@ -78,7 +101,8 @@ def run(args):
     if args.json:
         print(json.dumps({"benchmark": "arm-tasks", "seeds": args.seeds, "summary": summaries, "rows": rows}))
         return 0
-    head = f"{'task':<20} {'sim ok':>6} {'kept':>5} {'stretch':>7} {'RMS mm':>7} {'max mm':>7} {'viol':>4} {'plan ms':>7}"
+    head = (f"{'task':<20} {'sim ok':>6} {'kept':>5} {'stretch':>7} {'RMS mm':>7} {'max mm':>7} {'viol':>4} "
+            f"{'coll':>4} {'F s1 N':>7} {'F arm N':>7} {'F max x':>7} {'plan ms':>7}")
     print(head)
     print("-" * len(head))
     for s in summaries:
@@ -86,8 +110,9 @@ def run(args):
             return "-" if v is None else fmt.format(v * scale)
         print(f"{s['task']:<20} {s['ideal_successes']:>3}/{s['seeds']:<2} {s['kept_under_arm']:>5} "
               f"{f(s['median_time_stretch']):>7} {f(s['median_tracking_rms_m'], 1e3, '{:.3f}'):>7} "
-              f"{f(s['max_tracking_m'], 1e3, '{:.3f}'):>7} {s['limit_violations']:>4} "
-              f"{f(s['median_plan_seconds'], 1e3, '{:.0f}'):>7}")
+              f"{f(s['max_tracking_m'], 1e3, '{:.3f}'):>7} {s['limit_violations']:>4} {s['arm_scene_collisions']:>4} "
+              f"{f(s['median_stage1_peak_force_n'], 1, '{:.1f}'):>7} {f(s['median_arm_peak_force_n'], 1, '{:.1f}'):>7} "
+              f"{f(s['max_force_ratio']):>7} {f(s['median_plan_seconds'], 1e3, '{:.0f}'):>7}")
         for why, n in s["failures"].items():
             print(f"{'':<20}   lost x{n}: {why}")
     return 0

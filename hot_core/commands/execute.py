@@ -2,7 +2,7 @@
 (IK, ruckig) and run it on the MuJoCo arm, as the executor node does.
 
 A Design of a known task is executed inside its task scene
-(hot_core.arm.task_scene), as the executor node does by default: exit 0 then
+(hot_core.execution.task_scene), as the executor node does by default: exit 0 then
 also needs the task's milestones achieved under the arm. A bare trajectory
 file, or --free-space, is executed in free space (planning and tracking only).
 
@@ -29,7 +29,7 @@ def register(sub):
     scene = p.add_mutually_exclusive_group()
     scene.add_argument("--task-scene", action="store_true",
                        help="(the default for a Design) execute inside the Design's task scene and judge the "
-                            "task's milestones (hot_core.arm.task_scene; the base stands on the scene's ground "
+                            "task's milestones (hot_core.execution.task_scene; the base stands on the scene's ground "
                             "unless --base/--base-z); success then also needs the task achieved")
     scene.add_argument("--free-space", action="store_true",
                        help="execute without the task scene: planning, tracking and limits only")
@@ -77,7 +77,7 @@ def _is_task_design(path) -> bool:
 
 
 def _run_in_task(args):
-    from hot_core.arm.task_scene import execute_in_task
+    from hot_core.execution.task_scene import execute_in_task
     from hot_core.design import Design
 
     design = Design.from_json(args.design)

@@ -1,4 +1,6 @@
-"""Small quaternion helpers (w, x, y, z, as MuJoCo), vectorized over leading axes."""
+"""The one set of rotation helpers of hot_core: unit quaternions (w, x, y, z, as
+MuJoCo) and matrices, vectorized over leading axes. A base module: every layer
+may import it (arm, execution, and the sim and task modules)."""
 from __future__ import annotations
 
 import numpy as np
@@ -101,3 +103,26 @@ def slerp(a: np.ndarray, b: np.ndarray, u: float) -> np.ndarray:
         return q / np.linalg.norm(q)
     th = np.arccos(d)
     return (np.sin((1 - u) * th) * a + np.sin(u * th) * b) / np.sin(th)
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors v (..., 3) by unit quaternions q (..., 4)."""
+    q = np.asarray(q, float)
+    w, u = q[..., :1], q[..., 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def quat_rotate_inv(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate world vectors v (..., 3) into the frame of unit quaternions q (..., 4)."""
+    return quat_rotate(quat_conj(q), v)
+
+
+def twist_angle(q: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """Angle of the twist of unit quaternions (N, 4) about a unit axis (swing-twist
+    split), continuous along the series and starting within (-pi, pi]."""
+    q = np.asarray(q, float)
+    ang = np.unwrap(2.0 * np.arctan2(q[:, 1:] @ np.asarray(axis, float), q[:, 0]))
+    if len(ang):
+        ang = ang - 2.0 * np.pi * np.round(ang[0] / (2.0 * np.pi))
+    return ang

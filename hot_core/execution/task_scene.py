@@ -72,12 +72,15 @@ import time
 import mujoco
 import numpy as np
 
+from hot_core.arm.clearance import clearance_pairs
+from hot_core.arm.clearance import settings as safety_settings
 from hot_core.arm.config import ArmConfig, load_arm_config
 from hot_core.arm.errors import TrajectoryRefused
 from hot_core.arm.execute import execute_plan
-from hot_core.arm.model import HANDLE_SITE, PREFIX
+from hot_core.arm.model import HANDLE_SITE, PREFIX, Wrist
 from hot_core.arm.plan import plan_trajectory
 from hot_core.errors import ConfigError
+from hot_core.rotations import quat_conj, quat_mul, quat_rotate_inv, twist_angle
 
 SCENE_PREFIX = "scene/"
 # the reason execute_plan gives when the observer's summary says the task failed
@@ -95,11 +98,13 @@ _OPTION_FIELDS = ("timestep", "integrator", "gravity", "cone", "impratio", "nosl
 def _settings(cfg: ArmConfig) -> dict:
     sec = cfg.raw.get("task_scene")
     if not isinstance(sec, dict):
-        raise ConfigError(cfg.path, "task_scene", "missing section (hot_core.arm.task_scene)")
-    for key in ("trajectory_rate_hz", "clearance_interval_s", "clearance_tolerance_m", "clearance_distmax_m"):
+        raise ConfigError(cfg.path, "task_scene", "missing section (hot_core.execution.task_scene)")
+    for key in ("trajectory_rate_hz", "clearance_interval_s"):
         if key not in sec:
             raise ConfigError(cfg.path, f"task_scene.{key}", "missing")
-    return sec
+    safe = safety_settings(cfg)
+    return {**sec, "clearance_tolerance_m": float(safe["clearance_tolerance_m"]),
+            "clearance_distmax_m": float(safe["clearance_distmax_m"])}
 
 
 # ---------------------------------------------------------------- the design's motion
@@ -133,14 +138,14 @@ def _ideal(task, design, settings, budget_s, seed):
         ideal = {"success": bool(ev.success), "milestones": int(ev.milestones), "valid": bool(ev.valid),
                  "reason": ev.reason, "source": "evaluate", "details": _jsonable(ev.details.get("outcome", {}))}
         if ev.action is None or ev.trajectory is None:
-            return None, ideal, None, None
+            return None, ideal, None, None, None
         action, trajectory = ev.action, ev.trajectory
     if action is None:
         # a trajectory without its action: the ideal outcome is unknown; a rest
         # action only builds the Task and Simulator the outcome is judged with
         knots = int(load_task_config(task)["action"]["knots"])
         _, _, sim, tk = replay(task, design, np.zeros((knots, 4)))
-        return trajectory, ideal, tk, sim
+        return trajectory, ideal, tk, sim, None
     out, tr, sim, tk = replay(task, design, action)
     if ideal is None:
         ideal = {"success": bool(out.success), "milestones": int(out.milestones), "valid": bool(tr.valid[0]),
@@ -148,7 +153,98 @@ def _ideal(task, design, settings, budget_s, seed):
     if trajectory is None:
         every = max(1, int(round(1.0 / (float(settings["trajectory_rate_hz"]) * sim.dt))))
         trajectory = sim.handle_path(tr, 0, every)
-    return trajectory, ideal, tk, sim
+    return trajectory, ideal, tk, sim, tr
+
+
+# ---------------------------------------------------------------- the wrist: the drive's compliance on the arm
+
+def task_wrist(cfg: ArmConfig, sim_model: mujoco.MjModel, task_cfg: dict) -> Wrist | None:
+    """The compliant wrist for a task: config/arm.yaml compliant_wrist, with the
+    task drive's numbers (match_task_drive) and its hinge axis, which the sim
+    drive holds fixed in the tool's (handle) frame."""
+    tool = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_BODY, "tool")
+    hinge = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_JOINT, TOOL_JOINTS[3])
+    axis = quat_rotate_inv(sim_model.body_quat[tool], sim_model.jnt_axis[hinge])
+    return Wrist.from_config(cfg, drive=task_cfg.get("drive"), hinge_axis=axis)
+
+
+def drive_poses(sim_model: mujoco.MjModel, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The sim tool drive's coordinates (N, 4) -> handle poses (N, 3), (N, 4) in the
+    task world: the forward chain drive_coordinates inverts."""
+    m = sim_model
+    d = mujoco.MjData(m)
+    adr = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in TOOL_JOINTS]
+    tool = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool")
+    pos, quat = np.empty((len(coords), 3)), np.empty((len(coords), 4))
+    for k, c in enumerate(np.asarray(coords, float)):
+        d.qpos[adr] = c
+        mujoco.mj_kinematics(m, d)
+        pos[k], quat[k] = d.xpos[tool], d.xquat[tool]
+    return pos, quat
+
+
+def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(drive set-points s_k, the wrist's path w_k), k = 0 .. N (state times k dt).
+
+    Stage 1's drive pushes the tool with kp (s - x) - kv x' (damping against the
+    world). The wrist is a spring-damper relative to the arm: moved along w
+    with kp w + kv w' = kp s (s filtered by the time constant kv / kp) it
+    exerts kp (w - x) + kv (w' - x') = kp (s - x) - kv x', the same force."""
+    ctrl = np.asarray(tr.ctrl[0], float)
+    s = np.vstack([ctrl, ctrl[-1:]])
+    if wrist is None or not prefilter:
+        return s, s.copy()
+    tau = np.array([wrist.slide["kv"] / wrist.slide["kp"]] * 3 + [wrist.hinge["kv"] / wrist.hinge["kp"]])
+    decay = np.exp(-dt / np.maximum(tau, 1e-12))
+    w = np.empty_like(s)
+    w[0] = s[0]
+    for k in range(len(s) - 1):
+        w[k + 1] = s[k] + (w[k] - s[k]) * decay
+    return s, w
+
+
+def _path(sim, coords, every):
+    pos, quat = drive_poses(sim.m, coords[::every])
+    t = np.arange(len(coords))[::every] * sim.dt
+    return {"t": [round(float(x), 6) for x in t], "position": pos.tolist(), "quaternion": quat.tolist()}
+
+
+def tool_contact_force(model: mujoco.MjModel, data: mujoco.MjData, tool_body: int, _f=np.zeros(6)) -> float:
+    """Total normal force (N) of the contacts between the tool and anything else."""
+    total = 0.0
+    for i in range(data.ncon):
+        c = data.contact[i]
+        b1, b2 = model.geom_bodyid[c.geom[0]], model.geom_bodyid[c.geom[1]]
+        if (b1 == tool_body) != (b2 == tool_body) and c.efc_address >= 0:
+            mujoco.mj_contactForce(model, data, i, _f)
+            total += _f[0]
+    return float(total)
+
+
+def stage1_figures(sim, tr, s_pos: np.ndarray) -> dict:
+    """Peak tool-scene contact force and the tool's deviation from the drive's set-point
+    path in stage 1 (the replayed action), for comparison with the arm's execution."""
+    m = sim.m
+    d = mujoco.MjData(m)
+    tool = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool")
+    qpos, qvel, ctrl = tr.qpos[0], tr.qvel[0], tr.ctrl[0]
+    peak, at = 0.0, 0
+    for k in range(len(ctrl)):
+        if k == 0:
+            from hot_core.sim.rollout import STATE_SPEC
+            mujoco.mj_setState(m, d, sim.state0, STATE_SPEC)
+        else:
+            d.qpos[:], d.qvel[:] = qpos[k - 1], qvel[k - 1]
+        d.ctrl[:] = ctrl[k]
+        mujoco.mj_forward(m, d)
+        f = tool_contact_force(m, d, tool)
+        if f > peak:
+            peak, at = f, k
+    hp = sim.b.handle_pos_sensor
+    x = tr.sensor[0, :, hp:hp + 3]           # row k: the state at k dt
+    err = np.linalg.norm(x - s_pos[:len(x)], axis=1)
+    return {"peak_contact_force_n": peak, "peak_contact_force_t_s": at * sim.dt,
+            "setpoint_error_rms_m": float(np.sqrt(np.mean(err ** 2))), "setpoint_error_max_m": float(err.max())}
 
 
 # ---------------------------------------------------------------- the combined model
@@ -217,28 +313,6 @@ class SceneMerge:
 
 # ---------------------------------------------------------------- recording and judging
 
-def _twist(q: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """Angle of the twist of unit quaternions (N, 4) wxyz about a unit axis, continuous
-    along the series and starting within (-pi, pi]: q and -q (a joint turned by a full
-    turn, e.g. the RM75-B's joint 7, which has +-360 deg) are the same pose, and the sim
-    drive's rot starts at 0."""
-    ang = np.unwrap(2.0 * np.arctan2(q[:, 1:] @ axis, q[:, 0]))
-    if len(ang):
-        ang = ang - 2.0 * np.pi * np.round(ang[0] / (2.0 * np.pi))
-    return ang
-
-
-def _quat_mul(a, b):
-    w1, v1 = a[..., :1], a[..., 1:]
-    w2, v2 = b[..., :1], b[..., 1:]
-    return np.concatenate([w1 * w2 - np.sum(v1 * v2, -1, keepdims=True),
-                           w1 * v2 + w2 * v1 + np.cross(v1, v2)], axis=-1)
-
-
-def _conj(q):
-    return np.concatenate([q[..., :1], -q[..., 1:]], axis=-1)
-
-
 def drive_coordinates(sim_model: mujoco.MjModel, pos: np.ndarray, quat: np.ndarray) -> np.ndarray:
     """Handle poses in the task world (N,3), (N,4) -> the sim tool drive's (x, y, z, rot).
 
@@ -258,8 +332,8 @@ def drive_coordinates(sim_model: mujoco.MjModel, pos: np.ndarray, quat: np.ndarr
     local = (pos - p_root) @ R_root                             # R_root^T (p - p_root), row-wise
     xyz = np.linalg.solve(A, local.T).T
     # hinge rotation = q_root^-1 * q_tool * q_mount^-1
-    q_h = _quat_mul(_quat_mul(_conj(q_root)[None], quat), _conj(q_mount)[None])
-    rot = _twist(q_h, m.jnt_axis[jid[3]])
+    q_h = quat_mul(quat_mul(quat_conj(q_root)[None], quat), quat_conj(q_mount)[None])
+    rot = twist_angle(q_h, m.jnt_axis[jid[3]])
     return np.column_stack([xyz, rot])
 
 
@@ -273,6 +347,7 @@ class TaskObserver:
         self.model = None
         self.outcome = None
         self.clearance = {"samples": 0, "overlap_samples": 0, "min_distance_m": float("inf"), "worst_pair": None}
+        self.peak_force, self.peak_force_step = 0.0, 0
 
     def _index(self, model):
         self.model = model
@@ -313,21 +388,8 @@ class TaskObserver:
     def _clearance_pairs(self, model):
         """(arm geom, scene geom) pairs to measure: arm geoms except the tool's
         (its heads collide for real; its handle never collides, as in the sim)
-        against scene geoms that collide with anything."""
-        arm, scene, standing = [], [], set()
-        for g in range(model.ngeom):
-            name = model.geom(g).name
-            body = int(model.geom_bodyid[g])
-            if name.startswith(PREFIX):
-                if body == self.tool_body:
-                    continue
-                arm.append(g)
-                if name in (PREFIX + "base_geom", PREFIX + "link1_geom"):
-                    standing.add(g)
-            elif model.geom_contype[g] or model.geom_conaffinity[g]:
-                scene.append(g)
-        ground = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, SCENE_PREFIX + "ground")
-        self.pairs = [(a, s) for a in arm for s in scene if not (a in standing and s == ground)]
+        against scene geoms that collide with anything (hot_core.arm.clearance)."""
+        self.pairs = clearance_pairs(model, self.plan.cfg, SCENE_PREFIX + "ground")[0]
 
     def __call__(self, model, data):
         if self.model is None:
@@ -338,6 +400,10 @@ class TaskObserver:
         self.sensor.append(data.sensordata.copy())
         self.hpos.append(data.site_xpos[self.site].copy())
         self.hquat.append(data.xquat[self.tool_body].copy())
+        if data.ncon:
+            f = tool_contact_force(model, data, self.tool_body)
+            if f > self.peak_force:
+                self.peak_force, self.peak_force_step = f, self.step
         self.step += 1
         if self.step % self.every == 0:
             self._measure(model, data)
@@ -417,6 +483,27 @@ def _jsonable(d):
     return d
 
 
+def _tool_deviation(report, plan, trajectory, s_pos, sim) -> dict:
+    """Where the tool went under the arm, at the execution instants the plan maps the
+    design's times to: against the tool's path in stage 1 (the design's trajectory)
+    and against the drive's set-points (the quantity stage1_figures reports)."""
+    ex = report.executed
+    dt = report.timestep_s
+    tp = ex["tool_position"]
+
+    def at(t_nominal):
+        t_exec = np.interp(t_nominal, plan.path_t, plan.timed.times)
+        return tp[np.clip(np.round(t_exec / dt).astype(int), 0, len(tp) - 1)]
+
+    t = np.asarray(trajectory["t"], float) - float(trajectory["t"][0])
+    e = np.linalg.norm(at(t) - np.asarray(trajectory["position"], float), axis=1)
+    out = {"tool_path_error_rms_m": float(np.sqrt(np.mean(e ** 2))), "tool_path_error_max_m": float(e.max())}
+    if s_pos is not None:
+        es = np.linalg.norm(at(np.arange(len(s_pos)) * sim.dt) - s_pos, axis=1)
+        out.update(setpoint_error_rms_m=float(np.sqrt(np.mean(es ** 2))), setpoint_error_max_m=float(es.max()))
+    return out
+
+
 # ---------------------------------------------------------------- the entry point
 
 def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float | None = None,
@@ -449,16 +536,31 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     geometry = design.geometry()
     total = len(load_task_config(task)["milestones"])
     base = {"task": task, "milestones_total": total}
-    trajectory, ideal, tk, sim = _ideal(task, design, settings, budget_s, seed)
+    trajectory, ideal, tk, sim, tr = _ideal(task, design, settings, budget_s, seed)
     base["ideal"] = ideal
     if trajectory is None:
         return {**base, "success": False, "refused": True, "reason": "no_trajectory", "task_success": False,
                 "milestones": 0, "message": f"the design has no trajectory and optimizing it gave none ({ideal})"}
+    task_cfg = load_task_config(task)
     if base_z is None and base_pose is None:
-        base_z = float(load_task_config(task)["scene"]["ground_z"])
+        base_z = float(task_cfg["scene"]["ground_z"])
+    wrist = task_wrist(cfg, sim.m, task_cfg) if sim is not None else Wrist.from_config(cfg)
+    # what the arm moves: with the action known, the wrist's path from the drive's
+    # set-points (see setpoint_series); else the design's handle path as it is
+    plan_traj, stage1, s_pos = trajectory, None, None
+    if tr is not None:
+        every = max(1, int(round(1.0 / (float(settings["trajectory_rate_hz"]) * sim.dt))))
+        prefilter = bool((cfg.raw.get("compliant_wrist") or {}).get("prefilter_setpoints", True))
+        s_coords, w_coords = setpoint_series(tr, wrist, sim.dt, prefilter)
+        if wrist is not None:
+            plan_traj = _path(sim, w_coords, every)
+        s_pos = drive_poses(sim.m, s_coords)[0]
+        stage1 = stage1_figures(sim, tr, s_pos)
+    base["stage1"] = stage1
     try:
-        plan = plan_trajectory(trajectory, geometry, base_pose=base_pose, base_z=base_z, cfg=cfg,
-                               follow_timing=follow_timing)
+        plan = plan_trajectory(plan_traj, geometry, base_pose=base_pose, base_z=base_z, cfg=cfg,
+                               follow_timing=follow_timing, wrist=wrist, scene_hook=SceneMerge(task, geometry),
+                               ground=SCENE_PREFIX + "ground")
         merge = SceneMerge(task, geometry)
         observer = TaskObserver(merge, tk, sim, plan, settings)
         report = execute_plan(plan, scene_hook=merge, observer=observer)
@@ -474,6 +576,9 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     execution_ok = not [r for r in report.reasons if r != TASK_REASON]
     out = report.summary()     # every field of the plain execution report, as `hot execute` prints it
     out.update(base)
+    dt = report.timestep_s
+    under_arm = {"peak_contact_force_n": observer.peak_force, "peak_contact_force_t_s": observer.peak_force_step * dt}
+    under_arm.update(_tool_deviation(report, plan, trajectory, s_pos, sim))
     out.update({
         "success": bool(execution_ok and outcome["success"] and not clear["overlap_samples"]),
         "refused": False,
@@ -482,6 +587,9 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
         "milestones": outcome["milestones"],
         "progress": outcome["progress"],
         "outcome": outcome,
+        "under_arm": under_arm,
+        "force_ratio": (under_arm["peak_contact_force_n"] / stage1["peak_contact_force_n"]
+                        if stage1 and stage1["peak_contact_force_n"] > 1e-9 else None),
         "arm_scene_clearance": {**clear, "tolerance_m": float(settings["clearance_tolerance_m"]),
                                 "interval_s": float(settings["clearance_interval_s"])},
         "reasons": reasons,
