@@ -25,6 +25,7 @@ setup(
             "hot = hot_core.cli:main",
             "designer = hot_ros.designer:main",
             "executor = hot_ros.executor:main",
+            "mujoco_arm = hot_ros.mujoco_arm:main",
         ],
     },
 )

@@ -203,10 +203,18 @@ compliant_wrist:
   # the unit's springs are preloaded for the tool's weight, as the sim's drive holds the tool
   # gravity-compensated (MuJoCo gravcomp on the tool body)
   gravity_compensated: true
-  # In a task scene, the arm moves the wrist's undeflected handle along the drive's
-  # set-points filtered by the drive's own time constant kv / kp: a relative
-  # spring-damper so moved exerts kp (s - x) - kv x' on the tool, the drive's force.
-  prefilter_setpoints: true
+  # What the arm moves the wrist's undeflected handle along, in a task scene:
+  #   tool_path: the tool's own path in stage 1 (the Design's trajectory). The
+  #     wrist then only yields where the slowed arm meets the scene differently
+  #     from the drive: measured on TorqueBolt seeds 0-7 it kept 5/8, with peak
+  #     contact forces 2-29 N against 45-230 N in stage 1.
+  #   filtered_setpoints: the drive's set-points s filtered by its time constant
+  #     kv / kp (w + (kv/kp) w' = s), which makes the wrist exert exactly the
+  #     drive's force kp (s - x) - kv x' at the design's timing; the arm's time
+  #     stretch (3.5-4.5x on TorqueBolt) breaks that, and the set-points of a
+  #     force-limited drive reach far into the scene: 0/8 on the same seeds.
+  #   setpoints: the raw set-points (1/8).
+  follow: clipped_setpoints
 
 safety:
   # hot_core.arm.clearance: checked on the plan before anything is commanded

@@ -10,8 +10,12 @@ Publishes
   hot/arm/report        std_msgs/String (latched): the execution report (or refusal) as JSON
   hot/arm/status        diagnostic_msgs/DiagnosticArray (latched): the same, for rqt/diagnostics
 
-All planning and simulation is hot_core.arm.plan_and_execute; this file only
-converts messages. Work runs on one worker thread so the node keeps spinning
+Planning, every check and the rehearsal on the MuJoCo arm are
+hot_core.execution.execute_design (task scene or free space, chosen there);
+only a plan that passed them all is published and commanded. The arm is the
+in-process MuJoCo RM75-B (joint states played on hot/arm/joint_states) or, with
+arm_interface:=joint_trajectory_controller, a real arm's ros2_control
+controller through hot_ros.arm_bridge. This file only converts messages. Work runs on one worker thread so the node keeps spinning
 (and keeps receiving) while an execution plays back.
 """
 import collections
@@ -47,6 +51,13 @@ PARAMETERS = {
     "task_scene": (True, "execute a Design inside its task scene and judge the task's milestones "
                          "(hot_core.execution.task_scene): the report adds task_success, milestones and the "
                          "task outcome, and success then also needs the task achieved"),
+    "arm_interface": ("", "the arm to command: mujoco (in-process, joint states on hot/arm/joint_states) or "
+                          "joint_trajectory_controller (the bridge to a ros2_control controller); empty: "
+                          "config/arm.yaml interface.kind"),
+    "controller_topic": ("", "the bridge's trajectory_msgs/JointTrajectory topic; empty: config/arm.yaml "
+                             "interface.trajectory_topic"),
+    "controller_joint_states_topic": ("", "the bridge's sensor_msgs/JointState topic; empty: config/arm.yaml "
+                                          "interface.joint_states_topic"),
     "trajectory_grace_s": (1.0, "a hot/trajectory equal to a Design's trajectory received within this long "
                                 "is skipped: the Design (with its tool) is executed instead"),
 }
@@ -93,6 +104,7 @@ class ExecutorNode(Node):
         self.pub_status = self.create_publisher(DiagnosticArray, "hot/arm/status", LATCHED)
         self.create_subscription(String, "hot/design", self.on_design, LATCHED)
         self.create_subscription(MultiDOFJointTrajectory, "hot/trajectory", self.on_trajectory, 10)
+        self._make_arm()
         self.jobs = queue.Queue()
         self.design_prints = collections.deque(maxlen=16)   # trajectories of Designs received
         self.sequence = 0
@@ -103,6 +115,22 @@ class ExecutorNode(Node):
 
     def param(self, name):
         return self.get_parameter(name).value
+
+    def _make_arm(self):
+        """The arm interface (hot_core.arm.interface): in-process MuJoCo, or the bridge."""
+        from hot_core.arm.config import load_arm_config
+        from hot_core.arm.interface import KINDS, interface_settings
+        cfg = load_arm_config()
+        self.arm_kind = self.param("arm_interface") or interface_settings(cfg)["kind"]
+        if self.arm_kind not in KINDS:
+            raise ValueError(f"arm_interface must be one of {', '.join(KINDS)}, got {self.arm_kind!r}")
+        self.bridge = None
+        if self.arm_kind == "joint_trajectory_controller":
+            from hot_ros.arm_bridge import JointTrajectoryBridge
+            self.bridge = JointTrajectoryBridge(self, cfg, self.param("controller_topic") or None,
+                                                self.param("controller_joint_states_topic") or None)
+            self.get_logger().info(f"arm: joint_trajectory_controller bridge on {self.bridge.trajectory_topic} "
+                                   f"(feedback {self.bridge.joint_states_topic})")
 
     # -- inputs: only queue the work ------------------------------------------
     def on_design(self, msg: String):
@@ -138,55 +166,67 @@ class ExecutorNode(Node):
                                       "message": f"{type(exc).__name__}: {exc}"}, job[0])
 
     def _run(self, source, payload):
-        from hot_core.arm import TrajectoryRefused, plan_and_execute
-        from hot_core.arm.design_io import design_from_text
-        from hot_core.tasks import TASKS
+        from hot_core.arm.errors import TrajectoryRefused
+        from hot_core.execution import execute_design, safety_refusal
 
-        task = None
-        try:
-            if source == "design":
-                traj, tool, task = design_from_text(payload, "hot/design")
-            else:
-                msg, received = payload
-                traj, tool = trajectory_from_msg(msg), None
-                # give the Design it may have come with time to arrive
-                time.sleep(max(0.0, received + float(self.param("trajectory_grace_s")) - time.monotonic()))
-                if fingerprint(traj) in self.design_prints:
-                    self.get_logger().info(f"trajectory #{self.sequence} is the motion of a Design received "
-                                           "on hot/design: executed with its tool there, skipped here")
-                    return
-            bp = list(self.param("base_pose"))
-            base = (bp[:3], math.radians(bp[3])) if len(bp) == 4 else None
-            bz = float(self.param("base_z"))
-            if source == "design" and self.param("task_scene") and task in TASKS and tool is not None:
-                self._run_in_task(payload, base, None if math.isnan(bz) else bz)
+        if source == "design":
+            doc, where = payload, "hot/design"
+        else:
+            msg, received = payload
+            try:
+                traj = trajectory_from_msg(msg)
+            except ValueError as exc:
+                self._publish_report({"success": False, "refused": True, "reason": "invalid", "message": str(exc)},
+                                     source)
                 return
-            report = plan_and_execute(traj, tool, base_pose=base, base_z=None if math.isnan(bz) else bz,
-                                      follow_timing=False if self.param("fastest") else None)
-        except (TrajectoryRefused, ValueError) as exc:
-            info = exc.as_dict() if isinstance(exc, TrajectoryRefused) else {"reason": "invalid", "message": str(exc)}
-            self._publish_report({"success": False, "refused": True, "task": task, **info}, source)
+            # give the Design it may have come with time to arrive
+            time.sleep(max(0.0, received + float(self.param("trajectory_grace_s")) - time.monotonic()))
+            if fingerprint(traj) in self.design_prints:
+                self.get_logger().info(f"trajectory #{self.sequence} is the motion of a Design received "
+                                       "on hot/design: executed with its tool there, skipped here")
+                return
+            doc, where = {"trajectory": traj}, "hot/trajectory"
+        bp = list(self.param("base_pose"))
+        base = (bp[:3], math.radians(bp[3])) if len(bp) == 4 else None
+        bz = float(self.param("base_z"))
+        # 1. plan, check every limit and clearance, rehearse on the MuJoCo arm (in the task
+        #    scene for a Design, unless task_scene is off): nothing is commanded yet
+        out = execute_design(doc, task_scene=bool(self.param("task_scene")), base_pose=base,
+                             base_z=None if math.isnan(bz) else bz,
+                             follow_timing=False if self.param("fastest") else None, keep=True, where=where)
+        report = out.pop("report", None)
+        refusal = safety_refusal(out)
+        if out["refused"] or refusal is not None or report is None:
+            # refused: published only as a report, never as a plan or a command
+            if refusal is not None:
+                out.update(success=False, refused=True, **refusal)
+            self._publish_report(out, source)
             return
-        self.pub_plan.publish(self._plan_msg(report))
-        self._play(report)
-        summary = report.summary()
-        summary.update(refused=False, task=task if report.task is None else report.task)
-        self._publish_report(summary, source)
-
-    def _run_in_task(self, payload, base, base_z):
-        from hot_core.execution.task_scene import execute_in_task
-        from hot_core.design import Design
-
-        out = execute_in_task(None, Design.from_dict(json.loads(payload), "hot/design"), base_pose=base,
-                              base_z=base_z, follow_timing=False if self.param("fastest") else None, keep=True)
-        if out["refused"]:
-            self._publish_report(out, "design")
-            return
-        report = out.pop("report")
-        out.pop("observer")
-        self.pub_plan.publish(self._plan_msg(report))
-        self._play(report)
-        self._publish_report(out, "design")
+        # 2. the plan passed every check: command the arm
+        out["interface"] = self.arm_kind
+        if self.bridge is not None:
+            try:
+                arm_report = self.bridge.execute(report.plan, self.stopping)
+            except TrajectoryRefused as exc:
+                out.update(success=False, refused=True, **exc.as_dict())
+                self._publish_report(out, source)
+                return
+            self.pub_plan.publish(self._plan_msg(report))
+            out["rehearsal"] = {k: out.get(k) for k in ("tracking_rms_m", "tracking_max_m", "limit_violations",
+                                                        "success", "reasons")}
+            arm = arm_report.summary()
+            out["arm"] = {k: arm[k] for k in ("tracking_rms_m", "tracking_max_m", "orientation_rms_rad",
+                                              "orientation_max_rad", "servo_rms_m", "limit_violations",
+                                              "violations", "effort_saturated_steps", "duration_s", "reasons")}
+            out.update(tracking_rms_m=arm["tracking_rms_m"], tracking_max_m=arm["tracking_max_m"])
+            out["limit_violations"] = int(out["limit_violations"]) + int(arm["limit_violations"])
+            if arm["reasons"]:
+                out["success"] = False
+                out["reasons"] = list(out.get("reasons") or []) + [f"arm: {r}" for r in arm["reasons"]]
+        else:
+            self.pub_plan.publish(self._plan_msg(report))
+            self._play(report)
+        self._publish_report(out, source)
 
     def _plan_msg(self, report) -> JointTrajectory:
         plan = report.plan

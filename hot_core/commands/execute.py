@@ -1,10 +1,10 @@
 """`hot execute DESIGN.json`: plan a Design's handle trajectory for the RM75-B
 (IK, ruckig) and run it on the MuJoCo arm, as the executor node does.
 
-A Design of a known task is executed inside its task scene
-(hot_core.execution.task_scene), as the executor node does by default: exit 0 then
-also needs the task's milestones achieved under the arm. A bare trajectory
-file, or --free-space, is executed in free space (planning and tracking only).
+A Design of a known task is executed inside its task scene, a bare trajectory
+file (or --free-space) in free space: hot_core.execution.execute_design makes
+that choice, for the executor node too. In the task scene exit 0 also needs
+the task's milestones achieved under the arm.
 
 Exit status: 0 executed within tolerance and limits (and the task achieved),
 1 executed but not, 3 refused (nothing was commanded), 2 bad file or config."""
@@ -37,66 +37,41 @@ def register(sub):
 
 
 def run(args):
-    from hot_core.arm import TrajectoryRefused, plan_and_execute
-    from hot_core.arm.design_io import design_from_file
+    from hot_core.arm.errors import InvalidTrajectoryError
+    from hot_core.execution import execute_design
 
-    if args.task_scene or (not args.free_space and _is_task_design(args.design)):
-        return _run_in_task(args)
     try:
-        traj, tool, task = design_from_file(args.design)
-        base = None if args.base is None else (args.base[:3], math.radians(args.base[3]))
-        report = plan_and_execute(traj, tool, base_pose=base, base_z=args.base_z,
-                                  follow_timing=False if args.fastest else None)
-    except TrajectoryRefused as exc:
-        out = {"success": False, "refused": True, **exc.as_dict()}
-        if args.json:
-            print(json.dumps(out))
-        else:
-            print(f"refused ({exc.reason}): {exc}", file=sys.stderr)
-        return 3
-    summary = report.as_dict(full=args.full)
-    summary["refused"] = False
-    summary["task"] = task if report.task is None else report.task
-    if args.json:
-        print(json.dumps(summary))
-    else:
-        _print_human(summary)
-    return 0 if report.success else 1
-
-
-def _is_task_design(path) -> bool:
-    """A Design document of a known task (a bare trajectory file, or unreadable JSON, is not;
-    the free-space path then reports what is wrong with it)."""
-    from hot_core.tasks import TASKS
-    try:
-        with open(path) as f:
-            doc = json.load(f)
-    except (OSError, ValueError):
-        return False
-    return isinstance(doc, dict) and doc.get("schema") == "hot.design" and doc.get("task") in TASKS
-
-
-def _run_in_task(args):
-    from hot_core.execution.task_scene import execute_in_task
-    from hot_core.design import Design
-
-    design = Design.from_json(args.design)
+        with open(args.design) as f:
+            text = f.read()
+    except OSError as exc:
+        raise FileNotFoundError(f"no such Design file: {args.design}") from exc
     base = None if args.base is None else (args.base[:3], math.radians(args.base[3]))
-    out = execute_in_task(None, design, base_pose=base, base_z=args.base_z,
-                          follow_timing=False if args.fastest else None)
+    try:
+        out = execute_design(text, task_scene=not args.free_space, base_pose=base, base_z=args.base_z,
+                             follow_timing=False if args.fastest else None, keep=args.full, where=args.design)
+    except InvalidTrajectoryError as exc:   # pragma: no cover - execute_design reports refusals itself
+        out = {"success": False, "refused": True, **exc.as_dict()}
+    report = out.pop("report", None)
+    if args.full and report is not None:
+        out.update({k: v for k, v in report.as_dict(full=True).items() if k in ("timed_plan", "joint_names", "executed")})
     if args.json:
-        print(json.dumps(out))
+        print(json.dumps(out, default=float))
     elif out["refused"]:
         print(f"refused ({out['reason']}): {out['message']}", file=sys.stderr)
     else:
         _print_human(out)
-        ideal = out["ideal"] or {}
-        print(f"{'task milestones':>22}: {out['milestones']} / {out['milestones_total']}"
-              + (f" (ideal drive: {ideal['milestones']})" if "milestones" in ideal else ""))
-        c = out["arm_scene_clearance"]
-        print(f"{'arm-scene clearance':>22}: "
-              + (f"{c['min_distance_m'] * 1e3:.1f} mm ({' / '.join(c['worst_pair'])})" if c["worst_pair"]
-                 else f"more than {c['min_distance_m'] * 1e3:.0f} mm"))
+        if out.get("scene") == "task":
+            ideal = out["ideal"] or {}
+            print(f"{'task milestones':>22}: {out['milestones']} / {out['milestones_total']}"
+                  + (f" (ideal drive: {ideal['milestones']})" if "milestones" in ideal else ""))
+            c = out["arm_scene_clearance"]
+            print(f"{'arm-scene clearance':>22}: "
+                  + (f"{c['min_distance_m'] * 1e3:.1f} mm ({' / '.join(c['worst_pair'])})" if c["worst_pair"]
+                     else f"more than {c['min_distance_m'] * 1e3:.0f} mm"))
+            s1, ua = out.get("stage1") or {}, out.get("under_arm") or {}
+            if s1:
+                print(f"{'peak contact force':>22}: {ua['peak_contact_force_n']:.1f} N under the arm, "
+                      f"{s1['peak_contact_force_n']:.1f} N in stage 1")
     if out["refused"]:
         return 3
     return 0 if out["success"] else 1

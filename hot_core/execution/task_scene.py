@@ -183,7 +183,8 @@ def drive_poses(sim_model: mujoco.MjModel, coords: np.ndarray) -> tuple[np.ndarr
     return pos, quat
 
 
-def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool) -> tuple[np.ndarray, np.ndarray]:
+def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool, tool_qpos=None,
+                    clip: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """(drive set-points s_k, the wrist's path w_k), k = 0 .. N (state times k dt).
 
     Stage 1's drive pushes the tool with kp (s - x) - kv x' (damping against the
@@ -200,6 +201,13 @@ def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool) -> tupl
     w[0] = s[0]
     for k in range(len(s) - 1):
         w[k + 1] = s[k] + (w[k] - s[k]) * decay
+    if clip and tool_qpos is not None:
+        # beyond force_limit / kp from the tool the drive is saturated: a set-point
+        # further away asks for no more force, only for a longer reach of the arm
+        x = np.vstack([s[:1], np.asarray(tr.qpos[0][:, tool_qpos], float)])
+        lim = np.array([wrist.slide["force_limit"] / wrist.slide["kp"]] * 3
+                       + [wrist.hinge["force_limit"] / wrist.hinge["kp"]])
+        w = x + np.clip(w - x, -lim, lim)
     return s, w
 
 
@@ -550,9 +558,10 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     plan_traj, stage1, s_pos = trajectory, None, None
     if tr is not None:
         every = max(1, int(round(1.0 / (float(settings["trajectory_rate_hz"]) * sim.dt))))
-        prefilter = bool((cfg.raw.get("compliant_wrist") or {}).get("prefilter_setpoints", True))
-        s_coords, w_coords = setpoint_series(tr, wrist, sim.dt, prefilter)
-        if wrist is not None:
+        follow = str((cfg.raw.get("compliant_wrist") or {}).get("follow", "filtered_setpoints"))
+        s_coords, w_coords = setpoint_series(tr, wrist, sim.dt, follow in ("filtered_setpoints", "clipped_setpoints"),
+                                             tk.b.tool_qpos, clip=follow == "clipped_setpoints")
+        if wrist is not None and follow != "tool_path":
             plan_traj = _path(sim, w_coords, every)
         s_pos = drive_poses(sim.m, s_coords)[0]
         stage1 = stage1_figures(sim, tr, s_pos)

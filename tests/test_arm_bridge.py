@@ -1,0 +1,146 @@
+"""The executor drives an arm through the joint_trajectory_controller interface over real DDS:
+the MuJoCo RM75-B runs as its own node (hot_ros.mujoco_arm) behind that interface, so the
+executor's bridge cannot tell it from a real arm. Plans known to collide or to exceed a
+limit are refused, and nothing reaches the arm's command topics."""
+import json
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+from processes import ROOT, domain_id, ros_env, stop
+
+rclpy = pytest.importorskip("rclpy")
+from geometry_msgs.msg import Transform  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+from std_msgs.msg import String  # noqa: E402
+from trajectory_msgs.msg import (JointTrajectory, MultiDOFJointTrajectory,  # noqa: E402
+                                 MultiDOFJointTrajectoryPoint)
+
+from hot_core.arm import plan_and_execute, plan_trajectory, synthetic  # noqa: E402
+from hot_core.arm.config import load_arm_config  # noqa: E402
+from hot_core.arm.interface import interface_settings  # noqa: E402
+from hot_core.design import reference_design  # noqa: E402
+from hot_core.sim.scene import load_task_config  # noqa: E402
+
+DOMAIN = domain_id(91)
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+LINE = synthetic.line(length=0.15, duration=1.5)
+
+
+def _multidof(traj: dict) -> MultiDOFJointTrajectory:
+    msg = MultiDOFJointTrajectory(joint_names=["handle"])
+    for t, p, q in zip(traj["t"], traj["position"], traj["quaternion"]):
+        tf = Transform()
+        tf.translation.x, tf.translation.y, tf.translation.z = p
+        tf.rotation.w, tf.rotation.x, tf.rotation.y, tf.rotation.z = q
+        pt = MultiDOFJointTrajectoryPoint(transforms=[tf])
+        pt.time_from_start.sec = int(t)
+        pt.time_from_start.nanosec = int(round((t - int(t)) * 1e9))
+        msg.points.append(pt)
+    return msg
+
+
+def colliding_design():
+    """The TorqueBolt reference tool held 1 cm above the table: the arm's wrist must go
+    through the table to hold it there, from any base placement."""
+    task = "torque_bolt"
+    d = reference_design(task)
+    gz = float(load_task_config(task)["scene"]["ground_z"])
+    x0 = load_task_config(task)["mount"]["root_pos"]
+    q0 = load_task_config(task)["mount"]["handle_quat"]
+    n = 20
+    d.trajectory = {"t": np.linspace(0.0, 1.0, n).tolist(), "position": [[x0[0], x0[1], gz + 0.01]] * n,
+                    "quaternion": [q0] * n}
+    return d
+
+
+def too_fast():
+    """A handle moving at 20 m/s: beyond what the arm may follow (8x its TCP speed)."""
+    return synthetic.line(length=0.4, duration=0.02)
+
+
+@pytest.fixture(scope="module")
+def nodes():
+    start = plan_trajectory(LINE).timed.q[0]
+    env = ros_env(DOMAIN)
+    arm = subprocess.Popen([sys.executable, "-m", "hot_ros.mujoco_arm", "--ros-args",
+                            "-p", f"initial_positions:={json.dumps([float(x) for x in start])}"],
+                           cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    ex = subprocess.Popen([sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
+                           "-p", "arm_interface:=joint_trajectory_controller", "-p", "trajectory_grace_s:=0.0"],
+                          cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    yield arm, ex
+    stop(ex)
+    stop(arm)
+
+
+def test_bridge_refuses_unsafe_plans_and_drives_the_mujoco_arm_node(nodes):
+    arm, exe = nodes
+    cfg = load_arm_config()
+    topics = interface_settings(cfg)
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx, domain_id=DOMAIN)
+    try:
+        peer = rclpy.create_node("hot_bridge_test_peer", context=ctx)
+        reports, commands, plans, played, states = [], [], [], [], []
+        peer.create_subscription(String, "hot/arm/report", lambda m: reports.append(json.loads(m.data)), LATCHED)
+        # every way a plan could reach an arm: the controller's topic, the plan topic, the in-process playback
+        peer.create_subscription(JointTrajectory, topics["trajectory_topic"], commands.append, 10)
+        peer.create_subscription(JointTrajectory, "hot/arm/plan", plans.append, LATCHED)
+        peer.create_subscription(JointState, "hot/arm/joint_states", played.append, 100)
+        peer.create_subscription(JointState, topics["joint_states_topic"], states.append, 100)
+        pub_design = peer.create_publisher(String, "hot/design", LATCHED)
+        pub_traj = peer.create_publisher(MultiDOFJointTrajectory, "hot/trajectory", 10)
+        ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
+        ex.add_node(peer)
+
+        def spin_until(cond, timeout):
+            end = time.monotonic() + timeout
+            while time.monotonic() < end and not cond():
+                ex.spin_once(timeout_sec=0.05)
+                for p in (arm, exe):
+                    assert p.poll() is None, p.stdout.read()
+            return cond()
+
+        assert spin_until(lambda: pub_traj.get_subscription_count() > 0 and len(states) > 5, 30), \
+            "the MuJoCo arm node publishes no joint states"
+        assert spin_until(lambda: peer.count_subscribers(topics["trajectory_topic"]) > 0, 10), \
+            "nothing listens on the controller's trajectory topic"
+
+        # 1. a plan known to collide with the table: refused, nothing commanded
+        pub_design.publish(String(data=colliding_design().to_json(indent=None)))
+        assert spin_until(lambda: len(reports) >= 1, 90), "no report"
+        r = reports[-1]
+        assert r["refused"] is True and r["success"] is False and r["reason"] == "collision", r
+        assert "scene/ground" in r["message"], r
+
+        # 2. a plan known to exceed a limit: refused, nothing commanded
+        pub_traj.publish(_multidof(too_fast()))
+        assert spin_until(lambda: len(reports) >= 2, 60), "no report"
+        r = reports[-1]
+        assert r["refused"] is True and r["reason"] == "limit_violation", r
+        spin_until(lambda: False, 1.0)
+        assert commands == [] and plans == [] and played == [], "a refused plan reached the arm"
+
+        # 3. a safe plan is sent to the controller once and the arm's joint states measured
+        pub_traj.publish(_multidof(LINE))
+        assert spin_until(lambda: len(reports) >= 3, 90), "no report"
+        r = reports[-1]
+        assert r["refused"] is False and r["interface"] == "joint_trajectory_controller", r
+        assert r["success"] is True, r.get("reasons")
+        assert len(commands) == 1 and commands[0].joint_names == cfg.joint_names
+        assert played == [], "the bridge does not play the rehearsal as if it were the arm"
+        # the same tracking figures as the in-process arm (its rehearsal, and a fresh run here)
+        local = plan_and_execute(LINE)
+        arm_rms, arm_max = r["arm"]["tracking_rms_m"], r["arm"]["tracking_max_m"]
+        assert r["arm"]["limit_violations"] == 0
+        for ref in (r["rehearsal"]["tracking_rms_m"], local.tracking_rms_m):
+            assert abs(arm_rms - ref) <= 0.25 * ref + 2e-6, (arm_rms, ref)
+        assert abs(arm_max - local.tracking_max_m) <= 0.25 * local.tracking_max_m + 5e-6
+        print(f"bridge: tracking RMS {arm_rms * 1e3:.4f} / max {arm_max * 1e3:.4f} mm; in-process: "
+              f"{local.tracking_rms_m * 1e3:.4f} / {local.tracking_max_m * 1e3:.4f} mm")
+    finally:
+        rclpy.try_shutdown(context=ctx)
