@@ -42,3 +42,12 @@ seeds:
   # each evaluation's optimizer seed is derived from the run seed and the
   # proposal id, so a resumed run re-evaluates a pending proposal identically
   stride: 1000003
+arm_verification:
+  # A stage-1 success counts only once the arm has executed it in its task scene
+  # (hot_core.execution.execute_design: plan, checks, the MuJoCo RM75-B with its
+  # compliant wrist, the task's own milestones). One the arm loses is stored with
+  # the arm's reason, the searcher sees it as not a success, and the search goes on.
+  enabled: true
+  # evaluators whose results carry an action the arm can execute (a synthetic
+  # evaluator's do not: its successes are not verified)
+  evaluators: [hot_core.evaluate:evaluate]

@@ -7,7 +7,6 @@ import subprocess
 import sys
 import time
 
-import numpy as np
 import pytest
 from processes import ROOT, domain_id, ros_env, stop
 
@@ -22,8 +21,7 @@ from trajectory_msgs.msg import (JointTrajectory, MultiDOFJointTrajectory,  # no
 from hot_core.arm import plan_and_execute, plan_trajectory, synthetic  # noqa: E402
 from hot_core.arm.config import load_arm_config  # noqa: E402
 from hot_core.arm.interface import interface_settings  # noqa: E402
-from hot_core.design import reference_design  # noqa: E402
-from hot_core.sim.scene import load_task_config  # noqa: E402
+from test_arm_task import colliding_design  # noqa: E402
 
 DOMAIN = domain_id(91)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
@@ -41,20 +39,6 @@ def _multidof(traj: dict) -> MultiDOFJointTrajectory:
         pt.time_from_start.nanosec = int(round((t - int(t)) * 1e9))
         msg.points.append(pt)
     return msg
-
-
-def colliding_design():
-    """The TorqueBolt reference tool held 1 cm above the table: the arm's wrist must go
-    through the table to hold it there, from any base placement."""
-    task = "torque_bolt"
-    d = reference_design(task)
-    gz = float(load_task_config(task)["scene"]["ground_z"])
-    x0 = load_task_config(task)["mount"]["root_pos"]
-    q0 = load_task_config(task)["mount"]["handle_quat"]
-    n = 20
-    d.trajectory = {"t": np.linspace(0.0, 1.0, n).tolist(), "position": [[x0[0], x0[1], gz + 0.01]] * n,
-                    "quaternion": [q0] * n}
-    return d
 
 
 def too_fast():

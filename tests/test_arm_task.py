@@ -35,6 +35,28 @@ def still_design(task):
     return d
 
 
+def colliding_design():
+    """The TorqueBolt reference tool held 1 cm above the table: the arm's wrist must go
+    through the table to hold it there, from any base placement."""
+    task = "torque_bolt"
+    d = reference_design(task)
+    cfg = load_task_config(task)
+    gz, x0, q0 = float(cfg["scene"]["ground_z"]), cfg["mount"]["root_pos"], cfg["mount"]["handle_quat"]
+    n = 20
+    d.trajectory = {"t": np.linspace(0.0, 1.0, n).tolist(), "position": [[x0[0], x0[1], gz + 0.01]] * n,
+                    "quaternion": [q0] * n}
+    return d
+
+
+def test_a_plan_that_runs_the_arm_into_the_table_is_refused_before_it_moves():
+    r = execute_in_task("torque_bolt", colliding_design())
+    assert r["refused"] is True and r["success"] is False
+    assert r["reason"] == "collision" and "scene/ground" in r["message"], r
+    # every base placement was tried and found to collide
+    r2 = execute_in_task("torque_bolt", colliding_design(), base_pose=([-0.2, 0.0, -0.1], 0.0))
+    assert r2["refused"] is True and r2["reason"] in ("collision", "unreachable"), r2
+
+
 @pytest.fixture(scope="module")
 def torque():
     return execute_in_task("torque_bolt", stored_design("torque_bolt"), keep=True)
@@ -78,10 +100,17 @@ def test_the_sweep_is_designed_within_reach_of_the_arms_timing():
 def test_the_bolt_is_turned_by_the_arm_held_tool_in_one_model(torque):
     obs = torque["observer"]
     m = obs.model
-    # the arm's 7 servos are the only actuators: the sim's tool drive is gone
-    assert m.nu == 7
+    # the arm's 7 servos and its compliant wrist's 4 are the only actuators: the sim's tool drive is gone
+    assert m.nu == 11
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "tool_rot") < 0
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "arm/joint7") >= 0
+    # the wrist has the task drive's compliance (config/tasks/torque_bolt.yaml drive)
+    drive = load_task_config("torque_bolt")["drive"]
+    for name, kind in (("arm/wrist_x", "slide"), ("arm/wrist_rot", "hinge")):
+        a = m.actuator(name)
+        assert np.isclose(a.gainprm[0], drive[kind]["kp"]) and np.isclose(-a.biasprm[2], drive[kind]["kv"])
+        assert np.isclose(a.forcerange[1], drive[kind]["force_limit"])
+        assert np.isclose(m.dof_armature[m.jnt_dofadr[m.joint(name).id]], drive[kind]["armature"])
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "scene/bolt")
     assert j >= 0
     # the contact physics of the sim: the heads carry the task's friction and solref
@@ -165,7 +194,9 @@ def test_executor_node_reports_the_task_under_arm_execution():
 
     rclpy = pytest.importorskip("rclpy")
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
     from std_msgs.msg import String
+    from trajectory_msgs.msg import JointTrajectory
 
     domain = domain_id(71)
     proc = subprocess.Popen([sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
@@ -176,11 +207,21 @@ def test_executor_node_reports_the_task_under_arm_execution():
     rclpy.init(context=ctx, domain_id=domain)
     try:
         peer = rclpy.create_node("hot_arm_task_test_peer", context=ctx)
-        reports = []
+        reports, plans, joints = [], [], []
         peer.create_subscription(String, "hot/arm/report", lambda m: reports.append(json.loads(m.data)), latched)
+        peer.create_subscription(JointTrajectory, "hot/arm/plan", plans.append, latched)
+        peer.create_subscription(JointState, "hot/arm/joint_states", joints.append, 100)
         pub = peer.create_publisher(String, "hot/design", latched)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(peer)
+        # a plan known to run the arm into the table: refused, nothing reaches the (simulated) arm
+        pub.publish(String(data=colliding_design().to_json(indent=None)))
+        end = time.monotonic() + 90
+        while time.monotonic() < end and not reports:
+            ex.spin_once(timeout_sec=0.05)
+            assert proc.poll() is None, proc.stdout.read()
+        assert reports and reports[-1]["refused"] is True and reports[-1]["reason"] == "collision", reports
+        reports.clear()
         # the node reads a Design's trajectory: give it the one the ideal drive produced
         d = stored_design("torque_bolt")
         _, tr, sim, _ = replay("torque_bolt", d, d.action["values"])
@@ -196,6 +237,11 @@ def test_executor_node_reports_the_task_under_arm_execution():
         assert r["success"] is True and r["task_success"] is True, r.get("reasons")
         assert r["milestones"] == r["milestones_total"] == 3
         assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
+        end = time.monotonic() + 10
+        while time.monotonic() < end and not (plans and joints):
+            ex.spin_once(timeout_sec=0.05)
+        # the listeners hear a plan that passed: exactly one plan, the good one's
+        assert len(plans) == 1 and len(joints) > 10
     finally:
         rclpy.try_shutdown(context=ctx)
         stop(proc)

@@ -36,6 +36,27 @@ def _write_atomic(path: Path, text: str):
     os.replace(tmp, path)
 
 
+def arm_verification(task: str, design: dict) -> dict:
+    """The arm's verdict on a stage-1 success (issue 12): the Design executed by the
+    arm in its task scene. JSON-ready; stored in the Design's evaluation["arm"]."""
+    from hot_core.execution import execute_design
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        out = execute_design(design, task_scene=True, where=f"{task} design")
+    except Exception as exc:   # a verification that crashes must not stop the run: the success is not verified
+        out = {"success": False, "refused": True, "reason": "error", "message": f"{type(exc).__name__}: {exc}"}
+    ua, s1 = out.get("under_arm") or {}, out.get("stage1") or {}
+    reasons = list(out.get("reasons") or ([f"refused ({out.get('reason')}): {out.get('message')}"]
+                                          if out.get("refused") else []))
+    return {"success": bool(out.get("success")), "refused": bool(out.get("refused")),
+            "reason": "; ".join(reasons), "milestones": out.get("milestones"),
+            "task_success": out.get("task_success"), "tracking_rms_m": out.get("tracking_rms_m"),
+            "tracking_max_m": out.get("tracking_max_m"), "limit_violations": out.get("limit_violations"),
+            "time_stretch": out.get("time_stretch"), "peak_contact_force_n": ua.get("peak_contact_force_n"),
+            "stage1_peak_contact_force_n": s1.get("peak_contact_force_n"),
+            "wall_s": round(time.perf_counter() - t0, 4), "cpu_s": round(time.process_time() - c0, 4)}
+
+
 def _rank(row: dict):
     """Best design order: valid success, then milestones, progress, lower loss."""
     loss = row.get("loss")
@@ -68,6 +89,9 @@ class DesignRun:
         self.on_evaluation = on_evaluation
         self._stop = threading.Event()
         load_evaluator(self.settings["evaluator"])  # a typo fails here, not in every worker
+        av = self.cfg.get("arm_verification") or {}
+        self.arm_verify = bool(av.get("enabled", False)) and self.settings["evaluator"] in list(av.get("evaluators", []))
+        self.arm_stats = {"verified": 0, "lost": 0, "seconds": 0.0, "cpu_seconds": 0.0}
 
     # -- construction ---------------------------------------------------------
     @classmethod
@@ -292,6 +316,8 @@ class DesignRun:
                "wall_s": float(res.get("wall_s") or 0.0), "core_s": float(res.get("core_seconds") or 0.0),
                "started_at": float(res.get("started_at") or time.time()),
                "finished_at": float(res.get("finished_at") or time.time()), "session": session}
+        if row["success"] and self.arm_verify:
+            outcome = self._arm_verify(design, row, outcome)
         store.add(row, design)             # first the full record ...
         searcher.observe(pid, outcome)     # ... then the searcher's evidence (see store.py: crash order)
         if not row["valid"]:
@@ -314,6 +340,26 @@ class DesignRun:
                                 f"succ {event['successes']} inv {self.invalid} {event['phase_now']}", refresh=False)
         if self.on_evaluation is not None:
             self.on_evaluation(event, design if improved else None)
+
+    def _arm_verify(self, design: dict, row: dict, outcome):
+        """A stage-1 success counts once the arm executed it in its task scene: the
+        verdict goes into the Design; a loss keeps its milestones but not its success."""
+        verdict = arm_verification(self.settings["task"], design)
+        design["evaluation"]["arm"] = verdict
+        a = self.arm_stats
+        a["seconds"] += verdict["wall_s"]
+        a["cpu_seconds"] += verdict["cpu_s"]
+        if verdict["success"]:
+            a["verified"] += 1
+            return outcome
+        a["lost"] += 1
+        design["evaluation"]["success"] = False
+        design["evaluation"]["reason"] = "stage-1 success lost under the arm: " + verdict["reason"]
+        row["success"] = 0
+        row["reason"] = design["evaluation"]["reason"][:500]
+        from hot_core.search import Outcome
+        return Outcome(milestones=outcome.milestones, progress=outcome.progress, success=False, valid=True,
+                       feasible=outcome.feasible).check(self.stages)
 
     def state(self) -> dict:
         sr = self.searcher
@@ -359,7 +405,13 @@ class DesignRun:
                "busy_seconds": round(extra.get("busy_seconds") or 0.0, 3),
                "replaced_workers": extra.get("replaced_workers", 0), "recovered_results": extra.get("recovered", 0),
                "sessions": len(sessions), "all_sessions_wall_seconds": round(total_wall, 3),
-               "run_dir": str(self.out_dir), "store": str(self.store.path)}
+               "run_dir": str(self.out_dir), "store": str(self.store.path),
+               "arm_verification": {"enabled": self.arm_verify, "verified": self.arm_stats["verified"],
+                                    "lost": self.arm_stats["lost"],
+                                    "seconds": round(self.arm_stats["seconds"], 3),
+                                    "cpu_seconds": round(self.arm_stats["cpu_seconds"], 3),
+                                    "seconds_per_verification": round(self.arm_stats["seconds"] / max(
+                                        1, self.arm_stats["verified"] + self.arm_stats["lost"]), 3)}}
         return out
 
     @staticmethod
