@@ -203,18 +203,22 @@ compliant_wrist:
   # the unit's springs are preloaded for the tool's weight, as the sim's drive holds the tool
   # gravity-compensated (MuJoCo gravcomp on the tool body)
   gravity_compensated: true
-  # What the arm moves the wrist's undeflected handle along, in a task scene:
-  #   tool_path: the tool's own path in stage 1 (the Design's trajectory). The
-  #     wrist then only yields where the slowed arm meets the scene differently
-  #     from the drive: measured on TorqueBolt seeds 0-7 it kept 5/8, with peak
-  #     contact forces 2-29 N against 45-230 N in stage 1.
-  #   filtered_setpoints: the drive's set-points s filtered by its time constant
-  #     kv / kp (w + (kv/kp) w' = s), which makes the wrist exert exactly the
-  #     drive's force kp (s - x) - kv x' at the design's timing; the arm's time
-  #     stretch (3.5-4.5x on TorqueBolt) breaks that, and the set-points of a
-  #     force-limited drive reach far into the scene: 0/8 on the same seeds.
-  #   setpoints: the raw set-points (1/8).
-  follow: clipped_setpoints
+  # What the arm moves the wrist's undeflected handle along, in a task scene
+  # (hot_core.execution.task_scene.setpoint_series), measured with
+  # `hot bench arm-tasks --seeds 16` (kept under the arm per task: TorqueBolt,
+  # SweepBalls, ScoopBalls, Hammer; README "Arm execution"):
+  #   tool_path: the tool's own path in stage 1 (the Design's trajectory); the
+  #     wrist yields where the slower arm meets the scene differently from the
+  #     drive. 10, 11, 11, 8 of 16, 14, 16, 14; peak contact force at most 1.25x stage 1.
+  #   clipped_setpoints: the drive's set-points filtered by its time constant
+  #     kv / kp (w + (kv/kp) w' = s: the wrist then exerts the drive's own force
+  #     kp (s - x) - kv x' at the design's timing), kept within force_limit / kp
+  #     of the tool. 4, 12, 11, 3: the arm's time stretch (3.5-6x on TorqueBolt)
+  #     breaks the equivalence, and SweepBalls' and Hammer's forces saturate the
+  #     RM75-B's wrist joints (10 N m), which then miss the tracking tolerance.
+  #   filtered_setpoints (unclipped), drive_force (the stage-1 drive force as a
+  #     preload on the tool path), setpoints (raw): no better on the failing seeds.
+  follow: tool_path
 
 safety:
   # hot_core.arm.clearance: checked on the plan before anything is commanded

@@ -11,34 +11,20 @@ import pytest
 from processes import ROOT, domain_id, ros_env, stop
 
 rclpy = pytest.importorskip("rclpy")
-from geometry_msgs.msg import Transform  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
-from trajectory_msgs.msg import (JointTrajectory, MultiDOFJointTrajectory,  # noqa: E402
-                                 MultiDOFJointTrajectoryPoint)
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory  # noqa: E402
 
 from hot_core.arm import plan_and_execute, plan_trajectory, synthetic  # noqa: E402
 from hot_core.arm.config import load_arm_config  # noqa: E402
 from hot_core.arm.interface import interface_settings  # noqa: E402
 from test_arm_task import colliding_design  # noqa: E402
+from test_executor_node import _multidof  # noqa: E402
 
 DOMAIN = domain_id(91)
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 LINE = synthetic.line(length=0.15, duration=1.5)
-
-
-def _multidof(traj: dict) -> MultiDOFJointTrajectory:
-    msg = MultiDOFJointTrajectory(joint_names=["handle"])
-    for t, p, q in zip(traj["t"], traj["position"], traj["quaternion"]):
-        tf = Transform()
-        tf.translation.x, tf.translation.y, tf.translation.z = p
-        tf.rotation.w, tf.rotation.x, tf.rotation.y, tf.rotation.z = q
-        pt = MultiDOFJointTrajectoryPoint(transforms=[tf])
-        pt.time_from_start.sec = int(t)
-        pt.time_from_start.nanosec = int(round((t - int(t)) * 1e9))
-        msg.points.append(pt)
-    return msg
 
 
 def too_fast():

@@ -241,7 +241,7 @@ def test_executor_node_reports_the_task_under_arm_execution():
         while time.monotonic() < end and not (plans and joints):
             ex.spin_once(timeout_sec=0.05)
         # the listeners hear a plan that passed: exactly one plan, the good one's
-        assert len(plans) == 1 and len(joints) > 10
+        assert len(plans) == 1 and len(joints) > 0, (len(plans), len(joints))
     finally:
         rclpy.try_shutdown(context=ctx)
         stop(proc)

@@ -184,7 +184,7 @@ def drive_poses(sim_model: mujoco.MjModel, coords: np.ndarray) -> tuple[np.ndarr
 
 
 def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool, tool_qpos=None,
-                    clip: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                    clip: bool = False, force: bool = False, tool_qvel=None) -> tuple[np.ndarray, np.ndarray]:
     """(drive set-points s_k, the wrist's path w_k), k = 0 .. N (state times k dt).
 
     Stage 1's drive pushes the tool with kp (s - x) - kv x' (damping against the
@@ -196,11 +196,24 @@ def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool, tool_qp
     if wrist is None or not prefilter:
         return s, s.copy()
     tau = np.array([wrist.slide["kv"] / wrist.slide["kp"]] * 3 + [wrist.hinge["kv"] / wrist.hinge["kp"]])
-    decay = np.exp(-dt / np.maximum(tau, 1e-12))
+    # dt: the step, or the execution times of the states (the arm's own, slower pacing)
+    steps = np.diff(dt) if np.ndim(dt) else np.full(len(s) - 1, float(dt))
+    decay = np.exp(-steps[:, None] / np.maximum(tau, 1e-12)[None, :])
     w = np.empty_like(s)
     w[0] = s[0]
     for k in range(len(s) - 1):
-        w[k + 1] = s[k] + (w[k] - s[k]) * decay
+        w[k + 1] = s[k] + (w[k] - s[k]) * decay[k]
+    if force and tool_qpos is not None:
+        # the wrist's undeflected handle where the drive's force in stage 1 puts it,
+        # counted from where the tool was: kp (w - x) = the drive's (force-limited) force
+        q = np.asarray(tr.qpos[0][:, tool_qpos], float)
+        x = np.vstack([s[:1], q])
+        v = np.vstack([np.zeros((1, 4)), np.asarray(tr.qvel[0][:, tool_qvel], float)])
+        kp = np.array([wrist.slide["kp"]] * 3 + [wrist.hinge["kp"]])
+        kv = np.array([wrist.slide["kv"]] * 3 + [wrist.hinge["kv"]])
+        lim = np.array([wrist.slide["force_limit"]] * 3 + [wrist.hinge["force_limit"]])
+        f = np.clip(kp * (s - x) - kv * v, -lim, lim)
+        return s, x + f / kp
     if clip and tool_qpos is not None:
         # beyond force_limit / kp from the tool the drive is saturated: a set-point
         # further away asks for no more force, only for a longer reach of the arm
@@ -560,7 +573,8 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
         every = max(1, int(round(1.0 / (float(settings["trajectory_rate_hz"]) * sim.dt))))
         follow = str((cfg.raw.get("compliant_wrist") or {}).get("follow", "filtered_setpoints"))
         s_coords, w_coords = setpoint_series(tr, wrist, sim.dt, follow in ("filtered_setpoints", "clipped_setpoints"),
-                                             tk.b.tool_qpos, clip=follow == "clipped_setpoints")
+                                             tk.b.tool_qpos, clip=follow == "clipped_setpoints",
+                                             force=follow == "drive_force", tool_qvel=tk.b.tool_qvel)
         if wrist is not None and follow != "tool_path":
             plan_traj = _path(sim, w_coords, every)
         s_pos = drive_poses(sim.m, s_coords)[0]
