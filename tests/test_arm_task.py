@@ -70,6 +70,11 @@ def test_torque_reference_succeeds_under_arm_execution(torque):
     assert r["task_success"] is True and r["milestones"] == r["milestones_total"] == 3
     assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
     assert r["arm_scene_clearance"]["overlap_samples"] == 0
+    # the plan was checked against the scene and against the tool before it ran
+    for key in ("scene", "tool"):
+        assert r["clearance"][key]["pairs_checked"] > 0 and r["clearance"][key]["min_distance_m"] > 0
+    # the tool met the bolt through the wrist's compliance, no harder than in stage 1
+    assert 0 < r["under_arm"]["peak_contact_force_n"] <= 1.5 * r["stage1"]["peak_contact_force_n"]
     # the arm is slower than the ideal drive: the milestones were checked on the slowed motion
     assert r["time_stretch"] > 1.5
     t = np.asarray(r["outcome"]["knot_times_executed_s"])

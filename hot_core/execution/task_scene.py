@@ -8,10 +8,16 @@ builds it (hot_core.sim.scene.build_spec: ground, static geoms, bolt, nails,
 balls, water), with the sim's 4-DOF tool drive and its tool body deleted and
 the remaining scene attached (MjSpec.attach) at the task world's origin under
 the prefix "scene/". The arm base is placed by hot_core.arm's placement,
-standing on the scene's ground (base_z = scene.ground_z). The execution is
-hot_core.arm.execute_plan: the planned joint trajectory on the arm's own
-servo, no tool drive anywhere, contacts between the tool heads and the scene
-active.
+standing on the scene's ground (base_z = scene.ground_z), at a placement whose
+whole plan keeps the arm clear of the scene (hot_core.arm.clearance). The
+execution is hot_core.arm.execute_plan: the planned joint trajectory on the
+arm's own servo, contacts between the tool heads and the scene active, and
+the tool held through the arm's compliant wrist (hot_core.arm.model.Wrist)
+with this task's drive numbers (task_wrist), so that the tool meets the scene
+through the compliance stage 1 assumed. What the arm moves the wrist along is
+config/arm.yaml compliant_wrist.follow (setpoint_series). Measured for
+comparison with stage 1 (stage1_figures): the peak tool-scene contact force
+and the tool's deviation from the drive's set-points.
 
 What is carried over from the sim model so that contact is the same physics:
   * the solver options (timestep, integrator, cone, impratio, gravity,
