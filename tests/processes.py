@@ -38,3 +38,15 @@ def stop(proc: subprocess.Popen, timeout: float = 15.0) -> None:
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+def spin_until(executor, cond, timeout: float, procs=()) -> bool:
+    """Spin a test peer's rclpy executor until cond() holds or `timeout` s pass, failing at
+    once (with its output) if one of the node processes `procs` has exited."""
+    import time
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and not cond():
+        executor.spin_once(timeout_sec=0.05)
+        for p in procs:
+            assert p.poll() is None, p.stdout.read()
+    return cond()

@@ -5,10 +5,10 @@ limit are refused, and nothing reaches the arm's command topics."""
 import json
 import subprocess
 import sys
-import time
 
 import pytest
 from processes import ROOT, domain_id, ros_env, stop
+from processes import spin_until as spin_peer
 
 rclpy = pytest.importorskip("rclpy")
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -68,12 +68,7 @@ def test_bridge_refuses_unsafe_plans_and_drives_the_mujoco_arm_node(nodes):
         ex.add_node(peer)
 
         def spin_until(cond, timeout):
-            end = time.monotonic() + timeout
-            while time.monotonic() < end and not cond():
-                ex.spin_once(timeout_sec=0.05)
-                for p in (arm, exe):
-                    assert p.poll() is None, p.stdout.read()
-            return cond()
+            return spin_peer(ex, cond, timeout, (arm, exe))
 
         assert spin_until(lambda: pub_traj.get_subscription_count() > 0 and len(states) > 5, 30), \
             "the MuJoCo arm node publishes no joint states"
