@@ -291,12 +291,14 @@ class SceneMerge:
         for name in _OPTION_FIELDS:
             if hasattr(scene.option, name):
                 setattr(spec.option, name, copy.deepcopy(getattr(scene.option, name)))
-        # the heads' contact parameters, from the sim's own head geoms
-        heads = [scene.geom(f"head_{i}") for i in range(1, len(self.geometry.bodies))]
-        for k, h in enumerate(heads):
-            g = spec.geom(f"{PREFIX}tool/head{k}")
+        # the tool's contact parameters (and whether each part collides at all), from the
+        # sim's own tool geoms: the handle and every head
+        pairs = [(scene.geom("handle"), spec.geom(f"{PREFIX}tool/handle"))]
+        pairs += [(scene.geom(f"head_{i}"), spec.geom(f"{PREFIX}tool/head{i - 1}"))
+                  for i in range(1, len(self.geometry.bodies))]
+        for h, g in pairs:
             g.friction, g.solref, g.solimp = h.friction.copy(), h.solref.copy(), h.solimp.copy()
-            g.contype, g.conaffinity, g.condim = h.contype, h.conaffinity, h.condim
+            g.contype, g.conaffinity, g.condim, g.priority = h.contype, h.conaffinity, h.condim, h.priority
         sensors = [dict(name=s.name, type=s.type, objtype=s.objtype, objname=s.objname, reftype=s.reftype,
                         refname=s.refname, intprm=np.array(s.intprm)) for s in scene.sensors]
         # the drive and the tool it carries are the arm's job now
