@@ -250,3 +250,31 @@ def test_executor_node_reports_the_task_under_arm_execution():
     finally:
         rclpy.try_shutdown(context=ctx)
         stop(proc)
+
+
+def test_the_wrist_moved_along_the_filtered_set_points_exerts_the_drives_force():
+    """setpoint_series: a relative spring-damper (the wrist) whose base follows w, with
+    w + (kv/kp) w' = s, pushes the tool with kp (s - x) - kv x', the sim drive's force."""
+    from hot_core.arm.config import load_arm_config
+    from hot_core.execution.task_scene import setpoint_series, task_wrist
+    task = "torque_bolt"
+    d = stored_design(task)
+    _, tr, sim, tk = replay(task, d, d.action["values"])
+    wrist = task_wrist(load_arm_config(), sim.m, load_task_config(task))
+    s, w = setpoint_series(tr, wrist, sim.dt, True)
+    x = np.vstack([s[:1], tr.qpos[0][:, tk.b.tool_qpos]])
+    dt = sim.dt
+    kp = np.array([wrist.slide["kp"]] * 3 + [wrist.hinge["kp"]])
+    kv = np.array([wrist.slide["kv"]] * 3 + [wrist.hinge["kv"]])
+    xd, wd = np.gradient(x, dt, axis=0), np.gradient(w, dt, axis=0)
+    wrist_force = kp * (w - x) + kv * (wd - xd)
+    drive_force = kp * (s - x) - kv * xd
+    scale = np.abs(drive_force).max(axis=0) + 1e-9
+    assert np.abs(drive_force).max() > 1.0          # the drive did push
+    # equal up to the discretization of the filter (one step of the set-points)
+    assert np.all(np.median(np.abs(wrist_force - drive_force), axis=0) / scale < 0.02)
+    # the force-preload variant: kp (w - x) is the drive's force, clipped at its limit
+    _, wf = setpoint_series(tr, wrist, dt, False, tk.b.tool_qpos, force=True, tool_qvel=tk.b.tool_qvel)
+    lim = np.array([wrist.slide["force_limit"]] * 3 + [wrist.hinge["force_limit"]])
+    v = np.vstack([np.zeros((1, 4)), tr.qvel[0][:, tk.b.tool_qvel]])
+    assert np.allclose(kp * (wf - x), np.clip(kp * (s - x) - kv * v, -lim, lim))

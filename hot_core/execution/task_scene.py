@@ -199,16 +199,6 @@ def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool, tool_qp
     exerts kp (w - x) + kv (w' - x') = kp (s - x) - kv x', the same force."""
     ctrl = np.asarray(tr.ctrl[0], float)
     s = np.vstack([ctrl, ctrl[-1:]])
-    if wrist is None or not prefilter:
-        return s, s.copy()
-    tau = np.array([wrist.slide["kv"] / wrist.slide["kp"]] * 3 + [wrist.hinge["kv"] / wrist.hinge["kp"]])
-    # dt: the step, or the execution times of the states (the arm's own, slower pacing)
-    steps = np.diff(dt) if np.ndim(dt) else np.full(len(s) - 1, float(dt))
-    decay = np.exp(-steps[:, None] / np.maximum(tau, 1e-12)[None, :])
-    w = np.empty_like(s)
-    w[0] = s[0]
-    for k in range(len(s) - 1):
-        w[k + 1] = s[k] + (w[k] - s[k]) * decay[k]
     if force and tool_qpos is not None:
         # the wrist's undeflected handle where the drive's force in stage 1 puts it,
         # counted from where the tool was: kp (w - x) = the drive's (force-limited) force
@@ -220,6 +210,16 @@ def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool, tool_qp
         lim = np.array([wrist.slide["force_limit"]] * 3 + [wrist.hinge["force_limit"]])
         f = np.clip(kp * (s - x) - kv * v, -lim, lim)
         return s, x + f / kp
+    if wrist is None or not prefilter:
+        return s, s.copy()
+    tau = np.array([wrist.slide["kv"] / wrist.slide["kp"]] * 3 + [wrist.hinge["kv"] / wrist.hinge["kp"]])
+    # dt: the step, or the execution times of the states (the arm's own, slower pacing)
+    steps = np.diff(dt) if np.ndim(dt) else np.full(len(s) - 1, float(dt))
+    decay = np.exp(-steps[:, None] / np.maximum(tau, 1e-12)[None, :])
+    w = np.empty_like(s)
+    w[0] = s[0]
+    for k in range(len(s) - 1):
+        w[k + 1] = s[k] + (w[k] - s[k]) * decay[k]
     if clip and tool_qpos is not None:
         # beyond force_limit / kp from the tool the drive is saturated: a set-point
         # further away asks for no more force, only for a longer reach of the arm
