@@ -216,8 +216,12 @@ compliant_wrist:
   #     of the tool. 4, 12, 11, 3: the arm's time stretch (3.5-6x on TorqueBolt)
   #     breaks the equivalence, and SweepBalls' and Hammer's forces saturate the
   #     RM75-B's wrist joints (10 N m), which then miss the tracking tolerance.
-  #   filtered_setpoints (unclipped), drive_force (the stage-1 drive force as a
-  #     preload on the tool path), setpoints (raw): no better on the failing seeds.
+  #   drive_force: the tool's stage-1 path plus the drive's (force-limited)
+  #     stage-1 force as the wrist's preload, kp (w - x) = F: 5, 14, 9, 2 (best on
+  #     SweepBalls; the force's damping part makes the path rough, and the arm
+  #     slows it 2.5-5x).
+  #   filtered_setpoints (unclipped), setpoints (raw): no better on the seeds
+  #     tool_path loses.
   follow: tool_path
 
 safety:
