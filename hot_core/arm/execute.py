@@ -175,29 +175,12 @@ def run_servo(model: mujoco.MjModel, cfg, setpoint: np.ndarray, q0: np.ndarray, 
     integ = np.zeros(7)
     dt = float(model.opt.timestep)
     use_i = q_cmd is not None and np.any(rate > 0)
-    # wrist force feed-forward (config execution.wrist_force_feedforward): the compliant
-    # wrist's deflection is its force (a compliance unit measures it); the joints add the
-    # torque that carries it, J^T F at the wrist, so the load does not bend the arm's servo
-    ffw = bool(cfg.execution.get("wrist_force_feedforward", False)) and len(wa) == 4
-    if ffw:
-        kp_inv = 1.0 / np.asarray(cfg.execution["kp_n_m_rad"], float)
-        wj = [int(model.actuator_trnid[a, 0]) for a in wa]
-        holder = int(model.body_parentid[ix.tool_body])
-        jacp, jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
-        dofs = ix.qvel
     record(0)
     for k in range(n_steps):
         u = setpoint[k]
         if use_i:
             integ = np.clip(integ + rate * (q_cmd[k] - data.qpos[ix.qpos]) * dt, -wind, wind)
             u = setpoint[k] + integ
-        if ffw:
-            f = data.actuator_force[wa]
-            F = f[0] * data.xaxis[wj[0]] + f[1] * data.xaxis[wj[1]] + f[2] * data.xaxis[wj[2]]
-            T = f[3] * data.xaxis[wj[3]]
-            mujoco.mj_jac(model, data, jacp, jacr, data.xanchor[wj[3]], holder)
-            # the wrist pushes the tool with +F and its holder with -F: the joints supply J^T F
-            u = u + kp_inv * (jacp[:, dofs].T @ F + jacr[:, dofs].T @ T)
         data.ctrl[act] = u
         mujoco.mj_step(model, data)
         TAU[k] = data.actuator_force[act]
