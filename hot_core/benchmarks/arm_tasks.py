@@ -89,7 +89,9 @@ def _summary(task: str, rows: list) -> dict:
 def run(args):
     cases = [(t, s) for t in args.tasks for s in range(args.seeds)]
     rows = []
-    with ProcessPoolExecutor(max_workers=max(1, args.workers)) as pool:
+    # never fork: the parent may hold rclpy or MuJoCo threads (a forked child then crashed importing matplotlib)
+    import multiprocessing
+    with ProcessPoolExecutor(max_workers=max(1, args.workers), mp_context=multiprocessing.get_context("forkserver")) as pool:
         futures = [pool.submit(one_case, t, s) for t, s in cases]
         for i, f in enumerate(futures, 1):
             r = f.result()
