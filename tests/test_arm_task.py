@@ -1,4 +1,4 @@
-"""The arm executes a Design inside its task scene (hot_core.arm.task_scene): the
+"""The arm executes a Design inside its task scene (hot_core.execution.task_scene): the
 task's own milestones judge what the RM75-B, not the ideal drive, did."""
 import json
 from pathlib import Path
@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from hot_core.arm.task_scene import drive_coordinates, execute_in_task
+from hot_core.execution.task_scene import drive_coordinates, execute_in_task
 from hot_core.cli import main
 from hot_core.design import reference_design
 from hot_core.evaluate import replay
@@ -35,6 +35,28 @@ def still_design(task):
     return d
 
 
+def colliding_design():
+    """The TorqueBolt reference tool held 1 cm above the table: the arm's wrist must go
+    through the table to hold it there, from any base placement."""
+    task = "torque_bolt"
+    d = reference_design(task)
+    cfg = load_task_config(task)
+    gz, x0, q0 = float(cfg["scene"]["ground_z"]), cfg["mount"]["root_pos"], cfg["mount"]["handle_quat"]
+    n = 20
+    d.trajectory = {"t": np.linspace(0.0, 1.0, n).tolist(), "position": [[x0[0], x0[1], gz + 0.01]] * n,
+                    "quaternion": [q0] * n}
+    return d
+
+
+def test_a_plan_that_runs_the_arm_into_the_table_is_refused_before_it_moves():
+    r = execute_in_task("torque_bolt", colliding_design())
+    assert r["refused"] is True and r["success"] is False
+    assert r["reason"] == "collision" and "scene/ground" in r["message"], r
+    # every base placement was tried and found to collide
+    r2 = execute_in_task("torque_bolt", colliding_design(), base_pose=([-0.2, 0.0, -0.1], 0.0))
+    assert r2["refused"] is True and r2["reason"] in ("collision", "unreachable"), r2
+
+
 @pytest.fixture(scope="module")
 def torque():
     return execute_in_task("torque_bolt", stored_design("torque_bolt"), keep=True)
@@ -48,6 +70,11 @@ def test_torque_reference_succeeds_under_arm_execution(torque):
     assert r["task_success"] is True and r["milestones"] == r["milestones_total"] == 3
     assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
     assert r["arm_scene_clearance"]["overlap_samples"] == 0
+    # the plan was checked against the scene and against the tool before it ran
+    for key in ("scene", "tool"):
+        assert r["clearance"][key]["pairs_checked"] > 0 and r["clearance"][key]["min_distance_m"] > 0
+    # the tool met the bolt through the wrist's compliance, no harder than in stage 1
+    assert 0 < r["under_arm"]["peak_contact_force_n"] <= 1.5 * r["stage1"]["peak_contact_force_n"]
     # the arm is slower than the ideal drive: the milestones were checked on the slowed motion
     assert r["time_stretch"] > 1.5
     t = np.asarray(r["outcome"]["knot_times_executed_s"])
@@ -78,10 +105,17 @@ def test_the_sweep_is_designed_within_reach_of_the_arms_timing():
 def test_the_bolt_is_turned_by_the_arm_held_tool_in_one_model(torque):
     obs = torque["observer"]
     m = obs.model
-    # the arm's 7 servos are the only actuators: the sim's tool drive is gone
-    assert m.nu == 7
+    # the arm's 7 servos and its compliant wrist's 4 are the only actuators: the sim's tool drive is gone
+    assert m.nu == 11
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "tool_rot") < 0
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "arm/joint7") >= 0
+    # the wrist has the task drive's compliance (config/tasks/torque_bolt.yaml drive)
+    drive = load_task_config("torque_bolt")["drive"]
+    for name, kind in (("arm/wrist_x", "slide"), ("arm/wrist_rot", "hinge")):
+        a = m.actuator(name)
+        assert np.isclose(a.gainprm[0], drive[kind]["kp"]) and np.isclose(-a.biasprm[2], drive[kind]["kv"])
+        assert np.isclose(a.forcerange[1], drive[kind]["force_limit"])
+        assert np.isclose(m.dof_armature[m.jnt_dofadr[m.joint(name).id]], drive[kind]["armature"])
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "scene/bolt")
     assert j >= 0
     # the contact physics of the sim: the heads carry the task's friction and solref
@@ -165,7 +199,9 @@ def test_executor_node_reports_the_task_under_arm_execution():
 
     rclpy = pytest.importorskip("rclpy")
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import JointState
     from std_msgs.msg import String
+    from trajectory_msgs.msg import JointTrajectory
 
     domain = domain_id(71)
     proc = subprocess.Popen([sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
@@ -176,11 +212,21 @@ def test_executor_node_reports_the_task_under_arm_execution():
     rclpy.init(context=ctx, domain_id=domain)
     try:
         peer = rclpy.create_node("hot_arm_task_test_peer", context=ctx)
-        reports = []
+        reports, plans, joints = [], [], []
         peer.create_subscription(String, "hot/arm/report", lambda m: reports.append(json.loads(m.data)), latched)
+        peer.create_subscription(JointTrajectory, "hot/arm/plan", plans.append, latched)
+        peer.create_subscription(JointState, "hot/arm/joint_states", joints.append, 100)
         pub = peer.create_publisher(String, "hot/design", latched)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(peer)
+        # a plan known to run the arm into the table: refused, nothing reaches the (simulated) arm
+        pub.publish(String(data=colliding_design().to_json(indent=None)))
+        end = time.monotonic() + 90
+        while time.monotonic() < end and not reports:
+            ex.spin_once(timeout_sec=0.05)
+            assert proc.poll() is None, proc.stdout.read()
+        assert reports and reports[-1]["refused"] is True and reports[-1]["reason"] == "collision", reports
+        reports.clear()
         # the node reads a Design's trajectory: give it the one the ideal drive produced
         d = stored_design("torque_bolt")
         _, tr, sim, _ = replay("torque_bolt", d, d.action["values"])
@@ -196,6 +242,39 @@ def test_executor_node_reports_the_task_under_arm_execution():
         assert r["success"] is True and r["task_success"] is True, r.get("reasons")
         assert r["milestones"] == r["milestones_total"] == 3
         assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
+        end = time.monotonic() + 10
+        while time.monotonic() < end and not (plans and joints):
+            ex.spin_once(timeout_sec=0.05)
+        # the listeners hear a plan that passed: exactly one plan, the good one's
+        assert len(plans) == 1 and len(joints) > 0, (len(plans), len(joints))
     finally:
         rclpy.try_shutdown(context=ctx)
         stop(proc)
+
+
+def test_the_wrist_moved_along_the_filtered_set_points_exerts_the_drives_force():
+    """setpoint_series: a relative spring-damper (the wrist) whose base follows w, with
+    w + (kv/kp) w' = s, pushes the tool with kp (s - x) - kv x', the sim drive's force."""
+    from hot_core.arm.config import load_arm_config
+    from hot_core.execution.task_scene import setpoint_series, task_wrist
+    task = "torque_bolt"
+    d = stored_design(task)
+    _, tr, sim, tk = replay(task, d, d.action["values"])
+    wrist = task_wrist(load_arm_config(), sim.m, load_task_config(task))
+    s, w = setpoint_series(tr, wrist, sim.dt, True)
+    x = np.vstack([s[:1], tr.qpos[0][:, tk.b.tool_qpos]])
+    dt = sim.dt
+    kp = np.array([wrist.slide["kp"]] * 3 + [wrist.hinge["kp"]])
+    kv = np.array([wrist.slide["kv"]] * 3 + [wrist.hinge["kv"]])
+    xd, wd = np.gradient(x, dt, axis=0), np.gradient(w, dt, axis=0)
+    wrist_force = kp * (w - x) + kv * (wd - xd)
+    drive_force = kp * (s - x) - kv * xd
+    scale = np.abs(drive_force).max(axis=0) + 1e-9
+    assert np.abs(drive_force).max() > 1.0          # the drive did push
+    # equal up to the discretization of the filter (one step of the set-points)
+    assert np.all(np.median(np.abs(wrist_force - drive_force), axis=0) / scale < 0.02)
+    # the force-preload variant: kp (w - x) is the drive's force, clipped at its limit
+    _, wf = setpoint_series(tr, wrist, dt, False, tk.b.tool_qpos, force=True, tool_qvel=tk.b.tool_qvel)
+    lim = np.array([wrist.slide["force_limit"]] * 3 + [wrist.hinge["force_limit"]])
+    v = np.vstack([np.zeros((1, 4)), tr.qvel[0][:, tk.b.tool_qvel]])
+    assert np.allclose(kp * (wf - x), np.clip(kp * (s - x) - kv * v, -lim, lim))
