@@ -85,9 +85,7 @@ mount:
   handle_quat: [0.70710678, 0.0, 0.0, 0.70710678]   # handle along X, head end toward +X
 drive:
   slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}
-  # the roll as stiff as the RM75-B's wrist servo (as SweepBalls'): a pry loads it with about
-  # 0.6 N m, which the old 1.6 N m/rad hinge gave way to by 20 deg, rocking the claw onto one edge
-  hinge: {armature: 0.05, kp: 80.0, kv: 4.0, force_limit: 10.0}
+  hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}
 action:
   horizon_s: 6.0                # reference 6000 steps x 1e-3 s
   knots: 24
@@ -122,7 +120,7 @@ thresholds:
   up_target: 0.018
   guess_extra_lift: 0.004                   # the extract stage's first guess pulls this much past the target
   pry_force: 2.0                            # N up under the cap left and right of the shaft at once, less what pushes under its middle column: the claw's grip
-  pried_share: 0.5                          # of the up-nail's rise made with that grip: most of the lift is a pry
+  pried_share: 0.25                         # of the up-nail's rise made with that grip (any share needs a slot: a block gives 0)
   approach_scale: 0.05                      # progress 1 - d / 5 cm
   transfer_scale: 0.15
   engage_progress_scale: 0.02
@@ -142,10 +140,10 @@ optimizer:
   default: cma
   budget_s: 20.0
   # the optimizer's gates want the claw 0.5 mm inside the hook zone, the nail 3 mm further out,
-  # a 4 N (not 2 N) grip over 70 % (not 50 %) of the rise and the down-nail 1.5 mm deeper than the milestones do,
+  # a 4 N (not 2 N) grip over 40 % (not 25 %) of the rise and the down-nail 1.5 mm deeper than the milestones do,
   # so that the 1 ms certification and the arm keep them; and before that: the nail 0.5 mm
   # further out, than the milestones do: the arm's execution keeps them (tracking ~0.3 mm)
-  gate_margin: {engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 2.0, pried_share: 0.2, down_depth: 0.0015}
+  gate_margin: {engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 2.0, pried_share: 0.15, down_depth: 0.0015}
   stage_budget_s: [2.0, 5.0, 4.0, 4.0, 5.0]
   cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}

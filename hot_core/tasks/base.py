@@ -114,7 +114,7 @@ class Task:
         if depth > self.thr("severe_penetration"):
             return False, False, f"severe overlap: tool {depth * 1000:.1f} mm into {where}", det
         if depth > self.thr("max_penetration"):
-            return True, False, f"tool {depth * 1000:.2f} mm into {where} (limit {self.thr('max_penetration') * 1000:.1f} mm)", det
+            return True, False, f"penetration: tool {depth * 1000:.2f} mm into {where} (limit {self.thr('max_penetration') * 1000:.1f} mm)", det
         return True, True, "", det
 
     def scene_q(self, tr: Trace, joint: str) -> np.ndarray:
