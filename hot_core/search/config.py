@@ -50,3 +50,22 @@ def stages_for(task: str | None, cfg: dict) -> int:
 
 def bins_for(task: str | None, cfg: dict):
     return (cfg.get("bins_per_stage") or {}).get(task)
+
+
+_ORACLE_CACHE: dict[str, dict] = {}
+
+
+def oracle_config(path: str | Path | None = None) -> dict:
+    """config/oracles.yaml: the geometric oracles' task features and noise."""
+    p = Path(path) if path else config_dir() / "oracles.yaml"
+    key = str(p)
+    if key not in _ORACLE_CACHE:
+        if not p.is_file():
+            raise FileNotFoundError(f"oracle config not found: {p}")
+        with open(p) as f:
+            data = yaml.safe_load(f) or {}
+        for k in ("noise", "tasks"):
+            if not isinstance(data.get(k), dict):
+                raise ConfigError(p, k, "missing or not a mapping")
+        _ORACLE_CACHE[key] = data
+    return _ORACLE_CACHE[key]
