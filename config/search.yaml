@@ -34,11 +34,5 @@ bench:
     frontier_nodes: 100000
     proposals: 200
 oracle:
-  synthetic:
-    success_density: 7.7e-7  # planted successes = max(1, round(density x terminals))
-    invalid_rate: 0.05       # evaluations that crash: no evidence
-    infeasible_rate: 0.02    # hard-constraint violations: category 0
-    similarity_radius_m: 0.03  # progress: a box this far from a missing prototype box earns nothing
-    quantum_m: 1.0e-6        # box coordinates compared on this grid
   replay:
     missing: invalid         # terminals absent from the CSV: 'invalid' or 'failure'

@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from hot_core.search.oracles import ReplayOracle, SyntheticOracle, random_fsi_median, terminal_id
+from hot_core.search.oracles import ReplayOracle, random_fsi_median, terminal_id
+from planted_oracle import SyntheticOracle
 from hot_core.search.toy import ToySpace
 
 

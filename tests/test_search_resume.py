@@ -9,13 +9,13 @@ import textwrap
 import pytest
 
 from hot_core.search import SearchStore, make_searcher
-from hot_core.search.oracles import SyntheticOracle
+from planted_oracle import SyntheticOracle
 from hot_core.search.toy import ToySpace
 
 DRIVER = textwrap.dedent("""
     import os, signal, sys
     from hot_core.search import make_searcher
-    from hot_core.search.oracles import SyntheticOracle
+    from planted_oracle import SyntheticOracle
     from hot_core.search.toy import ToySpace
 
     def world():

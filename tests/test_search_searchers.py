@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from hot_core.search import METHODS, Outcome, make_searcher
-from hot_core.search.oracles import SyntheticOracle
+from planted_oracle import SyntheticOracle
 from hot_core.search.runner import run_to_success
 from hot_core.search.toy import ToySpace
 

@@ -18,7 +18,8 @@ import numpy as np
 
 from hot_core.search import METHODS
 from hot_core.search.config import search_config, stages_for
-from hot_core.search.oracles import ReplayOracle, SyntheticOracle, random_fsi_median
+from hot_core.search.geometric import GeometricOracle
+from hot_core.search.oracles import ReplayOracle, random_fsi, random_fsi_median
 from hot_core.search.runner import run_to_success
 
 
@@ -26,8 +27,10 @@ def register(sub):
     cfg = search_config()["bench"]
     p = sub.add_parser("search", help="BASS vs baselines: first-success index on a design space")
     p.add_argument("task", help="task name (config/tasks/<task>.yaml), or 'toy' for the built-in toy DAG")
-    p.add_argument("--oracle", choices=("synthetic", "replay"), default="synthetic")
-    p.add_argument("--csv", help="evaluation records for --oracle replay")
+    p.add_argument("--oracle", choices=("geometric", "replay"), default="geometric",
+                   help="geometric: outcomes from the terminal's boxes (config/oracles.yaml); "
+                        "replay: recorded evaluations (--record)")
+    p.add_argument("--record", help="--oracle replay: a design run's directory, its run.sqlite, or a CSV")
     p.add_argument("--methods", default=",".join(cfg["methods"]),
                    help=f"comma-separated, from {', '.join(METHODS)}")
     p.add_argument("--seeds", type=int, default=int(cfg["seeds"]), help="seeds 0..K-1")
@@ -35,7 +38,6 @@ def register(sub):
     p.add_argument("--budget", type=int, default=int(cfg["budget"]), help="evaluations before a run gives up")
     p.add_argument("--calibration-budget", type=int, default=int(cfg["calibration_budget"]))
     p.add_argument("--batch", type=int, default=1, help="proposals per round (parallel workers)")
-    p.add_argument("--success-density", type=float, help="override the synthetic oracle's density")
     p.add_argument("--ablation", action="store_true", help="calibration budget x lookahead table (BASS only)")
     p.add_argument("--calibration-budgets", help="ablation columns, comma-separated (default from config/search.yaml)")
     p.add_argument("--lookahead", help="ablation rows, comma-separated lookahead depths (default from config)")
@@ -66,17 +68,19 @@ def _build_space(task):
 
 def _oracle(args, space, seed, stages):
     if args.oracle == "replay":
-        if not args.csv:
-            raise ValueError("--oracle replay needs --csv PATH")
-        return ReplayOracle(space, args.csv, stages)
-    return SyntheticOracle(space, seed, stages, success_density=args.success_density)
+        if not args.record:
+            raise ValueError("--oracle replay needs --record PATH")
+        return ReplayOracle(space, args.record, stages)
+    return GeometricOracle(space, seed, stages, task=args.task)
 
 
 def _summary(fsis, budget):
     vals = [f if f is not None else float("inf") for f in fsis]
     med = statistics.median(vals)
     fmt = lambda v: None if v == float("inf") else (int(v) if float(v).is_integer() else float(v))
+    q25, q75 = np.percentile(vals, [25, 75]) if all(np.isfinite(vals)) else (None, None)
     return {"fsi_median": fmt(med), "fsi_min": fmt(min(vals)), "fsi_max": fmt(max(vals)),
+            "fsi_q25": None if q25 is None else float(q25), "fsi_q75": None if q75 is None else float(q75),
             "fsi": fsis, "failed": sum(f is None for f in fsis), "budget": budget}
 
 
@@ -97,11 +101,15 @@ def main(args) -> int:
     space = _space(args.task)
     task = None if args.task == "toy" else args.task
     stages = stages_for(task, search_config())
-    T = int(space.terminal_count())
+    T = space.terminal_count()
+    if T is None:
+        raise ValueError(f"{args.task}: the space is too large to sweep, so random search's exact "
+                         "median is unknown (4-head spaces: not supported yet)")
     _log(f"space {args.task}: {T} terminals ({time.time() - t0:.1f}s)")
     seeds = list(range(args.seed_offset, args.seed_offset + args.seeds))
     oracles = {s: _oracle(args, space, s, stages) for s in seeds}
     succ = sorted({o.successes for o in oracles.values()})
+    _log(f"oracle {args.oracle}: {succ} successes ({time.time() - t0:.1f}s)")
     opts = {"task": task} if task else {}
 
     def world(seed):
@@ -115,26 +123,26 @@ def main(args) -> int:
            "successes": succ[0] if len(succ) == 1 else succ,
            "calibration_budget": args.calibration_budget, "budget": args.budget, "batch": args.batch,
            "seeds": seeds, "methods": {}}
+    exact = random_fsi_median(T, succ[0]) if len(succ) == 1 and succ[0] > 0 else None
+    out["random_fsi_median_exact"] = exact
     for m in methods:
         fsis, t1 = [], time.time()
         for s in seeds:
-            o = oracles[s]
-            if m == "random" and isinstance(o, SyntheticOracle):
-                # the exact draw needs no simulated evaluations, so no budget applies
-                fsis.append(o.random_fsi(np.random.default_rng([s, 1])))
+            if m == "random" and exact is not None:
+                # uniform draws without replacement: the first success's rank is drawn exactly,
+                # no evaluations simulated (the calibration draws are uniform draws too)
+                fsis.append(random_fsi(T, succ[0], np.random.default_rng([s, 1])))
             else:
                 sp, o = world(s)
                 f, _ = run_to_success(m, sp, o, args.calibration_budget, s, args.budget, args.batch, **opts)
                 fsis.append(f)
             _log(f"{m} seed {s}: FSI {fsis[-1]}  ({time.time() - t1:.0f}s)")
         out["methods"][m] = dict(_summary(fsis, args.budget), seconds=round(time.time() - t1, 1))
-        if m == "random" and isinstance(oracles[seeds[0]], SyntheticOracle):
+        if m == "random" and exact is not None:
             out["methods"][m]["shortcut"] = "exact draw of the first success's rank in a uniform order"
-    if isinstance(oracles[seeds[0]], SyntheticOracle) and len(succ) == 1:
-        out["random_fsi_median_exact"] = random_fsi_median(T, succ[0])
-    rnd = out["methods"].get("random", {}).get("fsi_median")
     for m, r in out["methods"].items():
-        r["ratio_to_random"] = (round(rnd / r["fsi_median"], 2) if rnd and r["fsi_median"] else None)
+        # against the exact median of random search, never a median of a few draws
+        r["ratio_to_random"] = round(exact / r["fsi_median"], 2) if exact and r["fsi_median"] else None
     if args.json:
         print(json.dumps(out))
         return 0
