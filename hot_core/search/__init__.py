@@ -42,7 +42,7 @@ from hot_core.search.searchers import (BassSearcher, Proposal, RandomSearcher, S
                                        ThompsonSearcher, UCTSearcher)
 from hot_core.search.store import SearchStore
 
-METHODS = ("bass2", "bass1", "thompson", "uct", "random")
+METHODS = ("pooled", "bass2", "bass1", "thompson", "uct", "random")
 
 
 def make_searcher(method: str, space, calibration_budget: int, seed: int, store=None, **options) -> Searcher:
@@ -52,6 +52,9 @@ def make_searcher(method: str, space, calibration_budget: int, seed: int, store=
         return BassSearcher(space, calibration_budget, seed, store, lookahead=2, **options)
     if m in ("bass1", "bass_n1", "greedy"):
         return BassSearcher(space, calibration_budget, seed, store, lookahead=1, **options)
+    if m == "pooled":
+        from hot_core.search.pooled import PooledSearcher
+        return PooledSearcher(space, calibration_budget, seed, store, **options)
     if m == "thompson":
         return ThompsonSearcher(space, calibration_budget, seed, store, **options)
     if m in ("uct", "mcts"):

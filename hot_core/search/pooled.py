@@ -1,0 +1,195 @@
+"""Pooled search (`pooled`): milestone evidence that travels between DAG nodes that share geometry.
+
+BASS keeps one posterior per canonical DAG node, so an outcome informs only the
+nodes on the path its rollout took. Two tools that hold the same box at the same
+place (same rotation mode) share nothing unless one is an ancestor of the other,
+and most of the space never gets any evidence. Here every outcome also updates
+feature posteriors read off the evaluated terminal's geometry, never its path:
+  ("box", mode, box)   for each head box (place, size and orientation),
+  ("size", mode, n)    for the number of head boxes,
+  ("mode", mode)       for the rotation mode.
+A proposal is one walk from the root. At each step every live child edge gets a
+pooled posterior, the child node's own milestone-hazard counts plus the counts of
+the feature the edge adds (the box an AddLink places, the size an End fixes, the
+mode a rotation picks), and the walk follows the edge with the largest Thompson
+draw from the Beta matched to that posterior's success probability (pending
+runs count as failures, as in the parallel index). The walk ends at an
+unevaluated terminal. The same calibration phase and category scheme as BASS
+feed both tables.
+"""
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+
+from hot_core.search.posterior import concentration, derive
+from hot_core.search.searchers import BassSearcher
+
+
+class FeatureTable:
+    """Milestone-hazard counts per geometric feature: [stops at level l | survivals past l]."""
+
+    def __init__(self, levels: int, capacity: int = 4096):
+        self.L = levels
+        self.ids: dict = {}
+        self.counts = np.zeros((capacity, 2 * levels))
+        self.pending = np.zeros(capacity)
+
+    def id(self, key) -> int:
+        i = self.ids.get(key)
+        if i is None:
+            i = self.ids[key] = len(self.ids)
+            if i == len(self.counts):
+                self.counts = np.vstack([self.counts, np.zeros_like(self.counts)])
+                self.pending = np.concatenate([self.pending, np.zeros_like(self.pending)])
+        return i
+
+    def observe(self, ids, category: int):
+        L = self.L
+        for i in ids:
+            row = self.counts[i]
+            row[L: L + category] += 1.0
+            if category < L:
+                row[category] += 1.0
+
+    def add_pending(self, ids, delta: int):
+        for i in ids:
+            self.pending[i] += delta
+
+
+def terminal_features(terminal) -> list:
+    """The feature keys of a terminal, from its key's geometry only."""
+    _, mode, heads, _ = terminal.key
+    return [("mode", mode), ("size", len(heads))] + [("box", b) for b in heads]
+
+
+class PooledSearcher(BassSearcher):
+    """See the module docstring."""
+    def __init__(self, *a, bins_per_stage=None, **kw):
+        super().__init__(*a, lookahead=2, bins_per_stage=bins_per_stage, **kw)
+        self.method = "pooled"
+        # progress bins learned from the calibration on every stage (never a task's fixed
+        # bins): progress inside a late stage is the only signal that tells a tool one part
+        # short of success from one that is far off
+        self.bins_per_stage = bins_per_stage
+
+    def _start_guided(self):
+        super()._start_guided()
+        self.features = FeatureTable(self.calibration.levels)
+        self._edge_cache: dict = {}   # node key -> (child edges, feature ids)
+        self._twins = deque()         # (path ids, mode, terminal): mode twins still to try
+
+    def _feature_ids(self, terminal):
+        return [self.features.id(k) for k in terminal_features(terminal)]
+
+    def _replay_calibration(self, path, cat):
+        super()._replay_calibration(path, cat)
+        if cat is not None:
+            self.features.observe(self._feature_ids(path[-1]), cat)
+
+    def _edge_features(self, u):
+        got = self._edge_cache.get(u.key)
+        if got is None:
+            edges = self.dag.children(u)
+            fid = []
+            for e in edges:
+                c = e.child
+                if e.action.kind == "rotation":
+                    key = ("mode", c.key[0])
+                elif e.action.kind == "add":
+                    key = ("box", c.key[3][-1][0])
+                else:   # End: the size the tool has when it closes (a terminal, or a pop)
+                    key = ("size", u.key[1])
+                fid.append(self.features.id(key))
+            got = self._edge_cache[u.key] = (edges, np.asarray(fid, np.int64))
+        return got
+
+    def _score(self, fids, live):
+        """Thompson draws of each edge's feature posterior (-1 where the edge is exhausted)."""
+        t, f = self.table, self.features
+        cnt = f.counts[fids]
+        L = t.L
+        mu, m2, _, _ = derive(t.alpha0 + cnt[:, :L], t.beta0 + cnt[:, L:])
+        conc = concentration(mu, m2, t.floor, t.degenerate)
+        a = np.maximum(mu * conc, t.floor)
+        b = np.maximum((1.0 - mu) * conc + f.pending[fids], t.floor)
+        draw = self.rng.beta(a, b)
+        draw[~live] = -1.0
+        return draw
+
+    def _complete(self, start):
+        """Walk from `start` to an unevaluated terminal along the best feature draws;
+        None if `start` is exhausted. The terminal is reserved."""
+        dag = self.dag
+        if start.key in dag.disabled:
+            return None
+        path = [start]
+        while True:
+            u = path[-1]
+            if u.terminal:
+                dag.reserve(u, path[:-1])
+                return path
+            edges, fids = self._edge_features(u)
+            dis = dag.disabled
+            live = np.fromiter((e.child.key not in dis for e in edges), bool, len(edges))
+            if not live.any():
+                dag.disable(u)
+                path.pop()
+                if not path:
+                    return None
+                continue
+            path.append(edges[int(np.argmax(self._score(fids, live)))].child)
+
+    def _twin(self, node, mode):
+        """The same state under another rotation mode (the mode changes no geometry)."""
+        k = node.key
+        if node.terminal:
+            return self.space.node((k[0], mode) + k[2:])
+        return self.space.node((mode,) + k[1:])
+
+    def _queue_twins(self, rec):
+        t = rec.proposal.terminal
+        for e in self.space.children(self.space.root):
+            m = e.action.raw[1]
+            if m != t.key[1]:
+                self._twins.append((rec.update_ids, m, t))
+
+    def _propose_twin(self):
+        while self._twins:
+            ids, mode, t = self._twins.popleft()
+            twin_t = self._twin(t, mode)
+            if twin_t.key in self.dag.disabled:
+                continue
+            path = [self.space.root] + [self._twin(self.dag.nodes[i], mode) for i in ids[1:]]
+            self.dag.reserve(twin_t, path)
+            ids = [self.dag.materialize(u) for u in path]
+            self.table.add_pending(ids, +1)
+            self.features.add_pending(self._feature_ids(twin_t), +1)
+            return twin_t, ids
+        return None
+
+    def _propose_guided(self):
+        got = self._propose_twin()
+        if got is not None:
+            return got
+        while True:
+            v = self._select()
+            if v < 0:
+                return None
+            path = self._complete(self.dag.nodes[v])
+            if path is None:
+                continue  # the chosen node was exhausted; it is now off the frontier
+            ids = [self.dag.materialize(u) for u in path[:-1]]
+            self.table.add_pending(ids, +1)
+            self.features.add_pending(self._feature_ids(path[-1]), +1)
+            return path[-1], ids
+
+    def _record_outcome(self, rec, cat):
+        super()._record_outcome(rec, cat)
+        fids = self._feature_ids(rec.proposal.terminal)
+        self.features.add_pending(fids, -1)
+        if cat is not None:
+            self.features.observe(fids, cat)
+            if cat == self.calibration.levels - 1 and rec.proposal.phase == "guided":
+                self._queue_twins(rec)
