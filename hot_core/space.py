@@ -388,6 +388,31 @@ class Space:
             node = choose(node, edges).child
         return node
 
+    # -- geometric features (hot_core.search.pooled) -------------------------------------
+    # What a tool is, read off its canonical key: the rotation mode, the number of head
+    # boxes, and each head box (place, size and orientation, one interned id; the mode
+    # is left out of a box so that one box informs every mode).
+
+    @staticmethod
+    def terminal_features(terminal: Node) -> list:
+        _, mode, heads, _ = terminal.key
+        return [("mode", mode), ("size", len(heads))] + [("box", b) for b in heads]
+
+    @staticmethod
+    def edge_feature(node: Node, edge: Edge):
+        """The feature an edge fixes: the mode it picks, the box it adds, or (End) the size."""
+        if edge.action.kind == "rotation":
+            return ("mode", edge.action.raw[1])
+        if edge.action.kind == "add":
+            return ("box", edge.child.key[3][-1][0])
+        return ("size", node.key[1])
+
+    def mode_twin(self, node: Node, mode: str) -> Node:
+        """The same state under another rotation mode: the mode changes no geometry and no
+        legality (module docstring), so the twin exists and has the same future."""
+        k = node.key
+        return self.node((k[0], mode) + k[2:] if node.terminal else (mode,) + k[1:])
+
     # -- designs ------------------------------------------------------------------------
 
     def structure(self, node: Node) -> dict:

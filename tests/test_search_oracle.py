@@ -69,23 +69,43 @@ def test_replay_oracle_reads_records(tmp_path, space):
         ReplayOracle(space, tmp_path / "none.csv", 3)
 
 
-def test_bench_search_json_on_toy(capsys):
+def _toy_record(tmp_path):
+    """A replay record of the bench's toy space: two successes, a trail of milestones."""
+    sp = ToySpace(n_items=14, max_links=4)
+    terms = sp.terminals()
+    path = tmp_path / "toy.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["terminal", "milestones", "progress", "success", "valid", "feasible"])
+        for i, t in enumerate(terms):
+            _, mode, items = t.key
+            ms = 3 if i in (1000, 3000) else min(2, sum(1 for it in items if it < 3))
+            w.writerow([terminal_id(sp, t), ms, 0.5, int(ms == 3), 1, 1])
+    return str(path), len(terms)
+
+
+def test_bench_search_json_on_toy(capsys, tmp_path):
     from hot_core.cli import main
-    rc = main(["bench", "search", "toy", "--methods", "bass2,random", "--seeds", "2", "--budget", "4000",
-               "--calibration-budget", "50", "--success-density", "4e-4", "--json"])
+    record, T = _toy_record(tmp_path)
+    rc = main(["bench", "search", "toy", "--oracle", "replay", "--record", record, "--methods", "pooled,bass2,random",
+               "--seeds", "2", "--budget", "4000", "--calibration-budget", "50", "--json"])
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["terminals"] == 4740 and out["successes"] == 2
-    for m in ("bass2", "random"):
+    assert out["terminals"] == T == 4740 and out["successes"] == 2
+    assert out["random_fsi_median_exact"] == random_fsi_median(T, 2)
+    for m in ("pooled", "bass2", "random"):
         r = out["methods"][m]
         assert r["fsi_min"] <= r["fsi_median"] <= r["fsi_max"]
+        # the ratio is taken against the exact median, not the drawn random FSIs
+        assert r["ratio_to_random"] == round(out["random_fsi_median_exact"] / r["fsi_median"], 2)
     assert main(["bench", "search", "toy", "--methods", "annealing"]) == 2
 
 
-def test_bench_runs_do_not_depend_on_earlier_runs(capsys):
+def test_bench_runs_do_not_depend_on_earlier_runs(capsys, tmp_path):
     from hot_core.cli import main
-    common = ["bench", "search", "toy", "--methods", "bass2", "--budget", "3000", "--calibration-budget", "40",
-              "--success-density", "4e-4", "--json"]
+    record, _ = _toy_record(tmp_path)
+    common = ["bench", "search", "toy", "--oracle", "replay", "--record", record, "--methods", "bass2",
+              "--budget", "3000", "--calibration-budget", "40", "--json"]
     assert main(common + ["--seeds", "2"]) == 0
     both = json.loads(capsys.readouterr().out)["methods"]["bass2"]["fsi"]
     assert main(common + ["--seeds", "1", "--seed-offset", "1"]) == 0

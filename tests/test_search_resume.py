@@ -41,7 +41,7 @@ DRIVER = textwrap.dedent("""
 """)
 
 
-@pytest.mark.parametrize("method", ["bass2", "thompson", "uct"])
+@pytest.mark.parametrize("method", ["pooled", "bass2", "thompson", "uct"])
 def test_kill_and_resume_continues_exactly(tmp_path, method):
     drv = tmp_path / "driver.py"
     drv.write_text(DRIVER)
@@ -51,7 +51,8 @@ def test_kill_and_resume_continues_exactly(tmp_path, method):
     finally:
         sys.path.remove(str(tmp_path))
     db = tmp_path / "search.sqlite"
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.getcwd(), env_path()]))
+    tests_dir = os.path.dirname(os.path.abspath(__file__))     # planted_oracle, a test fixture
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join([os.getcwd(), tests_dir, env_path()]))
     r = subprocess.run([sys.executable, str(drv), method, str(db), "9"], env=env, capture_output=True)
     assert r.returncode == -signal.SIGKILL, r.stderr.decode()
 

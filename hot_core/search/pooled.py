@@ -1,21 +1,30 @@
-"""Pooled search (`pooled`): milestone evidence that travels between DAG nodes that share geometry.
+"""Pooled search (`pooled`): milestone evidence that travels between states that share geometry.
 
 BASS keeps one posterior per canonical DAG node, so an outcome informs only the
 nodes on the path its rollout took. Two tools that hold the same box at the same
-place (same rotation mode) share nothing unless one is an ancestor of the other,
-and most of the space never gets any evidence. Here every outcome also updates
-feature posteriors read off the evaluated terminal's geometry, never its path:
-  ("box", mode, box)   for each head box (place, size and orientation),
-  ("size", mode, n)    for the number of head boxes,
-  ("mode", mode)       for the rotation mode.
-A proposal is one walk from the root. At each step every live child edge gets a
-pooled posterior, the child node's own milestone-hazard counts plus the counts of
-the feature the edge adds (the box an AddLink places, the size an End fixes, the
-mode a rotation picks), and the walk follows the edge with the largest Thompson
-draw from the Beta matched to that posterior's success probability (pending
-runs count as failures, as in the parallel index). The walk ends at an
-unevaluated terminal. The same calibration phase and category scheme as BASS
-feed both tables.
+place share nothing unless one state is an ancestor of the other, most of the
+space never gets any evidence, and the completion below a selected node is a
+blind rollout. Three changes, each measured in the README:
+
+1. Feature posteriors. Every outcome also updates milestone-hazard counts of
+   features read off the evaluated terminal's geometry, never its path
+   (Space.terminal_features): each head box (place, size, orientation; the
+   same box in any rotation mode), the number of head boxes, and the rotation
+   mode. Completions below the node that BASS's A_2 selects follow, edge by
+   edge, the largest Thompson draw from the Beta matched to the success
+   probability of the feature the edge fixes (the box an AddLink places, the
+   size an End settles, the mode a rotation picks), pending runs counted as
+   failures. Evidence about "a box here" thus reaches every state that can
+   still add that box.
+2. Progress bins on every stage, learned from the calibration (never a task's
+   fixed bins): progress inside a late stage is what tells a tool one part
+   short of success from one that is far off.
+3. Mode twins: the rotation mode changes no geometry and no legality, so when
+   a guided outcome reaches the top failing category (every stage but the
+   last, at the best progress bin), the same tool under each other rotation
+   mode is proposed next, before any other guided proposal.
+Selection, calibration, pending bookkeeping and the store are BASS's
+(BassSearcher with lookahead 2).
 """
 from __future__ import annotations
 
@@ -58,12 +67,6 @@ class FeatureTable:
             self.pending[i] += delta
 
 
-def terminal_features(terminal) -> list:
-    """The feature keys of a terminal, from its key's geometry only."""
-    _, mode, heads, _ = terminal.key
-    return [("mode", mode), ("size", len(heads))] + [("box", b) for b in heads]
-
-
 class PooledSearcher(BassSearcher):
     """See the module docstring."""
     def __init__(self, *a, bins_per_stage=None, **kw):
@@ -81,7 +84,7 @@ class PooledSearcher(BassSearcher):
         self._twins = deque()         # (path ids, mode, terminal): mode twins still to try
 
     def _feature_ids(self, terminal):
-        return [self.features.id(k) for k in terminal_features(terminal)]
+        return [self.features.id(k) for k in self.space.terminal_features(terminal)]
 
     def _replay_calibration(self, path, cat):
         super()._replay_calibration(path, cat)
@@ -92,16 +95,7 @@ class PooledSearcher(BassSearcher):
         got = self._edge_cache.get(u.key)
         if got is None:
             edges = self.dag.children(u)
-            fid = []
-            for e in edges:
-                c = e.child
-                if e.action.kind == "rotation":
-                    key = ("mode", c.key[0])
-                elif e.action.kind == "add":
-                    key = ("box", c.key[3][-1][0])
-                else:   # End: the size the tool has when it closes (a terminal, or a pop)
-                    key = ("size", u.key[1])
-                fid.append(self.features.id(key))
+            fid = [self.features.id(self.space.edge_feature(u, e)) for e in edges]
             got = self._edge_cache[u.key] = (edges, np.asarray(fid, np.int64))
         return got
 
@@ -141,27 +135,20 @@ class PooledSearcher(BassSearcher):
                 continue
             path.append(edges[int(np.argmax(self._score(fids, live)))].child)
 
-    def _twin(self, node, mode):
-        """The same state under another rotation mode (the mode changes no geometry)."""
-        k = node.key
-        if node.terminal:
-            return self.space.node((k[0], mode) + k[2:])
-        return self.space.node((mode,) + k[1:])
-
     def _queue_twins(self, rec):
         t = rec.proposal.terminal
         for e in self.space.children(self.space.root):
-            m = e.action.raw[1]
+            m = self.space.edge_feature(self.space.root, e)[1]
             if m != t.key[1]:
                 self._twins.append((rec.update_ids, m, t))
 
     def _propose_twin(self):
         while self._twins:
             ids, mode, t = self._twins.popleft()
-            twin_t = self._twin(t, mode)
+            twin_t = self.space.mode_twin(t, mode)
             if twin_t.key in self.dag.disabled:
                 continue
-            path = [self.space.root] + [self._twin(self.dag.nodes[i], mode) for i in ids[1:]]
+            path = [self.space.root] + [self.space.mode_twin(self.dag.nodes[i], mode) for i in ids[1:]]
             self.dag.reserve(twin_t, path)
             ids = [self.dag.materialize(u) for u in path]
             self.table.add_pending(ids, +1)

@@ -134,6 +134,21 @@ class ToySpace:
     def design(self, terminal):
         return _ToyDesign(self, terminal)
 
+    # -- geometric features (hot_core.search.pooled): items stand for boxes --------------
+    def terminal_features(self, terminal) -> list:
+        _, mode, items = terminal.key
+        return [("mode", mode), ("size", len(items))] + [("box", it) for it in sorted(set(items))]
+
+    def edge_feature(self, node, edge):
+        if edge.action.kind == "rotation":
+            return ("mode", edge.child.key[1])
+        if edge.action.kind == "add":
+            return ("box", edge.action.item)
+        return ("size", len(node.key[2]))
+
+    def mode_twin(self, node, mode):
+        return self._node((node.key[0], mode) + tuple(node.key[2:]))
+
 
 class _ToyDesign:
     def __init__(self, space, terminal):
