@@ -90,3 +90,45 @@ def test_rollout_policies_follow_their_rules(small):
     assert abs(uni["end"] / 2000 - 1 / len(edges)) < 0.05
     with pytest.raises(ValueError, match="addlink_prob"):
         RolloutPolicy("depth_biased")
+
+
+def test_pooled_tries_mode_twins_of_a_near_miss(small):
+    """A guided outcome at the top failing category (all stages but success) sends the
+    same tool under every other rotation mode next; other outcomes do not."""
+    s = make_searcher("pooled", small, 10, seed=2)
+    items = next(t.key[2] for t in small.terminals() if len(t.key[2]) == 2)
+    near = lambda t: Outcome(3, 1.0) if t.key[2] == items else Outcome(0, 0.1)
+    while s.phase == "calibration":
+        for p in s.propose(1):
+            s.observe(p.id, Outcome(0, 0.1) if p.terminal.key[2] != items else Outcome(1, 0.5))
+    while True:
+        props = s.propose(1)
+        if not props:
+            pytest.fail("the near miss was never proposed")
+        p = props[0]
+        s.observe(p.id, near(p.terminal))
+        if p.phase == "guided" and p.terminal.key[2] == items:
+            nxt = [q.terminal.key for q in s.propose(len(small.modes) - 1)]
+            assert sorted(k[1] for k in nxt) == sorted(m for m in small.modes if m != p.terminal.key[1])
+            assert all(k[0] == "T" and k[2] == items for k in nxt)
+            break
+
+
+def test_pooled_is_deterministic_per_seed(small, oracle):
+    runs = []
+    for _ in range(2):
+        s = make_searcher("pooled", small, 15, seed=7)
+        keys = []
+        for _ in range(80):
+            (p,) = s.propose(1)
+            keys.append(p.terminal.key)
+            s.observe(p.id, oracle(p.terminal))
+        runs.append(keys)
+    assert runs[0] == runs[1]
+    s = make_searcher("pooled", small, 15, seed=8)
+    other = []
+    for _ in range(80):
+        (p,) = s.propose(1)
+        other.append(p.terminal.key)
+        s.observe(p.id, oracle(p.terminal))
+    assert other != runs[0]
