@@ -25,14 +25,15 @@ bench:
   budget: 40000              # evaluations per run before giving up (paper Table 2a limit)
   calibration_budget: 980
   seeds: 10
-  methods: [bass2, bass1, thompson, uct, random]
+  methods: [pooled, bass2, bass1, thompson, uct, random]
   ablation:
     calibration_budgets: [9800, 980, 0]
     lookahead: [2, 1]
     budget: 40000
-  proposal_cost:
-    frontier_nodes: 100000
-    proposals: 200
+  proposal_cost:              # hot bench search TASK --proposal-cost
+    proposals: 400            # guided proposals timed per method and pipeline depth
+    pending: 140              # evaluations in flight (the paper ran 140 workers)
+    methods: [pooled, bass2]
 oracle:
   replay:
     missing: invalid         # terminals absent from the CSV: 'invalid' or 'failure'

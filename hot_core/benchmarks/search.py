@@ -1,6 +1,6 @@
 """`hot bench search TASK`: first-success index (FSI) of BASS and the baselines
 on one design space with an outcome oracle; the calibration x lookahead
-ablation (paper Table 2a); and the per-proposal cost at a large frontier.
+ablation (paper Table 2a); and the CPU cost of guided proposals in real runs.
 
 Random search's FSI is drawn exactly rather than simulated when the oracle
 knows its success count: the FSI of uniform sampling without replacement is
@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from hot_core.search import METHODS
+from hot_core.search import METHODS, make_searcher
 from hot_core.search.config import search_config, stages_for
 from hot_core.search.geometric import GeometricOracle
 from hot_core.search.oracles import ReplayOracle, random_fsi, random_fsi_median
@@ -31,7 +31,7 @@ def register(sub):
                    help="geometric: outcomes from the terminal's boxes (config/oracles.yaml); "
                         "replay: recorded evaluations (--record)")
     p.add_argument("--record", help="--oracle replay: a design run's directory, its run.sqlite, or a CSV")
-    p.add_argument("--methods", default=",".join(cfg["methods"]),
+    p.add_argument("--methods", default=None,
                    help=f"comma-separated, from {', '.join(METHODS)}")
     p.add_argument("--seeds", type=int, default=int(cfg["seeds"]), help="seeds 0..K-1")
     p.add_argument("--seed-offset", type=int, default=0)
@@ -41,7 +41,8 @@ def register(sub):
     p.add_argument("--ablation", action="store_true", help="calibration budget x lookahead table (BASS only)")
     p.add_argument("--calibration-budgets", help="ablation columns, comma-separated (default from config/search.yaml)")
     p.add_argument("--lookahead", help="ablation rows, comma-separated lookahead depths (default from config)")
-    p.add_argument("--proposal-cost", action="store_true", help="time proposals at a large frontier")
+    p.add_argument("--proposal-cost", action="store_true",
+                   help="CPU per guided proposal in real runs, expansion included, 0 and N pending")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=main)
 
@@ -89,6 +90,9 @@ def _log(msg):
 
 
 def main(args) -> int:
+    args.methods_given = args.methods is not None
+    if args.methods is None:
+        args.methods = ",".join(search_config()["bench"]["methods"])
     if args.seeds < 1 or args.budget < 1 or args.calibration_budget < 0 or args.batch < 1:
         raise ValueError("--seeds, --budget and --batch must be positive, --calibration-budget non-negative")
     if args.proposal_cost:
@@ -193,70 +197,49 @@ def ablation(args, world, seeds, opts, T, succ) -> int:
 
 
 def proposal_cost(args) -> int:
-    """Per-proposal cost of the searcher itself (selection by A_2 over the whole
-    frontier, pending bookkeeping, materializing the new suffix nodes and the
-    posterior update) on a frontier of `frontier_nodes` nodes whose evidence is
-    shaped like a real run's: a few nodes near the root with thousands of
-    outcomes, most with one to three. The space's own child expansion is not
-    included (it is the space's cost, and is timed separately on the task)."""
-    from hot_core.search.posterior import PosteriorTable
+    """CPU cost of guided proposals in real runs on TASK's space with the geometric oracle:
+    propose() timed per call after the calibration, expansion of the lazy space included
+    (every node a proposal touches for the first time is expanded inside the call), once
+    with no evaluation pending (each outcome observed before the next proposal) and once
+    with `pending` evaluations in flight (propose one, observe the oldest)."""
     cfg = search_config()["bench"]["proposal_cost"]
-    n_nodes, n_props = int(cfg["frontier_nodes"]), int(cfg["proposals"])
-    rng = np.random.default_rng(args.seed_offset)
-    L = 7
-    means = np.array([0.66015, 0.50381, 0.01399, 0.63953, 0.51786, 0.03333, 0.5])  # reference torque prior
-    t = PosteriorTable(2 * (1 - means), 2 * means)
-    # a layered DAG-like tree as deep as the torque grammar's (root, rotation, three
-    # links and their Ends): rollout suffixes of at most seven nodes, as in real runs
-    parent = np.zeros(n_nodes, np.int64)
-    bounds, size = [0, 1], 1
-    while bounds[-1] < n_nodes:
-        size = min(size * 10 if len(bounds) > 2 else 3, n_nodes - bounds[-1])
-        bounds.append(bounds[-1] + size)
-    for k in range(2, len(bounds)):
-        lo, hi = bounds[k - 1], bounds[k]
-        parent[lo:hi] = rng.integers(bounds[k - 2], lo, size=hi - lo)
-    for i in range(n_nodes):
-        t.add_node()
-    depth_path = lambda i: _ancestors(parent, i)
-    cats = rng.choice(L + 1, size=3 * n_nodes, p=np.array([3103, 2991, 2995, 15, 13, 14, 0, 1]) / 9132)
-    t0 = time.perf_counter()
-    for j, leaf in enumerate(rng.integers(n_nodes // 2, n_nodes, size=n_nodes // 3)):
-        t.observe(depth_path(int(leaf)), int(cats[j]))
-    build = time.perf_counter() - t0
-    sel, full, cpu = [], [], time.process_time()
-    for j in range(n_props):
-        a = time.perf_counter()
-        v = t.select_lookahead()
-        b = time.perf_counter()
-        new = [t.add_node() for _ in range(4)]
-        path = depth_path(v) + new
-        t.add_pending(path, 1)
-        t.add_pending(path, -1)
-        t.observe(path, int(cats[j]))
-        c = time.perf_counter()
-        sel.append(b - a)
-        full.append(c - a)
-    cpu = (time.process_time() - cpu) / n_props
-    out = {"frontier_nodes": int(t.active[: t.n].sum()), "signatures": int(t.n_sig - len(t._free)),
-           "proposals": n_props, "select_ms_mean": 1e3 * float(np.mean(sel)),
-           "select_ms_p95": 1e3 * float(np.percentile(sel, 95)),
-           "proposal_ms_mean": 1e3 * float(np.mean(full)), "proposal_ms_median": 1e3 * float(np.median(full)), "proposal_ms_p95": 1e3 * float(np.percentile(full, 95)),
-           "proposal_cpu_ms_mean": 1e3 * cpu, "build_s": round(build, 1)}
+    n_props, n_pending = int(cfg["proposals"]), int(cfg["pending"])
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods_given else list(cfg["methods"])
+    task = args.task
+    stages = stages_for(task, search_config())
+    out = {"task": task, "calibration_budget": args.calibration_budget, "proposals": n_props, "methods": {}}
+    for m in methods:
+        for pend in (0, n_pending):
+            sp = _build_space(task)
+            oracle = _oracle(args, sp, args.seed_offset, stages)
+            s = make_searcher(m, sp, args.calibration_budget, args.seed_offset, task=task)
+            while s.phase == "calibration":
+                for p in s.propose(1):
+                    s.observe(p.id, oracle(p.terminal))
+            queue, cpu = [], []
+            for _ in range(pend):                    # fill the pipeline
+                queue += s.propose(1)
+            while len(cpu) < n_props:
+                c0 = time.process_time()
+                got = s.propose(1)
+                cpu.append(time.process_time() - c0)
+                queue += got
+                if not got and not queue:
+                    break
+                p = queue.pop(0)
+                s.observe(p.id, oracle(p.terminal))
+            ms = 1e3 * np.asarray(cpu)
+            out["methods"].setdefault(m, {})[f"pending_{pend}"] = {
+                "cpu_ms_mean": round(float(ms.mean()), 3), "cpu_ms_median": round(float(np.median(ms)), 3),
+                "cpu_ms_p95": round(float(np.percentile(ms, 95)), 3), "cpu_ms_max": round(float(ms.max()), 3),
+                "frontier_nodes": s.frontier_size() if hasattr(s, "frontier_size") else None,
+                "materialized_nodes": len(s.dag.nodes)}
+            _log(f"{m} pending {pend}: {out['methods'][m][f'pending_{pend}']}")
     if args.json:
         print(json.dumps(out))
-    else:
-        print(f"frontier {out['frontier_nodes']} nodes ({out['signatures']} distinct posteriors): "
-              f"A_2 selection {out['select_ms_mean']:.3f} ms mean ({out['select_ms_p95']:.3f} p95), "
-              f"whole proposal {out['proposal_ms_mean']:.3f} ms mean, {out['proposal_ms_median']:.3f} median "
-              f"({out['proposal_ms_p95']:.3f} p95), "
-              f"{out['proposal_cpu_ms_mean']:.3f} ms CPU")
+        return 0
+    for m, r in out["methods"].items():
+        for k, v in r.items():
+            print(f"{m:<10}{k:<12} mean {v['cpu_ms_mean']:.3f} ms CPU, median {v['cpu_ms_median']:.3f}, "
+                  f"p95 {v['cpu_ms_p95']:.3f}, max {v['cpu_ms_max']:.3f} (frontier {v['frontier_nodes']})")
     return 0
-
-
-def _ancestors(parent, i):
-    out = [i]
-    while i:
-        i = int(parent[i])
-        out.append(i)
-    return out
