@@ -17,6 +17,9 @@ pending:
   concentration_degenerate: 1.0e15
 rollout:
   default_policy: uniform    # when the task YAML names none
+pooled:                      # hot_core/search/pooled.py (the README measures each switch)
+  mode_twins: true           # a guided near miss (top failing category) is retried in every other mode
+  task_bins: false           # false: progress bins learned on every stage; true: bins_per_stage above
 uct:
   exploration: 0.5           # UCB constant on max-backed-up rewards in [0, 1]
 store:

@@ -38,6 +38,8 @@ def register(sub):
     p.add_argument("--budget", type=int, default=int(cfg["budget"]), help="evaluations before a run gives up")
     p.add_argument("--calibration-budget", type=int, default=int(cfg["calibration_budget"]))
     p.add_argument("--batch", type=int, default=1, help="proposals per round (parallel workers)")
+    p.add_argument("--searcher-option", action="append", default=[], metavar="KEY=VALUE",
+                   help="passed to the searcher (e.g. mode_twins=false for pooled); repeatable")
     p.add_argument("--ablation", action="store_true", help="calibration budget x lookahead table (BASS only)")
     p.add_argument("--calibration-budgets", help="ablation columns, comma-separated (default from config/search.yaml)")
     p.add_argument("--lookahead", help="ablation rows, comma-separated lookahead depths (default from config)")
@@ -115,6 +117,11 @@ def main(args) -> int:
     succ = sorted({o.successes for o in oracles.values()})
     _log(f"oracle {args.oracle}: {succ} successes ({time.time() - t0:.1f}s)")
     opts = {"task": task} if task else {}
+    for kv in args.searcher_option:
+        k, sep, v = kv.partition("=")
+        if not sep:
+            raise ValueError(f"--searcher-option needs KEY=VALUE, got {kv!r}")
+        opts[k.strip()] = v.strip()
 
     def world(seed):
         """(space, oracle) for one run; the oracle must read keys of the run's own space."""
@@ -126,7 +133,7 @@ def main(args) -> int:
     out = {"task": args.task, "oracle": args.oracle, "terminals": T,
            "successes": succ[0] if len(succ) == 1 else succ,
            "calibration_budget": args.calibration_budget, "budget": args.budget, "batch": args.batch,
-           "seeds": seeds, "methods": {}}
+           "seeds": seeds, "searcher_options": args.searcher_option, "methods": {}}
     exact = random_fsi_median(T, succ[0]) if len(succ) == 1 and succ[0] > 0 else None
     out["random_fsi_median_exact"] = exact
     for m in methods:

@@ -11,8 +11,11 @@ Usage from a design-run loop::
         searcher.observe(p.id, Outcome(milestones=m, progress=x, success=s,
                                        valid=True, feasible=True))
 
-Methods: "bass2" (= "bass", two-step lookahead A_2), "bass1" (greedy on the
-parallel index), "thompson", "uct", "random". The first `calibration_budget`
+Methods: "pooled" (BASS's A_2 selection with geometric feature posteriors
+guiding completions, progress bins on every stage and mode twins of near
+misses: hot_core/search/pooled.py), "bass2" (= "bass", the paper's two-step
+lookahead A_2), "bass1" (greedy on the parallel index), "thompson", "uct",
+"random". The first `calibration_budget`
 proposals of every method are uniformly random unseen terminals; their
 outcomes set the progress bins and the prior, and are replayed as evidence.
 

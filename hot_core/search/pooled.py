@@ -69,13 +69,20 @@ class FeatureTable:
 
 class PooledSearcher(BassSearcher):
     """See the module docstring."""
-    def __init__(self, *a, bins_per_stage=None, **kw):
+    def __init__(self, *a, bins_per_stage=None, mode_twins=None, task_bins=None, **kw):
         super().__init__(*a, lookahead=2, bins_per_stage=bins_per_stage, **kw)
         self.method = "pooled"
-        # progress bins learned from the calibration on every stage (never a task's fixed
-        # bins): progress inside a late stage is the only signal that tells a tool one part
-        # short of success from one that is far off
-        self.bins_per_stage = bins_per_stage
+        cfg = self.cfg["pooled"]
+        self.mode_twins = bool(cfg["mode_twins"] if mode_twins is None else _flag(mode_twins))
+        use_task_bins = bool(cfg["task_bins"] if task_bins is None else _flag(task_bins))
+        if not use_task_bins:
+            # progress bins learned from the calibration on every stage (not a task's fixed
+            # bins): progress inside a late stage is the only signal that tells a tool one
+            # part short of success from one that is far off
+            self.bins_per_stage = bins_per_stage
+
+    def settings(self) -> dict:
+        return dict(super().settings(), mode_twins=self.mode_twins)
 
     def _start_guided(self):
         super()._start_guided()
@@ -178,5 +185,15 @@ class PooledSearcher(BassSearcher):
         self.features.add_pending(fids, -1)
         if cat is not None:
             self.features.observe(fids, cat)
-            if cat == self.calibration.levels - 1 and rec.proposal.phase == "guided":
+            if self.mode_twins and cat == self.calibration.levels - 1 and rec.proposal.phase == "guided":
                 self._queue_twins(rec)
+
+
+def _flag(v) -> bool:
+    if isinstance(v, str):
+        if v.lower() in ("1", "true", "yes", "on"):
+            return True
+        if v.lower() in ("0", "false", "no", "off"):
+            return False
+        raise ValueError(f"not a boolean: {v!r}")
+    return bool(v)
