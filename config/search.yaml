@@ -20,6 +20,10 @@ rollout:
 pooled:                      # hot_core/search/pooled.py (the README measures each switch)
   mode_twins: true           # a guided near miss (top failing category) is retried in every other mode
   task_bins: false           # false: progress bins learned on every stage; true: bins_per_stage above
+  # adaptive calibration: the uniform draws end (before calibration_budget) once this many
+  # reached the last stage and at least calibration_min were observed; 0 hits: never early
+  calibration_last_stage_hits: 8
+  calibration_min: 200
 uct:
   exploration: 0.5           # UCB constant on max-backed-up rewards in [0, 1]
 store:

@@ -33,6 +33,7 @@ from collections import deque
 import numpy as np
 
 from hot_core.search.posterior import concentration, derive
+from hot_core.search.config import search_config
 from hot_core.search.searchers import BassSearcher
 
 
@@ -69,20 +70,40 @@ class FeatureTable:
 
 class PooledSearcher(BassSearcher):
     """See the module docstring."""
-    def __init__(self, *a, bins_per_stage=None, mode_twins=None, task_bins=None, **kw):
-        super().__init__(*a, lookahead=2, bins_per_stage=bins_per_stage, **kw)
-        self.method = "pooled"
-        cfg = self.cfg["pooled"]
+    method = "pooled"
+    def __init__(self, *a, bins_per_stage=None, mode_twins=None, task_bins=None,
+                 calibration_last_stage_hits=None, **kw):
+        # everything the replay of a store (inside the base constructor) needs is set first
+        cfg = search_config(kw.get("config"))["pooled"]
         self.mode_twins = bool(cfg["mode_twins"] if mode_twins is None else _flag(mode_twins))
         use_task_bins = bool(cfg["task_bins"] if task_bins is None else _flag(task_bins))
-        if not use_task_bins:
+        if bins_per_stage is None and not use_task_bins:
             # progress bins learned from the calibration on every stage (not a task's fixed
             # bins): progress inside a late stage is the only signal that tells a tool one
             # part short of success from one that is far off
-            self.bins_per_stage = bins_per_stage
+            bins_per_stage = "auto"
+        self.calibration_min = int(cfg["calibration_min"])
+        self.calibration_last_stage_hits = int(cfg["calibration_last_stage_hits"] if calibration_last_stage_hits
+                                               is None else calibration_last_stage_hits)
+        self._last_stage_hits = 0
+        self._cal_stop = None      # calibration draws, once the evidence is in
+        super().__init__(*a, lookahead=2, bins_per_stage=bins_per_stage, **kw)
 
     def settings(self) -> dict:
-        return dict(super().settings(), mode_twins=self.mode_twins)
+        return dict(super().settings(), mode_twins=self.mode_twins, calibration_min=self.calibration_min,
+                    calibration_last_stage_hits=self.calibration_last_stage_hits)
+
+    # adaptive calibration: uniform draws stop once enough of them reached the last stage
+    def _calibration_target(self) -> int:
+        return self.calibration_budget if self._cal_stop is None else self._cal_stop
+
+    def _calibration_observed(self, outcome):
+        if outcome.valid and outcome.milestones >= self.stages - 1:
+            self._last_stage_hits += 1
+        if (self._cal_stop is None and self.calibration_last_stage_hits > 0
+                and self._last_stage_hits >= self.calibration_last_stage_hits
+                and len(self._cal_outcomes) >= self.calibration_min):
+            self._cal_stop = self._cal_proposed    # draws already out are still awaited
 
     def _start_guided(self):
         super()._start_guided()

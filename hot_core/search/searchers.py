@@ -54,7 +54,9 @@ class Searcher:
         prior = cfg["prior"]
         self.kappa = float(kappa if kappa is not None else prior["kappa"])
         self.smoothing = float(smoothing if smoothing is not None else prior["smoothing"])
-        self.bins_per_stage = bins_per_stage if bins_per_stage is not None else bins_for(self.task, cfg)
+        # None: the task's bins (config/search.yaml bins_per_stage); "auto": learned on every stage
+        self.bins_per_stage = (None if bins_per_stage == "auto" else
+                               bins_per_stage if bins_per_stage is not None else bins_for(self.task, cfg))
         if isinstance(rollout, RolloutPolicy):
             self.policy = rollout
         else:
@@ -122,7 +124,7 @@ class Searcher:
     def _propose(self, k: int) -> list[Proposal]:
         out = []
         for _ in range(k):
-            if self._cal_proposed < self.calibration_budget:
+            if self._cal_proposed < self._calibration_target():
                 t = self.dag.sample_unseen(self.rng, self.sample_tries, self.uniform)
                 if t is None:
                     self.exhausted = True
@@ -133,7 +135,7 @@ class Searcher:
                 rec = _Record(Proposal(self._next_id, t, "calibration"), list(self.space.path_to(t)))
             else:
                 if self.calibration is None:
-                    if len(self._cal_outcomes) < self.calibration_budget:
+                    if len(self._cal_outcomes) < self._calibration_target():
                         break  # guided proposals need the prior from every calibration outcome
                     self._finalize_calibration()
                 got = self._propose_guided()
@@ -158,7 +160,8 @@ class Searcher:
                 self.first_success_index = self.evaluations
         if rec.proposal.phase == "calibration":
             self._cal_outcomes.append((pid, outcome))
-            if len(self._cal_outcomes) == self.calibration_budget:
+            self._calibration_observed(outcome)
+            if len(self._cal_outcomes) == self._calibration_target():
                 self._finalize_calibration()
             return None
         cat = self.calibration.category(outcome)
@@ -179,6 +182,13 @@ class Searcher:
             self._replay_calibration(path, cat)
 
     # hooks for subclasses
+    def _calibration_target(self) -> int:
+        """How many calibration draws this run makes (the budget, unless a subclass stops early)."""
+        return self.calibration_budget
+
+    def _calibration_observed(self, outcome):
+        pass
+
     def _start_guided(self):
         pass
 
@@ -259,7 +269,8 @@ class BassSearcher(_PosteriorSearcher):
         if lookahead not in (1, 2):
             raise ValueError(f"BASS lookahead must be 1 or 2, got {lookahead!r}")
         self.lookahead = lookahead
-        self.method = f"bass{lookahead}"
+        if type(self) is BassSearcher:     # subclasses keep their own name
+            self.method = f"bass{lookahead}"
         super().__init__(*a, **kw)
 
     def _select(self):
