@@ -132,3 +132,24 @@ def test_pooled_is_deterministic_per_seed(small, oracle):
         other.append(p.terminal.key)
         s.observe(p.id, oracle(p.terminal))
     assert other != runs[0]
+
+
+def test_pooled_calibration_stops_once_the_last_stage_is_seen():
+    sp = ToySpace(n_items=14, max_links=4)
+    reach = lambda t: Outcome(2, 0.5) if len(t.key[2]) == 4 else Outcome(0, 0.3)
+    s = make_searcher("pooled", sp, 1000, seed=1)
+    cal = 0
+    while s.phase == "calibration":
+        for p in s.propose(1):
+            cal += 1
+            s.observe(p.id, reach(p.terminal))
+    hits, need = s._last_stage_hits, s.calibration_last_stage_hits
+    assert need > 0 and hits >= need and max(need, s.calibration_min) <= cal < 1000
+    # switched off, the same run calibrates to the budget
+    s = make_searcher("pooled", sp, 1000, seed=1, calibration_last_stage_hits=0)
+    cal = 0
+    while s.phase == "calibration":
+        for p in s.propose(1):
+            cal += 1
+            s.observe(p.id, reach(p.terminal))
+    assert cal == 1000
