@@ -114,42 +114,37 @@ def test_pooled_tries_mode_twins_of_a_near_miss(small):
             break
 
 
-def test_pooled_is_deterministic_per_seed(small, oracle):
-    runs = []
-    for _ in range(2):
-        s = make_searcher("pooled", small, 15, seed=7)
-        keys = []
-        for _ in range(80):
-            (p,) = s.propose(1)
-            keys.append(p.terminal.key)
-            s.observe(p.id, oracle(p.terminal))
-        runs.append(keys)
-    assert runs[0] == runs[1]
-    s = make_searcher("pooled", small, 15, seed=8)
-    other = []
-    for _ in range(80):
+def _pooled_keys(space, oracle, seed, n=80):
+    s = make_searcher("pooled", space, 15, seed=seed)
+    keys = []
+    for _ in range(n):
         (p,) = s.propose(1)
-        other.append(p.terminal.key)
+        keys.append(p.terminal.key)
         s.observe(p.id, oracle(p.terminal))
-    assert other != runs[0]
+    return keys
+
+
+def test_pooled_is_deterministic_per_seed(small, oracle):
+    assert _pooled_keys(small, oracle, 7) == _pooled_keys(small, oracle, 7)
+    assert _pooled_keys(small, oracle, 8) != _pooled_keys(small, oracle, 7)
+
+
+def _calibration_draws(searcher, outcome) -> int:
+    n = 0
+    while searcher.phase == "calibration":
+        for p in searcher.propose(1):
+            n += 1
+            searcher.observe(p.id, outcome(p.terminal))
+    return n
 
 
 def test_pooled_calibration_stops_once_the_last_stage_is_seen():
     sp = ToySpace(n_items=14, max_links=4)
     reach = lambda t: Outcome(2, 0.5) if len(t.key[2]) == 4 else Outcome(0, 0.3)
     s = make_searcher("pooled", sp, 1000, seed=1)
-    cal = 0
-    while s.phase == "calibration":
-        for p in s.propose(1):
-            cal += 1
-            s.observe(p.id, reach(p.terminal))
+    cal = _calibration_draws(s, reach)
     hits, need = s._last_stage_hits, s.calibration_last_stage_hits
     assert need > 0 and hits >= need and max(need, s.calibration_min) <= cal < 1000
     # switched off, the same run calibrates to the budget
     s = make_searcher("pooled", sp, 1000, seed=1, calibration_last_stage_hits=0)
-    cal = 0
-    while s.phase == "calibration":
-        for p in s.propose(1):
-            cal += 1
-            s.observe(p.id, reach(p.terminal))
-    assert cal == 1000
+    assert _calibration_draws(s, reach) == 1000

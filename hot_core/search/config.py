@@ -1,4 +1,4 @@
-"""Loads config/search.yaml and the rollout section of a task's grammar."""
+"""Loads config/search.yaml, config/oracles.yaml and the rollout section of a task's grammar."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -11,19 +11,30 @@ from hot_core.errors import ConfigError
 _CACHE: dict[str, dict] = {}
 
 
-def search_config(path: str | Path | None = None) -> dict:
-    p = Path(path) if path else config_dir() / "search.yaml"
-    key = str(p)
+def _load(path: Path, what: str, sections) -> dict:
+    """A YAML mapping, read once per path, whose `sections` must be mappings."""
+    key = str(path)
     if key not in _CACHE:
-        if not p.is_file():
-            raise FileNotFoundError(f"search config not found: {p}")
-        with open(p) as f:
+        if not path.is_file():
+            raise FileNotFoundError(f"{what} config not found: {path}")
+        with open(path) as f:
             data = yaml.safe_load(f) or {}
-        for k in ("prior", "pending", "uct", "bench", "oracle"):
+        for k in sections:
             if not isinstance(data.get(k), dict):
-                raise ConfigError(p, k, "missing or not a mapping")
+                raise ConfigError(path, k, "missing or not a mapping")
         _CACHE[key] = data
     return _CACHE[key]
+
+
+def search_config(path: str | Path | None = None) -> dict:
+    """config/search.yaml (or `path`)."""
+    return _load(Path(path) if path else config_dir() / "search.yaml", "search",
+                 ("prior", "pending", "pooled", "uct", "bench", "oracle"))
+
+
+def oracle_config(path: str | Path | None = None) -> dict:
+    """config/oracles.yaml: the geometric oracles' task features and noise."""
+    return _load(Path(path) if path else config_dir() / "oracles.yaml", "oracle", ("noise", "tasks"))
 
 
 def task_config(task: str) -> dict:
@@ -51,21 +62,3 @@ def stages_for(task: str | None, cfg: dict) -> int:
 def bins_for(task: str | None, cfg: dict):
     return (cfg.get("bins_per_stage") or {}).get(task)
 
-
-_ORACLE_CACHE: dict[str, dict] = {}
-
-
-def oracle_config(path: str | Path | None = None) -> dict:
-    """config/oracles.yaml: the geometric oracles' task features and noise."""
-    p = Path(path) if path else config_dir() / "oracles.yaml"
-    key = str(p)
-    if key not in _ORACLE_CACHE:
-        if not p.is_file():
-            raise FileNotFoundError(f"oracle config not found: {p}")
-        with open(p) as f:
-            data = yaml.safe_load(f) or {}
-        for k in ("noise", "tasks"):
-            if not isinstance(data.get(k), dict):
-                raise ConfigError(p, k, "missing or not a mapping")
-        _ORACLE_CACHE[key] = data
-    return _ORACLE_CACHE[key]
