@@ -111,3 +111,24 @@ def test_bench_runs_do_not_depend_on_earlier_runs(capsys, tmp_path):
     assert main(common + ["--seeds", "1", "--seed-offset", "1"]) == 0
     alone = json.loads(capsys.readouterr().out)["methods"]["bass2"]["fsi"]
     assert alone == both[1:]
+
+
+def test_replay_oracle_reads_a_design_run_store(tmp_path):
+    """A real design run (synthetic evaluator, holding task) replayed from its run.sqlite."""
+    from hot_core.run import DesignRun, RunStore
+    from hot_core.space import Space
+    run_dir = tmp_path / "run"
+    DesignRun.create("holding", run_dir, budget=12, calibration=6, backend="serial", stop_on_success=False,
+                     evaluator="hot_core.run.evaluators:synthetic", progress=False).run()
+    rows = RunStore(run_dir, create=False).rows()
+    assert len(rows) == 12
+    space = Space.for_task("holding")
+    o = ReplayOracle(space, run_dir, 1)
+    assert len(o.records) == 12 and o.successes == sum(r["success"] for r in rows)
+    by_id = {terminal_id(space, t): t for t in (space.terminal_at(i) for i in range(space.terminal_count()))}
+    for r in rows:
+        got = o(by_id[r["space_id"]])
+        assert (got.milestones, got.progress, got.success, got.valid, got.feasible) == \
+            (r["milestones"], r["progress"], bool(r["success"]), bool(r["valid"]), bool(r["feasible"]))
+    unseen = next(t for k, t in by_id.items() if k not in o.records)
+    assert not o(unseen).valid                    # not in the record: invalid (config/search.yaml)
