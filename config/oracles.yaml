@@ -27,7 +27,7 @@ tasks:
     ball_height_y: -0.0742  # the balls' centres (world z -0.044 under the task's mount)
     ground_y: -0.0802       # the table: no box may reach below it
     face_width_min: 0.012   # sweep: a face at ball height at least one ball wide
-    face_width: 0.024       # contain: a face across both balls (z in +-0.011), centred
+    face_width: 0.024       # contain: a face across both balls (z in +-0.012: balls at +-0.005, radius 0.006, 1 mm margin), centred
     lip_depth: 0.010        # hold: a lip at each end standing this far proud of the face
     lip_tolerance: 0.0      # a lip lies wholly beyond the face's span
     progress_scale: 0.02

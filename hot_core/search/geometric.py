@@ -13,14 +13,12 @@ handle frame: the handle runs along y, its head end at y = -half length):
   torque_bolt: a jaw slot straddling the bolt head on the roll axis, clear of
     the head and of the wall; stages align (a box near the head), engage (one
     jaw flush beside it), turn (both jaws, a function leaf on a jaw, roll mode).
-  sweep_balls: a flat pushing face wide enough for both balls at ball height;
-    stages sweep (a face at ball height), contain (wide and centred), hold
-    (a lip at each end of the face, pitch mode).
-  scoop_balls: a floor plate holding two balls with walls; stages approach
-    (a plate at the tip), sweep (plate big enough, one wall), lift (walls on
-    three sides, pitch mode).
-  hammer_extract_nail: a striking face on the hammer group and a claw slot on
-    the extract group; five stages from a face to an exact claw slot.
+  sweep_balls: a flat pushing face at ball height, centred, across both balls;
+    stages sweep (a face at ball height one ball wide), contain (wide and
+    centred), hold (a lip standing proud at each end of the face, a function
+    leaf on a lip, pitch mode).
+The 4-head tasks (scoop_balls, hammer_extract_nail) have no oracle yet: their
+spaces cannot be swept, so a feature's success density could not be measured.
 Milestones are partial versions of the feature, progress within the first
 unpassed stage is a continuous closeness to the next one, and the rotation
 mode gates only the last stage (a wrong axis still reaches and engages).
