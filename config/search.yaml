@@ -17,6 +17,13 @@ pending:
   concentration_degenerate: 1.0e15
 rollout:
   default_policy: uniform    # when the task YAML names none
+pooled:                      # hot_core/search/pooled.py (the README measures each switch)
+  mode_twins: true           # a guided near miss (top failing category) is retried in every other mode
+  task_bins: false           # false: progress bins learned on every stage; true: bins_per_stage above
+  # adaptive calibration: the uniform draws end (before calibration_budget) once this many
+  # reached the last stage and at least calibration_min were observed; 0 hits: never early
+  calibration_last_stage_hits: 8
+  calibration_min: 200
 uct:
   exploration: 0.5           # UCB constant on max-backed-up rewards in [0, 1]
 store:
@@ -25,20 +32,15 @@ bench:
   budget: 40000              # evaluations per run before giving up (paper Table 2a limit)
   calibration_budget: 980
   seeds: 10
-  methods: [bass2, bass1, thompson, uct, random]
+  methods: [pooled, bass2, bass1, thompson, uct, random]
   ablation:
     calibration_budgets: [9800, 980, 0]
     lookahead: [2, 1]
     budget: 40000
-  proposal_cost:
-    frontier_nodes: 100000
-    proposals: 200
+  proposal_cost:              # hot bench search TASK --proposal-cost
+    proposals: 400            # guided proposals timed per method and pipeline depth
+    pending: 140              # evaluations in flight (the paper ran 140 workers)
+    methods: [pooled, bass2]
 oracle:
-  synthetic:
-    success_density: 7.7e-7  # planted successes = max(1, round(density x terminals))
-    invalid_rate: 0.05       # evaluations that crash: no evidence
-    infeasible_rate: 0.02    # hard-constraint violations: category 0
-    similarity_radius_m: 0.03  # progress: a box this far from a missing prototype box earns nothing
-    quantum_m: 1.0e-6        # box coordinates compared on this grid
   replay:
     missing: invalid         # terminals absent from the CSV: 'invalid' or 'failure'

@@ -71,11 +71,12 @@ def action_doc(sim, action: np.ndarray) -> dict:
             "envelope": None if sim.envelope is None else sim.envelope.as_dict()}
 
 
-def replay(task: str, design, action_values, timestep=None, overrides=None):
-    """Re-simulate a stored action (no optimization): (Outcome, Trace, Simulator, Task)."""
+def replay(task: str, design, action_values, timestep=None, overrides=None, edit_spec=None):
+    """Re-simulate a stored action (no optimization): (Outcome, Trace, Simulator, Task).
+    edit_spec: stage 2's deformed heads (hot_core.shape.simulate)."""
     from hot_core.validate import validated_geometry
     geometry = validated_geometry(task, design)
-    built, sim, tk = _setup(task, geometry, timestep, overrides)
+    built, sim, tk = _setup(task, geometry, timestep, overrides, edit_spec=edit_spec)
     a = np.asarray(action_values["values"] if isinstance(action_values, dict) else action_values, dtype=float)
     if a.shape != (sim.K, 4):
         raise ValueError(f"action must have shape ({sim.K}, 4) for {task}, got {a.shape}")
@@ -83,14 +84,15 @@ def replay(task: str, design, action_values, timestep=None, overrides=None):
     return tk.outcome(tr), tr, sim, tk
 
 
-def certify(task: str, design, action_values, overrides: dict | None = None) -> dict:
+def certify(task: str, design, action_values, overrides: dict | None = None, edit_spec=None) -> dict:
     """Re-simulate an action from scratch at the task's certification step (sim.certify_timestep,
     half the optimization step) and judge it again: a success there is a certified one. The
-    same knots at their same times; only the physics' step changes."""
+    same knots at their same times; only the physics' step changes. Stage 1 and stage 2
+    (with edit_spec, the deformed heads) both certify here."""
     from hot_core.sim.rollout import SimulationInvalid
     dt = float(built_cfg(task, overrides)["sim"].get("certify_timestep", 0.001))
     try:
-        out, tr, _, _ = replay(task, design, action_values, timestep=dt, overrides=overrides)
+        out, tr, _, _ = replay(task, design, action_values, timestep=dt, overrides=overrides, edit_spec=edit_spec)
     except SimulationInvalid as exc:
         return {"timestep_s": dt, "success": False, "milestones": 0, "reason": f"certification run invalid: {exc}"}
     if not tr.valid[0]:

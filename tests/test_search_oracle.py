@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from hot_core.search.oracles import ReplayOracle, SyntheticOracle, random_fsi_median, terminal_id
+from hot_core.search.oracles import ReplayOracle, random_fsi_median, terminal_id
+from planted_oracle import SyntheticOracle
 from hot_core.search.toy import ToySpace
 
 
@@ -68,25 +69,66 @@ def test_replay_oracle_reads_records(tmp_path, space):
         ReplayOracle(space, tmp_path / "none.csv", 3)
 
 
-def test_bench_search_json_on_toy(capsys):
+def _toy_record(tmp_path):
+    """A replay record of the bench's toy space: two successes, a trail of milestones."""
+    sp = ToySpace(n_items=14, max_links=4)
+    terms = sp.terminals()
+    path = tmp_path / "toy.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["terminal", "milestones", "progress", "success", "valid", "feasible"])
+        for i, t in enumerate(terms):
+            _, mode, items = t.key
+            ms = 3 if i in (1000, 3000) else min(2, sum(1 for it in items if it < 3))
+            w.writerow([terminal_id(sp, t), ms, 0.5, int(ms == 3), 1, 1])
+    return str(path), len(terms)
+
+
+def test_bench_search_json_on_toy(capsys, tmp_path):
     from hot_core.cli import main
-    rc = main(["bench", "search", "toy", "--methods", "bass2,random", "--seeds", "2", "--budget", "4000",
-               "--calibration-budget", "50", "--success-density", "4e-4", "--json"])
+    record, T = _toy_record(tmp_path)
+    rc = main(["bench", "search", "toy", "--oracle", "replay", "--record", record, "--methods", "pooled,bass2,random",
+               "--seeds", "2", "--budget", "4000", "--calibration-budget", "50", "--json"])
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["terminals"] == 4740 and out["successes"] == 2
-    for m in ("bass2", "random"):
+    assert out["terminals"] == T == 4740 and out["successes"] == 2
+    assert out["random_fsi_median_exact"] == random_fsi_median(T, 2)
+    for m in ("pooled", "bass2", "random"):
         r = out["methods"][m]
         assert r["fsi_min"] <= r["fsi_median"] <= r["fsi_max"]
+        # the ratio is taken against the exact median, not the drawn random FSIs
+        assert r["ratio_to_random"] == round(out["random_fsi_median_exact"] / r["fsi_median"], 2)
     assert main(["bench", "search", "toy", "--methods", "annealing"]) == 2
 
 
-def test_bench_runs_do_not_depend_on_earlier_runs(capsys):
+def test_bench_runs_do_not_depend_on_earlier_runs(capsys, tmp_path):
     from hot_core.cli import main
-    common = ["bench", "search", "toy", "--methods", "bass2", "--budget", "3000", "--calibration-budget", "40",
-              "--success-density", "4e-4", "--json"]
+    record, _ = _toy_record(tmp_path)
+    common = ["bench", "search", "toy", "--oracle", "replay", "--record", record, "--methods", "bass2",
+              "--budget", "3000", "--calibration-budget", "40", "--json"]
     assert main(common + ["--seeds", "2"]) == 0
     both = json.loads(capsys.readouterr().out)["methods"]["bass2"]["fsi"]
     assert main(common + ["--seeds", "1", "--seed-offset", "1"]) == 0
     alone = json.loads(capsys.readouterr().out)["methods"]["bass2"]["fsi"]
     assert alone == both[1:]
+
+
+def test_replay_oracle_reads_a_design_run_store(tmp_path):
+    """A real design run (synthetic evaluator, holding task) replayed from its run.sqlite."""
+    from hot_core.run import DesignRun, RunStore
+    from hot_core.space import Space
+    run_dir = tmp_path / "run"
+    DesignRun.create("holding", run_dir, budget=12, calibration=6, backend="serial", stop_on_success=False,
+                     evaluator="hot_core.run.evaluators:synthetic", progress=False).run()
+    rows = RunStore(run_dir, create=False).rows()
+    assert len(rows) == 12
+    space = Space.for_task("holding")
+    o = ReplayOracle(space, run_dir, 1)
+    assert len(o.records) == 12 and o.successes == sum(r["success"] for r in rows)
+    by_id = {terminal_id(space, t): t for t in (space.terminal_at(i) for i in range(space.terminal_count()))}
+    for r in rows:
+        got = o(by_id[r["space_id"]])
+        assert (got.milestones, got.progress, got.success, got.valid, got.feasible) == \
+            (r["milestones"], r["progress"], bool(r["success"]), bool(r["valid"]), bool(r["feasible"]))
+    unseen = next(t for k, t in by_id.items() if k not in o.records)
+    assert not o(unseen).valid                    # not in the record: invalid (config/search.yaml)

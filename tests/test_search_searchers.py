@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from hot_core.search import METHODS, Outcome, make_searcher
-from hot_core.search.oracles import SyntheticOracle
+from planted_oracle import SyntheticOracle
 from hot_core.search.runner import run_to_success
 from hot_core.search.toy import ToySpace
 
@@ -90,3 +90,61 @@ def test_rollout_policies_follow_their_rules(small):
     assert abs(uni["end"] / 2000 - 1 / len(edges)) < 0.05
     with pytest.raises(ValueError, match="addlink_prob"):
         RolloutPolicy("depth_biased")
+
+
+def test_pooled_tries_mode_twins_of_a_near_miss(small):
+    """A guided outcome at the top failing category (all stages but success) sends the
+    same tool under every other rotation mode next; other outcomes do not."""
+    s = make_searcher("pooled", small, 10, seed=2)
+    items = next(t.key[2] for t in small.terminals() if len(t.key[2]) == 2)
+    near = lambda t: Outcome(3, 1.0) if t.key[2] == items else Outcome(0, 0.1)
+    while s.phase == "calibration":
+        for p in s.propose(1):
+            s.observe(p.id, Outcome(0, 0.1) if p.terminal.key[2] != items else Outcome(1, 0.5))
+    while True:
+        props = s.propose(1)
+        if not props:
+            pytest.fail("the near miss was never proposed")
+        p = props[0]
+        s.observe(p.id, near(p.terminal))
+        if p.phase == "guided" and p.terminal.key[2] == items:
+            nxt = [q.terminal.key for q in s.propose(len(small.modes) - 1)]
+            assert sorted(k[1] for k in nxt) == sorted(m for m in small.modes if m != p.terminal.key[1])
+            assert all(k[0] == "T" and k[2] == items for k in nxt)
+            break
+
+
+def _pooled_keys(space, oracle, seed, n=80):
+    s = make_searcher("pooled", space, 15, seed=seed)
+    keys = []
+    for _ in range(n):
+        (p,) = s.propose(1)
+        keys.append(p.terminal.key)
+        s.observe(p.id, oracle(p.terminal))
+    return keys
+
+
+def test_pooled_is_deterministic_per_seed(small, oracle):
+    assert _pooled_keys(small, oracle, 7) == _pooled_keys(small, oracle, 7)
+    assert _pooled_keys(small, oracle, 8) != _pooled_keys(small, oracle, 7)
+
+
+def _calibration_draws(searcher, outcome) -> int:
+    n = 0
+    while searcher.phase == "calibration":
+        for p in searcher.propose(1):
+            n += 1
+            searcher.observe(p.id, outcome(p.terminal))
+    return n
+
+
+def test_pooled_calibration_stops_once_the_last_stage_is_seen():
+    sp = ToySpace(n_items=14, max_links=4)
+    reach = lambda t: Outcome(2, 0.5) if len(t.key[2]) == 4 else Outcome(0, 0.3)
+    s = make_searcher("pooled", sp, 1000, seed=1)
+    cal = _calibration_draws(s, reach)
+    hits, need = s._last_stage_hits, s.calibration_last_stage_hits
+    assert need > 0 and hits >= need and max(need, s.calibration_min) <= cal < 1000
+    # switched off, the same run calibrates to the budget
+    s = make_searcher("pooled", sp, 1000, seed=1, calibration_last_stage_hits=0)
+    assert _calibration_draws(s, reach) == 1000

@@ -11,8 +11,11 @@ Usage from a design-run loop::
         searcher.observe(p.id, Outcome(milestones=m, progress=x, success=s,
                                        valid=True, feasible=True))
 
-Methods: "bass2" (= "bass", two-step lookahead A_2), "bass1" (greedy on the
-parallel index), "thompson", "uct", "random". The first `calibration_budget`
+Methods: "pooled" (BASS's A_2 selection with geometric feature posteriors
+guiding completions, progress bins on every stage and mode twins of near
+misses: hot_core/search/pooled.py), "bass2" (= "bass", the paper's two-step
+lookahead A_2), "bass1" (greedy on the parallel index), "thompson", "uct",
+"random". The first `calibration_budget`
 proposals of every method are uniformly random unseen terminals; their
 outcomes set the progress bins and the prior, and are replayed as evidence.
 
@@ -42,7 +45,7 @@ from hot_core.search.searchers import (BassSearcher, Proposal, RandomSearcher, S
                                        ThompsonSearcher, UCTSearcher)
 from hot_core.search.store import SearchStore
 
-METHODS = ("bass2", "bass1", "thompson", "uct", "random")
+METHODS = ("pooled", "bass2", "bass1", "thompson", "uct", "random")
 
 
 def make_searcher(method: str, space, calibration_budget: int, seed: int, store=None, **options) -> Searcher:
@@ -52,6 +55,9 @@ def make_searcher(method: str, space, calibration_budget: int, seed: int, store=
         return BassSearcher(space, calibration_budget, seed, store, lookahead=2, **options)
     if m in ("bass1", "bass_n1", "greedy"):
         return BassSearcher(space, calibration_budget, seed, store, lookahead=1, **options)
+    if m == "pooled":
+        from hot_core.search.pooled import PooledSearcher
+        return PooledSearcher(space, calibration_budget, seed, store, **options)
     if m == "thompson":
         return ThompsonSearcher(space, calibration_budget, seed, store, **options)
     if m in ("uct", "mcts"):

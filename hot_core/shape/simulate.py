@@ -164,7 +164,7 @@ def refine_design(design, seed: int = 0, budget_s: float | None = None, progress
     import copy
     import time
 
-    from hot_core.evaluate import action_doc, evaluate
+    from hot_core.evaluate import action_doc, certify, evaluate
     from hot_core.shape.config import load_shape_settings
     from hot_core.shape.refine import refine
 
@@ -186,6 +186,11 @@ def refine_design(design, seed: int = 0, budget_s: float | None = None, progress
     ground = design.task not in load_shape_settings().validity_ground_exempt
     boxes, poses = start_obstacles(design.task, shape0, ground=ground)
     res = refine(shape0, x0, rollout, seed=seed, scene_boxes=boxes, poses=poses, progress=progress)
+    # the refined design is certified as stage 1's are: re-simulated from scratch at the
+    # certification step; one that does not hold there is not kept (the stage-1 design is)
+    cert = certify(design.task, geometry, res.action, edit_spec=lambda spec: _set_shape(spec, res.shape))
+    if not cert["success"] and not res.shape.is_zero():
+        res.shape, res.action = shape0, x0
     _, sim, tk = build_shaped(design.task, res.shape)
     tr = sim.rollout_action(np.asarray(res.action, dtype=float)[None])
     every = max(1, int(round(0.01 / sim.dt)))
@@ -198,6 +203,11 @@ def refine_design(design, seed: int = 0, budget_s: float | None = None, progress
     report["stage1_run_here"] = ran_stage1
     report["core_seconds"] = round(time.process_time() - t0, 3)
     report["seed"] = seed
+    report["certification"] = cert
+    report["certified"] = bool(cert["success"])
+    if not cert["success"]:
+        report["note"] = ("the refined design did not hold at the certification step "
+                          f"({cert['reason'] or str(cert['milestones']) + ' milestones'}); the stage-1 design is kept")
     out.evaluation = dict(evaluation or {})
     out.evaluation["stage2"] = report
     out.provenance = dict(design.provenance or {})
