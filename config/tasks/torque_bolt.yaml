@@ -108,9 +108,11 @@ optimizer:
   default: cma
   budget_s: 6.0               # core-seconds per evaluation before giving up
   stage_budget_s: [0.6, 2.0, 3.4]
-  # the optimizer's turn gate asks for 5 deg more than the milestone: the arm turns the
-  # tool about 3.8x slower than designed (joint 7's limits), and the bolt then coasts less
-  gate_margin: {turn_angle_deg: 5.0}
+  # the optimizer's turn gate asks for 15 deg more than the milestone: the arm turns the tool
+  # about 3.8x slower than designed (joint 7's limits) through a compliant wrist, and the
+  # seated bolt's dry friction takes some of the turn back (5 deg kept 2 of 6 seeds under the
+  # arm, 15 deg 6 of 6)
+  gate_margin: {turn_angle_deg: 15.0}
   cma: {popsize: 16, sigma: [0.3, 0.1, 0.15], max_generations: [20, 40, 60], patience: [8, 8, 15]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [10, 25, 30], accept_ratio: 1.0e-4, growth_ratio: 0.75}
 render: {lookat: [0.215, 0.0, 0.0], distance: 0.14, azimuth: 150.0, elevation: -20.0}   # hot render's offscreen camera (metres, degrees)
