@@ -1,0 +1,76 @@
+"""Task objects behave as the task means them (issue 11): the nails hold a Coulomb threshold
+(not a damper), the bolt turns only under torque and does not coast, and a tool-scene contact
+uses the friction the config states."""
+import mujoco
+import numpy as np
+import pytest
+
+from hot_core.design import reference_design
+from hot_core.sim.scene import build_model, load_task_config
+
+
+def _push(task, body, force=None, torque=None, seconds=1.0, dt=None):
+    """Hold a constant world force (z) or torque (x) on a scene body; return each scene joint's travel."""
+    built = build_model(task, reference_design(task).geometry(), timestep=dt)
+    m = built.model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    d.ctrl[:] = d.qpos[built.tool_qpos]          # the tool holds still, away from the scene
+    start = {j: float(d.qpos[a]) for j, a in built.scene_qpos.items()}
+    bid = built.scene_bodies[body]
+    for _ in range(int(round(seconds / m.opt.timestep))):
+        if force is not None:
+            d.xfrc_applied[bid, 2] = force
+        if torque is not None:
+            d.xfrc_applied[bid, 3] = torque
+        mujoco.mj_step(m, d)
+    return {j: float(d.qpos[a]) - start[j] for j, a in built.scene_qpos.items()}
+
+
+@pytest.mark.parametrize("dt", [0.002, 0.001])
+def test_nails_hold_a_dry_friction_threshold(dt):
+    cfg = {b["name"]: b["joint"]["frictionloss"] for b in load_task_config("hammer_extract_nail")["scene"]["bodies"]}
+    assert max(abs(v) for v in _push("hammer_extract_nail", "nail_up", force=0.0, dt=dt).values()) < 1e-6  # gravity
+    # a steady 5 N pull for 1 s: under 0.5 mm (a damper-like friction pulled it fully out)
+    assert abs(_push("hammer_extract_nail", "nail_up", force=5.0, dt=dt)["nail_up"]) < 0.0005
+    # just below / above the threshold
+    assert abs(_push("hammer_extract_nail", "nail_up", force=cfg["nail_up"] - 1.0, dt=dt)["nail_up"]) < 1e-5
+    assert _push("hammer_extract_nail", "nail_up", force=cfg["nail_up"] + 1.0, dt=dt)["nail_up"] > 0.015
+    # the down-nail: the drive's 40 N press does nothing, more than its friction drives it
+    assert abs(_push("hammer_extract_nail", "nail_down", force=-40.0, dt=dt)["nail_down"]) < 1e-5
+    assert _push("hammer_extract_nail", "nail_down", force=-(cfg["nail_down"] + 2.0), dt=dt)["nail_down"] > 0.015
+
+
+def test_the_bolt_turns_only_under_torque_and_does_not_coast():
+    bolt = next(b for b in load_task_config("torque_bolt")["scene"]["bodies"] if b["name"] == "bolt")
+    friction = bolt["joint"]["frictionloss"]
+    assert abs(_push("torque_bolt", "bolt", torque=0.8 * friction, seconds=0.5)["bolt"]) < 1e-6
+    assert _push("torque_bolt", "bolt", torque=1.5 * friction, seconds=0.5)["bolt"] > 0.5
+    # a spinning bolt left alone stops within a few degrees
+    built = build_model("torque_bolt", reference_design("torque_bolt").geometry())
+    m = built.model
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    d.ctrl[:] = d.qpos[built.tool_qpos]
+    d.qvel[built.scene_qvel["bolt"]] = 5.0        # rad/s
+    a = built.scene_qpos["bolt"]
+    q0 = float(d.qpos[a])
+    for _ in range(250):
+        mujoco.mj_step(m, d)
+    assert np.degrees(float(d.qpos[a]) - q0) < 3.0
+
+
+@pytest.mark.parametrize("task", ["torque_bolt", "hammer_extract_nail", "sweep_balls", "scoop_balls"])
+def test_tool_scene_contacts_use_the_configured_tool_friction(task):
+    built = build_model(task, reference_design(task).geometry())
+    m = built.model
+    tool_mu = float(load_task_config(task)["sim"]["tool_friction"][0])
+    for g in range(m.ngeom):
+        if m.geom_bodyid[g] == built.tool_body:
+            assert m.geom_contype[g] != 0, "every part of the tool collides, the handle included"
+            assert m.geom_friction[g][0] == pytest.approx(tool_mu)
+            scene = [h for h in range(m.ngeom) if m.geom_bodyid[h] != built.tool_body and m.geom_conaffinity[h] & 2]
+            # no tie with a scene geom the tool touches: a tie would take the larger friction; the
+            # tool outranks the scene except where a scene geom says otherwise (smooth steel shanks)
+            for h in scene:
+                assert m.geom_priority[h] != m.geom_priority[g], mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, h)
