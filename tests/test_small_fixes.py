@@ -1,4 +1,5 @@
 """Small things a user trips on (issue 13), each checked where it is decided."""
+import json
 import numpy as np
 import pytest
 
@@ -46,3 +47,13 @@ def test_plot_finds_the_run_inside_a_demo_folder(tmp_path, capsys):
     assert (tmp_path / "demo_out" / "run" / "milestones.png").stat().st_size > 1000
     assert main(["plot", str(tmp_path / "nothing")]) == 2
     assert "hot: error: no design run in" in capsys.readouterr().err
+
+
+def test_the_demo_executes_its_design_on_the_arm(tmp_path, capsys):
+    """The demo's last step, on the stored TorqueBolt reference design (its search is too long for a test)."""
+    from hot_core.commands.demo import execute_on_arm
+    from test_arm_task import stored_design
+    r = execute_on_arm(stored_design("torque_bolt"), tmp_path)
+    assert r["refused"] is False and r["success"] is True, r.get("reasons")
+    assert json.loads((tmp_path / "execution_report.json").read_text())["milestones"] == 3
+    assert "arm execution: success=True" in capsys.readouterr().out

@@ -76,17 +76,25 @@ def run(args):
     print(plot_run(run_dir, out / "milestones.png"))
     if summary["first_success_index"] is not None and cfg.get("execute_on_arm", True):
         _step("executing the best design on the RM75-B in the task scene (MuJoCo)")
-        from hot_core.arm.task_scene import execute_in_task
-        r = execute_in_task(None, design)
-        (out / "execution_report.json").write_text(json.dumps(r, default=float) + "\n")
-        if r["refused"]:
-            print(f"arm execution refused ({r.get('reason')}): {r.get('message')}")
-        else:
-            print(f"arm execution: success={r['success']} milestones={r['milestones']}/{r['milestones_total']} "
-                  f"tracking_rms={1000 * r['tracking_rms_m']:.2f} mm limit_violations={r['limit_violations']} "
-                  f"slowed_by={r['time_stretch']:.2f}x")
-            for why in r.get("reasons") or []:
-                print(f"  {why}")
+        execute_on_arm(design, out, str(final))
     ok = summary["first_success_index"] is not None
     print(f"\n{'SUCCESS' if ok else 'NO SUCCESS'}: {final} ({time.time() - t0:.0f} s); outputs in {out}/")
     return 0 if ok else 1
+
+
+def execute_on_arm(design, out, where: str = "design") -> dict:
+    """The demo's last step: the Design executed by the arm in its task scene; the report is
+    written to out/execution_report.json and summarized on stdout."""
+    from hot_core.execution import execute_design
+    r = execute_design(design.to_dict(), task_scene=True, where=where)
+    r.pop("report", None)
+    (Path(out) / "execution_report.json").write_text(json.dumps(r, default=float) + "\n")
+    if r["refused"]:
+        print(f"arm execution refused ({r.get('reason')}): {r.get('message')}")
+    else:
+        print(f"arm execution: success={r['success']} milestones={r['milestones']}/{r['milestones_total']} "
+              f"tracking_rms={1000 * r['tracking_rms_m']:.2f} mm limit_violations={r['limit_violations']} "
+              f"slowed_by={r['time_stretch']:.2f}x")
+        for why in r.get("reasons") or []:
+            print(f"  {why}")
+    return r
