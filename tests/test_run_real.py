@@ -39,6 +39,8 @@ def test_real_torque_bolt_run_and_plot(tmp_path):
         assert 0 <= r["milestones"] <= 3 and r["milestones_total"] == 3
         ev = r["design"]["evaluation"]
         assert ev["optimizer"] == "cma" and ev["milestones"] == r["milestones"]
+        # both verdicts are in the stored Design: certified only where stage 1 succeeded
+        assert "certified" in ev and (ev["certified"] is None) == (not (ev.get("details") or {}).get("stage1_success"))
         if r["valid"] and r["feasible"]:
             traj = r["design"]["trajectory"]
             assert len(traj["t"]) == len(traj["position"]) == len(traj["quaternion"]) > 10

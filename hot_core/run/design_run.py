@@ -447,7 +447,7 @@ class DesignRun:
         design = json.loads(json.dumps(design))  # the stored copy must not share lists with the job
         job_seed = (s["seed"] * int(self.cfg["seeds"]["stride"]) + pid) % (2 ** 31 - 1)
         evaluation = {k: res.get(k) for k in ("valid", "feasible", "success", "milestones", "milestones_total",
-                                              "progress", "loss", "reason", "core_seconds", "optimizer")}
+                                              "progress", "loss", "reason", "core_seconds", "optimizer", "certified")}
         details = res.get("details") or {}
         if len(json.dumps(details, default=str)) <= 20000:
             evaluation["details"] = details

@@ -68,7 +68,7 @@ def normalize(job: dict, raw, wall_s: float, started: float) -> dict:
     if missing:
         return invalid_result(job, f"evaluator result lacks {', '.join(missing)}", wall_s, who, started)
     out = invalid_result(job, "", wall_s, who, started)
-    for k in RESULT_FIELDS + ("action", "trajectory", "details", "optimizer"):
+    for k in RESULT_FIELDS + ("action", "trajectory", "details", "optimizer", "certified"):
         if k in d:
             out[k] = d[k]
     # A NaN is never evidence: the searcher must not learn from it (DESIGN.md, invalid is not failure).
