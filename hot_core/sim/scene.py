@@ -87,12 +87,6 @@ def _quat(v) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def _mat_to_quat(R: np.ndarray) -> np.ndarray:
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R, dtype=float).reshape(9))
-    return q
-
-
 def _add_scene_geom(body, g: dict, task: str, defaults: dict):
     kind = g.get("type", "box")
     types = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,

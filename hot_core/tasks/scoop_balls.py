@@ -6,22 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from hot_core.rotations import quat_rotate, quat_rotate_inv
 from hot_core.tasks.base import Task
 
 BALLS = ("ball3", "ball4")
-
-
-def quat_rotate_inv(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate world vectors v (..., 3) into the frame of unit quaternions q (..., 4) wxyz."""
-    w, u = q[..., :1], -q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
-def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
 
 
 class ScoopBalls(Task):
