@@ -60,6 +60,7 @@ def sample_designs(task: str, n: int, seed: int, sampler: str):
 
 def summarize(evs, total):
     cs = np.array([e.core_seconds for e in evs]) if evs else np.zeros(1)
+    total = max([total] + [int(e.milestones_total) for e in evs])   # a reference-only run passes total 0
     hist = [0] * (total + 1)
     for e in evs:
         if e.valid and e.feasible:
