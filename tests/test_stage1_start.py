@@ -1,0 +1,25 @@
+"""Stage 1's start (issue 11's ablation): 'kinematic' begins each stage at the task's IK target
+or scripted guess, 'zero' at holding the previous pose; the Design records which."""
+import numpy as np
+import pytest
+
+from hot_core.design import reference_design
+from hot_core.evaluate import _setup, evaluate
+from hot_core.optimize.stage1 import _ik_start, _Problem, optimize
+
+
+def test_the_zero_start_holds_the_pose_where_the_kinematic_one_moves_to_the_target():
+    _, sim, tk = _setup("torque_bolt", reference_design("torque_bolt").geometry())
+    x = np.zeros((sim.K, 4))
+    zero = _ik_start(_Problem(tk, sim, x, 1, "zero"))
+    kinematic = _ik_start(_Problem(tk, sim, x, 1, "kinematic"))
+    assert np.allclose(zero, 0.0)                   # hold the start pose
+    assert np.abs(kinematic).max() > 0.05           # a ramp onto the bolt head
+    with pytest.raises(ValueError, match="start"):
+        optimize(tk, sim, start="bogus")
+
+
+def test_evaluate_records_its_start():
+    ev = evaluate("torque_bolt", reference_design("torque_bolt"), seed=0, start="zero", budget_s=1.0)
+    assert ev.valid and ev.details["start"] == "zero"
+    assert evaluate("torque_bolt", reference_design("torque_bolt"), seed=0, budget_s=1.0).details["start"] == "kinematic"
