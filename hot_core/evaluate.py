@@ -162,6 +162,6 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
             success, milestones = False, min(milestones, cert["milestones"], len(cfg["milestones"]) - 1)
             reason = f"not certified at dt {cert['timestep_s'] * 1000:g} ms: " + (cert["reason"] or f"{cert['milestones']} milestones")
     return done(feasible=out.feasible, success=success, milestones=milestones, certified=certified,
-                progress=out.progress if success or not out.success else 0.99, loss=loss,
+                progress=0.99 if out.success and not success else out.progress, loss=loss,
                 action=action_doc(sim, res.action), trajectory=sim.handle_path(tr, 0, every), reason=reason,
                 details=details)

@@ -58,9 +58,9 @@ def sample_designs(task: str, n: int, seed: int, sampler: str):
     return out
 
 
-def summarize(evs, total):
+def summarize(evs):
     cs = np.array([e.core_seconds for e in evs]) if evs else np.zeros(1)
-    total = max([total] + [int(e.milestones_total) for e in evs])   # a reference-only run passes total 0
+    total = max([int(e.milestones_total) for e in evs], default=0)
     hist = [0] * (total + 1)
     for e in evs:
         if e.valid and e.feasible:
@@ -110,14 +110,14 @@ def bench_one(args, designs, optimizer, t_sample, start=None):
                   f"{'' if ev.valid else ' invalid'}{'' if ev.feasible else ' infeasible'}", end="", file=sys.stderr, flush=True)
     if not args.json:
         print(file=sys.stderr)
-    total = evs[0].milestones_total if evs else 0
     out = {"task": args.task, "sampler": args.sampler, "seed": args.seed, "optimizer": evs[0].optimizer if evs else None,
            "start": start or "kinematic",
-           "sampling_seconds": round(t_sample, 2), **summarize(evs, total)}
+           "sampling_seconds": round(t_sample, 2), **summarize(evs)}
+    from hot_core.run.design_run import reason_key
     reasons = {}
     for e in evs:
         if e.reason:
-            key = e.reason.split(":")[0]
+            key = reason_key(e.reason)
             reasons[key] = reasons.get(key, 0) + 1
     out["reasons"] = reasons
     out["sampling_failures"] = len(SAMPLE_FAILURES)
@@ -127,5 +127,5 @@ def bench_one(args, designs, optimizer, t_sample, start=None):
         import copy
         refs = [evaluate(args.task, copy.deepcopy(d), optimizer=optimizer, seed=args.seed + k,
                          budget_s=args.budget, start=start) for k, d in enumerate(args.reference_designs)]
-        out["reference"] = summarize(refs, total)
+        out["reference"] = summarize(refs)
     return out

@@ -194,15 +194,8 @@ class Task:
         return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible, why, det)
 
     def feasibility(self) -> str:
-        """Empty if the tool may start here; else why not (checked before any simulation)."""
-        bodies = self.geometry.bodies
-        tol = 1e-9   # boxes that touch along a face are welded, not overlapping
-        for i in range(len(bodies)):
-            for j in range(i + 1, len(bodies)):
-                if bodies[j].parent == i or bodies[i].parent == j:
-                    continue
-                if np.all(np.minimum(bodies[i].hi, bodies[j].hi) - np.maximum(bodies[i].lo, bodies[j].lo) > tol):
-                    return f"tool self-overlap: bodies {i} ({bodies[i].asset}) and {j} ({bodies[j].asset}) intersect"
+        """Empty if the tool may start here; else why not (checked before any simulation; the
+        tool's own legality, self-overlap included, is hot_core.validate's, checked earlier)."""
         pen = self.sim.initial_penetration()
         if pen:
             name, depth = max(pen, key=lambda p: p[1])

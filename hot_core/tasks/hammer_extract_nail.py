@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from hot_core.rotations import quat_to_mat
 from hot_core.tasks.base import Task
 
 
@@ -23,10 +24,6 @@ class HammerExtractNail(Task):
         self.offset = np.asarray(self.th["pre_engage_offset"], dtype=float)
         self.engage = np.asarray(self.th["engage_point"], dtype=float)
         self.pre = self.engage + self.offset
-        # the contact sensor's net force is the one its second object (the tool) receives, in
-        # the world frame: the force on the cap is its negative (measured: a block pushing a cap
-        # up from below reads -z)
-        self.force_sign = -1.0
 
     def _zone_dist(self, p, shift=None):
         lo, hi = (self.zone_lo, self.zone_hi) if shift is None else (self.zone_lo + shift, self.zone_hi + shift)
@@ -37,10 +34,8 @@ class HammerExtractNail(Task):
         by the lift the milestone needs (plus its margin), the other set-points held."""
         if s != len(self.stages) - 1:
             return None
-        import mujoco
-        R = np.zeros(9)
-        mujoco.mju_quat2Mat(R, np.asarray(self.cfg["mount"]["root_quat"], dtype=float))
-        up_in_root = R.reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])   # the drive's x, y, z are root-frame
+        R = quat_to_mat(np.asarray(self.cfg["mount"]["root_quat"], dtype=float))
+        up_in_root = R.T @ np.array([0.0, 0.0, 1.0])   # the drive's x, y, z are root-frame
         n = b - a
         blk = np.repeat(x[a - 1:a], n, axis=0)
         lift = self.thr("up_target") + self.thr("guess_extra_lift")
@@ -55,10 +50,12 @@ class HammerExtractNail(Task):
     CAP_PARTS = ("left", "right", "near", "mid", "far")
 
     def cap_lift_force(self, tr, part):
-        """(B, N) upward force of the tool on one part of the up-nail's cap (N, >= 0)."""
+        """(B, N) upward force of the tool on one part of the up-nail's cap (N, >= 0). The contact
+        sensor's net force is the one its second object (the tool) receives, in the world frame:
+        the force on the cap is its negative (measured: a block pushing a cap up reads -z)."""
         a = self.b.force_sensor[f"nail_up_cap_{part}"]
         found, fz = tr.sensor[:, :, a], tr.sensor[:, :, a + 3]
-        return np.where(found > 0, np.maximum(self.force_sign * fz, 0.0), 0.0)
+        return np.where(found > 0, np.maximum(-fz, 0.0), 0.0)
 
     def pry_grip(self, tr) -> np.ndarray:
         """(B, N) the claw's grip at each step: the smaller of the upward forces on the cap left
