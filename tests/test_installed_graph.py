@@ -111,7 +111,9 @@ def test_installed_designer_and_executor_over_dds(install):
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(peer)
         end = time.monotonic() + 240
+        # every latched topic the assertions below read, not just the last ones published
         while time.monotonic() < end and not (got["report"] and got["status"] and got["path"] and got["markers"]
+                                              and got["traj"] and got["design"] and got["plan"]
                                               and any(p.get("status") == "finished" for p in got["progress"])):
             ex.spin_once(timeout_sec=0.1)
             for name in ("executor", "designer"):
