@@ -81,8 +81,8 @@ def test_torque_reference_succeeds_under_arm_execution(torque):
     json.dumps({k: v for k, v in r.items() if k not in ("report", "observer")})
 
 
-@pytest.mark.xfail(strict=True, reason="issue 12 open: with the seated bolt's dry friction (issue 11) the jaw "
-                   "pinches the head under the arm (about 1.6 kN against 69 N in stage 1) while the arm lags the roll")
+@pytest.mark.xfail(strict=True, reason="issue 12 open: the jaw squeezes the bolt head under the arm's 3.9x slower, "
+                   "kinematically imposed turn (about 280 N against 97 N in stage 1; 1.6 kN at mu 0.8)")
 def test_the_torque_tool_meets_the_bolt_no_harder_than_in_stage_1(torque):
     """The tool meets the bolt through the wrist's compliance, no harder than in stage 1 (issue 12's 1.5x bar)."""
     assert 0 < torque["under_arm"]["peak_contact_force_n"] <= 1.5 * torque["stage1"]["peak_contact_force_n"]

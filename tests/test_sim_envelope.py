@@ -66,7 +66,7 @@ def test_limited_knots_reach_a_requested_hold(sweep):
 
 
 def test_no_envelope_is_plain_linear_interpolation():
-    built, sim, tk = _setup("scoop_balls", reference_design("scoop_balls").geometry())
+    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
     assert sim.envelope is None
     X = _random_actions(sim, n=2)
     sp = sim.setpoints(X) - sim.q0

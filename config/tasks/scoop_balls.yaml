@@ -75,6 +75,12 @@ action:
   # reference scales x 110, y 30, z 30 (cm), pitch 10 rad with raw bound 3 (tanh): far beyond
   # the pool; here the reach the task needs: 12 cm along x, 6 cm across, 12 cm up, 1 rad
   bounds: [0.12, 0.06, 0.12, 1.0]
+  # The drive's motion envelope (hot_core.sim.envelope), as SweepBalls': the designed motion stays
+  # within what the RM75-B follows at about its own timing. Without it the lift was followed 1.6-2x
+  # slower (3.4x in the lift window) and a slow lift lets the balls roll off: 5 of 8 reference
+  # successes kept under the arm; with it 7 of 7 at 1.05-1.37x (`hot bench arm-tasks`, README).
+  # smoothing_s is the knot interval (0.25 s), so the slope may change by accel x 0.25 s per knot.
+  envelope: {speed: [0.3, 0.3, 0.3, 2.0], accel: [1.5, 1.5, 1.5, 5.0], jerk: [30.0, 30.0, 30.0, 100.0], smoothing_s: 0.25}
 functions: [scoop]
 milestones:
   - {name: approach, end_knot: 3}

@@ -22,7 +22,10 @@ sim:
   noslip_iterations: 10       # dry friction as a threshold: the bolt's seat does not act as a damper
   contact_solref: [0.004, 1.0]   # time constant 2 dt: the stiffest MuJoCo accepts at dt 2 ms
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
-  tool_friction: [0.8, 0.005, 0.0001]   # PLA on steel, dry (reference mu 2.5 is a penalty-model value)
+  # PLA on steel, dry: 0.4, the middle of published values (about 0.3-0.5; the reference's 2.5 is a
+  # penalty-model value). 0.8 made the two-prong jaw a self-locking wedge on the bolt head under
+  # the arm's slower turn: 1.6 kN of pinch against 69 N in stage 1 (0.3: 177 N; README, issue 12).
+  tool_friction: [0.4, 0.005, 0.0001]
   tool_priority: 1            # tool-scene contacts use tool_friction (scene geoms default to 1.0)
   timeout_s: 60.0
   max_speed: 500.0            # any joint faster than this (m/s or rad/s): the run diverged
