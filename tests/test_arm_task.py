@@ -105,11 +105,13 @@ def test_every_reference_tool_keeps_success_under_arm_execution(task):
     assert r["arm_scene_clearance"]["overlap_samples"] == 0
 
 
-def test_the_sweep_is_designed_within_reach_of_the_arms_timing():
-    """SweepBalls' drive envelope (config/tasks/sweep_balls.yaml): the arm follows its
-    designed motion at close to the design's own timing, not several times slower."""
-    r = execute_in_task("sweep_balls", stored_design("sweep_balls"))
-    assert r["time_stretch"] < 2.0
+@pytest.mark.parametrize("task,stretch", [("sweep_balls", 2.0), ("scoop_balls", 1.5)])
+def test_an_enveloped_task_is_designed_within_reach_of_the_arms_timing(task, stretch):
+    """The drive envelopes of SweepBalls and ScoopBalls (action.envelope in their YAML): the
+    arm follows the designed motion at close to the design's own timing, not several times
+    slower (ScoopBalls without one: 1.6-2x, and 3.4x in its lift)."""
+    r = execute_in_task(task, stored_design(task))
+    assert r["time_stretch"] < stretch
 
 
 def test_the_bolt_is_turned_by_the_arm_held_tool_in_one_model(torque):
