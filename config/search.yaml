@@ -7,7 +7,7 @@ prior:
   max_bins: 2                # automatic bins per stage: min(max_bins, unique samples - 1)
   threshold_samples: interior  # 'interior' keeps only 0 < p < 1; 'all' keeps every failed run
 calibration_budget: 9800     # default for design runs (paper: 70 x 140 workers)
-calibration_sample_tries: 128  # random draws for an unseen terminal before falling back to a rollout
+calibration_sample_tries: 128  # uniform draws for an unseen terminal before drawing from the list of unseen ones (swept spaces)
 # BASS stages of a task = the milestone count of its YAML (hot_core.search.config.stages_for);
 # this is for a search without a task (toy spaces). Bins may be fixed per task.
 default_stages: 3

@@ -9,7 +9,8 @@ Two ways in:
   alive at once; older layers keep only compact numpy arrays.
 - `Space`: the lazy DAG that search walks: nodes are created on first touch in
   a transposition table keyed by the canonical key, children are filtered to
-  productive ones, and terminals are sampled uniformly from the enumeration.
+  productive ones, and terminals are sampled uniformly from the enumeration (or, in
+  spaces too large to sweep, by exact rejection sampling: hot_core.space_uniform).
 
 The rotation mode is the first action and never changes geometry or legality
 (it is a label in the state), so the sweep runs one mode and the totals are
@@ -261,6 +262,7 @@ class Space:
         self._nodes: dict = {}
         self._productive: dict = {}
         self._count: SpaceCount | None = None
+        self._uniform = None
 
     @classmethod
     def for_task(cls, task: str, **overrides) -> "Space":
@@ -392,11 +394,26 @@ class Space:
         return node
 
     def sample_terminal(self, rng: np.random.Generator) -> Node:
-        """A terminal class drawn uniformly (callers exclude seen ones by drawing again).
-        In spaces too large to sweep: a walk uniform over the live children at each step."""
+        """A terminal drawn uniformly (callers exclude seen ones by drawing again): an index
+        into the exact sweep's enumeration, or, in spaces too large to sweep, a rejection
+        draw from the overlap-free superset (hot_core.space_uniform), also exactly uniform."""
         if not self.sweepable:
-            return self.walk(self.root, lambda node, edges: edges[int(rng.integers(len(edges)))])
+            return self.uniform_sampler().sample_node(rng)
         return self.terminal_at(int(rng.integers(self.terminal_count())))
+
+    def uniform_sampler(self):
+        """The exact uniform sampler of spaces too large to sweep (built once, about a second)."""
+        if self._uniform is None:
+            from hot_core.space_uniform import UniformSampler
+            self._uniform = UniformSampler(self)
+        return self._uniform
+
+    def terminals(self) -> list[Node] | None:
+        """Every terminal in enumeration order where the exact sweep exists (or is allowed);
+        None for a space too large to list."""
+        if not (self.sweepable or self.counted):
+            return None
+        return [self.terminal_at(i) for i in range(self.count().terminals)]
 
     def walk(self, node: Node, choose) -> Node:
         """Follow `choose(node, edges) -> edge` down to a terminal."""

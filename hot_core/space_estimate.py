@@ -21,17 +21,27 @@ from hot_core.grammar import Grammar
 from hot_core.space import Space
 
 
-def _boxes_of(state) -> frozenset:
+def boxes_of(state) -> frozenset:
     if state[0] == "T":
         return frozenset(state[2])
     return frozenset(b >> 4 for b in state[2])
 
 
+def steps_toward(g: Grammar, state, allowed: frozenset):
+    """The transitions out of `state` that can still lie on a path to a target whose head
+    boxes are `allowed` (boxes_of(target)): End, and AddLinks that add one of those boxes
+    (bodies are never removed)."""
+    n_links = len(allowed)
+    for action, child in g.transitions(state):
+        if action[0] == "add" and (child[1] > n_links or child[3][-1][0] not in allowed):
+            continue
+        yield action, child
+
+
 def count_paths_to(space: Space, target) -> int:
     """Number of distinct paths in the canonical DAG from the mode node to `target`."""
     g = space.grammar
-    allowed = _boxes_of(target)
-    n_links = len(allowed)
+    allowed = boxes_of(target)
     memo = {}
 
     def paths(state) -> int:
@@ -43,10 +53,7 @@ def count_paths_to(space: Space, target) -> int:
         if got is not None:
             return got
         total = 0
-        for action, child in g.transitions(state):
-            if action[0] == "add":
-                if child[1] > n_links or child[3][-1][0] not in allowed:
-                    continue
+        for _, child in steps_toward(g, state, allowed):
             total += paths(child)
         memo[state] = total
         return total

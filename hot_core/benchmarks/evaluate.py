@@ -21,7 +21,7 @@ def register(sub):
                    help="stage-1 optimizer (default: the task's); 'all' runs each on the same structures")
     p.add_argument("--budget", type=float, default=None, metavar="CORE_S")
     p.add_argument("--sampler", choices=["uniform", "walk"], default="uniform",
-                   help="uniform over terminals (exact count first; minutes on the 3-head spaces) or a uniform random walk over actions")
+                   help="uniform over terminals (the exact sweep first on the 3-head spaces, exact rejection draws on the 4-head ones: hot_core.space_uniform) or a uniform random walk over actions")
     p.add_argument("--reference", type=int, default=0, metavar="R", help="also evaluate the reference tool R times (seeds S..S+R-1)")
     p.add_argument("--start", choices=["kinematic", "zero", "both"], default=None,
                    help="where stage 1 starts each stage: the kinematic guesses (default), zero (hold the pose), or both side by side")

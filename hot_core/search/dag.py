@@ -1,5 +1,6 @@
 """Bookkeeping over the lazily expanded canonical DAG: materialized nodes,
-exhausted (disabled) regions, and continuation rollouts to unevaluated terminals.
+exhausted (disabled) regions, continuation rollouts to unevaluated terminals, and
+uniform draws of unevaluated terminals.
 
 A key is *disabled* once no unevaluated, unreserved terminal lies below it:
 terminals when they are proposed, partial nodes when every child is disabled.
@@ -133,12 +134,28 @@ class Dag:
                 continue
             path.append(policy.choose(u, edges, rng).child)
 
-    def sample_unseen(self, rng: np.random.Generator, tries: int, fallback_policy: RolloutPolicy):
-        """A uniformly random unseen terminal; after `tries` misses, any unseen one via a rollout."""
+    def sample_unseen(self, rng: np.random.Generator, tries: int):
+        """A terminal drawn uniformly among the unseen ones (seen: disabled), or None once
+        none is left. Uniform draws over all terminals until an unseen one comes; after
+        `tries` misses in a row most of the space is used up, and a space that can list its
+        terminals (a swept one) draws uniformly from the list of unseen ones instead. A
+        space too large to list (tens of millions of terminals) keeps drawing: no search
+        budget comes near using it up."""
         for _ in range(tries):
             t = self.space.sample_terminal(rng)
             if t.key not in self.disabled:
                 self.disable(t)
                 return t
-        path = self.rollout(self.space.root, fallback_policy, rng)
-        return None if path is None else path[-1]
+        every = self.space.terminals()
+        if every is None:
+            while True:
+                t = self.space.sample_terminal(rng)
+                if t.key not in self.disabled:
+                    self.disable(t)
+                    return t
+        unseen = [t for t in every if t.key not in self.disabled]
+        if not unseen:
+            return None
+        t = unseen[int(rng.integers(len(unseen)))]
+        self.disable(t)
+        return t

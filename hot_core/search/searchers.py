@@ -64,7 +64,6 @@ class Searcher:
             if isinstance(rollout, str):
                 ro = dict(ro, policy=rollout)
             self.policy = RolloutPolicy.from_config(ro, cfg["rollout"]["default_policy"])
-        self.uniform = RolloutPolicy("uniform")
         self.sample_tries = int(cfg["calibration_sample_tries"])
         self.rng = np.random.default_rng(self.seed)
         self.dag = Dag(space)
@@ -125,7 +124,7 @@ class Searcher:
         out = []
         for _ in range(k):
             if self._cal_proposed < self._calibration_target():
-                t = self.dag.sample_unseen(self.rng, self.sample_tries, self.uniform)
+                t = self.dag.sample_unseen(self.rng, self.sample_tries)
                 if t is None:
                     self.exhausted = True
                     break
@@ -300,7 +299,7 @@ class RandomSearcher(Searcher):
     method = "random"
 
     def _propose_guided(self):
-        t = self.dag.sample_unseen(self.rng, self.sample_tries, self.uniform)
+        t = self.dag.sample_unseen(self.rng, self.sample_tries)
         return None if t is None else (t, [])
 
 
