@@ -309,7 +309,7 @@ def estimate_terminals(space, samples: int, seed: int = 0, progress=None) -> dic
         if got is not None:
             real += 1
             accepted += sampler.first_path(*got)
-        if progress and (i + 1) % 1000 == 0:
+        if progress and (i + 1) % 10000 == 0:
             progress(i + 1, samples)
     t_draw = time.perf_counter() - t1
     p = accepted / samples

@@ -1,7 +1,7 @@
 """Calibration and random draws are uniform over terminals: a chi-square test over a
 partition of a swept space (rotation mode x which handle faces carry a box), which a
-uniform random walk over live children, the sampler of the spaces too large to sweep,
-fails on the same partition."""
+uniform random walk over live children (the former sampler of the spaces too large to
+sweep; tests/test_space_uniform.py tests their exact sampler) fails on the same partition."""
 import collections
 
 import numpy as np

@@ -9,6 +9,10 @@ def register(sub):
     p.add_argument("--max-head-links", type=int, default=None, help="override the grammar's head-link limit")
     p.add_argument("--estimate", type=int, default=0, metavar="SAMPLES",
                    help="estimate the counts from SAMPLES random construction paths instead of sweeping")
+    p.add_argument("--estimator", choices=["superset", "knuth"], default="knuth",
+                   help="with --estimate: 'superset' counts terminals from the exact uniform sampler's "
+                        "acceptance rate (hot_core.space_uniform; binomial error, terminals only), 'knuth' "
+                        "estimates terminals, nodes and edges from random walks (heavy-tailed)")
     p.add_argument("--sweep", action="store_true",
                    help="sweep exactly even where config/space.yaml says the space is too large")
     p.add_argument("--seed", type=int, default=0)
@@ -27,7 +31,14 @@ def run(args):
         raise ValueError(f"{args.task}: {g.tg.max_head_links} head links is beyond config/space.yaml's "
                          "sweep_max_head_links (an exact sweep would need hours and far more memory than "
                          "this machine has); use --estimate N, or --sweep to try anyway")
-    if args.estimate:
+    if args.estimate and args.estimator == "superset":
+        from hot_core.space_uniform import estimate_terminals
+
+        def tick(done, total):
+            if not args.json:
+                print(f"  {done:,} / {total:,} samples", file=sys.stderr, flush=True)
+        out = estimate_terminals(Space(g), samples=args.estimate, seed=args.seed, progress=tick)
+    elif args.estimate:
         from hot_core.space_estimate import estimate_space
         out = estimate_space(g, samples=args.estimate, seed=args.seed)
     else:

@@ -360,8 +360,11 @@ class DesignRun:
         """The one-off exact sweep of a sweepable space (cached afterwards), with its own progress:
         a bar of states swept on the CLI, a status with phase "space" for the node."""
         if not space.sweepable:
+            t0 = time.monotonic()
+            space.uniform_sampler()
             self._status("space", "design space too large for an exact sweep (config/space.yaml): calibration "
-                                  "draws structures by uniform walks", terminals=None)
+                                  "draws structures exactly uniformly by rejection from the overlap-free superset "
+                                  f"(its counts built in {time.monotonic() - t0:.1f} s)", terminals=None)
             return
         if space.counted:
             t0 = time.monotonic()
