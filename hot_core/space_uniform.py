@@ -20,16 +20,13 @@ A draw: pick a rotation mode uniformly (the mode changes no legality), then walk
 mode node choosing each action with probability P(child) / P(current), i.e. one superset
 path uniformly out of P_super = P(initial state); apply each action with the real grammar
 and restart as soon as it refuses one (an overlap). A real path that ends in terminal T is
-accepted with probability 1 / N(T), N(T) the number of distinct paths from the mode node
-to T in the canonical DAG (`space_estimate.count_paths_to`, exact). Each terminal is then
-returned with probability N(T) / P_super x 1 / N(T) = 1 / P_super per attempt: exactly
-uniform. A path whose every step is legal and that ends in a terminal visits only
+one of N(T) real paths to T (N(T) the number of distinct paths from the mode node to T in
+the canonical DAG, `space_estimate.count_paths_to`); exactly one of them is the first in
+the order Grammar.transitions yields actions, and only that one is accepted (`first_path`:
+a reachability search over T's own boxes, cheaper than counting the N(T) paths, and no
+coin to throw). Each terminal is then returned with probability exactly 1 / P_super per
+attempt: uniform. A path whose every step is legal and that ends in a terminal visits only
 productive states, so T and its path are in the space as `Space.children` expands it.
-
-The coin need not be thrown: of the N(T) real paths to T exactly one is the first in the
-order Grammar.transitions yields actions, and accepting only that one (`first_path`, a
-reachability search over T's own boxes, cheaper than counting the N(T) paths) accepts T
-with probability exactly 1 / N(T) per real path drawn.
 
 The same attempts estimate the size: an attempt is accepted with probability exactly
 T_mode / P_super, so modes x P_super x the acceptance rate is an unbiased estimate of the
@@ -39,12 +36,11 @@ from __future__ import annotations
 
 import bisect
 import math
-import sys
 import time
 
 import numpy as np
 
-from hot_core.space_estimate import boxes_of, count_paths_to, steps_toward
+from hot_core.space_estimate import boxes_of, steps_toward
 
 
 class UniformSampler:
@@ -75,8 +71,6 @@ class UniformSampler:
         g = self.g
         self.modes = tuple(g.tg.rotation_modes)
         self._init_state = g.initial_state(self.modes[0])
-        old = sys.getrecursionlimit()
-        sys.setrecursionlimit(max(old, 10000))
         self.p_super = self.count(self.abstract(self._init_state))
 
     # -- descriptor classes -----------------------------------------------------------
