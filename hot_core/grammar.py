@@ -603,10 +603,18 @@ class Grammar:
         searches the other construction orders of the same boxes.
         """
         mode = target[1]
-        try:
-            return self.structure(mode, prefer)
-        except ValueError:
-            pass
+        if prefer:
+            # only a path that ends at the target stands for it: a node reached without a
+            # path of its own (a searcher's mode twin) has none, and the empty path would
+            # give a structure with no links at all
+            try:
+                state = self.initial_state(mode)
+                for action in prefer:
+                    state = self.apply(state, action)
+                if state == target:
+                    return self.structure(mode, prefer)
+            except ValueError:
+                pass
         boxes = set(target[2])
         found = []
 

@@ -291,3 +291,22 @@ def test_sampled_designs_rebuild_their_terminal():
                 overlap = (a.hi > b.lo + 1e-12) & (b.hi > a.lo + 1e-12)
                 assert not overlap.all()
     assert realized > 0.9 * 150
+
+
+def test_a_terminal_reached_without_a_path_realizes_its_own_boxes():
+    """A searcher's mode twin (hot_core.search.pooled) is a node made from a key, with no root
+    path of its own: its structure must still build its boxes (it once came out with no links)."""
+    from hot_core.design import Design, reference_design
+    from hot_core.space import Space
+    space = Space.for_task("torque_bolt")
+    ref = reference_design("torque_bolt")
+    node = space.node_for_structure(ref.structure)
+    twin = space.mode_twin(node, "pitch")
+    assert twin.parent is None and space.actions_to(twin) == []
+    s = space.structure(twin)
+    assert s["rotation_mode"] == "pitch"
+    assert len(s["links"]) == len(ref.structure["links"])
+    assert sum(link["starts_group"] for link in s["links"]) == 1
+    built = space.node_for_structure(s)
+    assert built.key == twin.key
+    Design(task="torque_bolt", structure=s).geometry()
