@@ -31,3 +31,56 @@ tasks:
     lip_depth: 0.010        # hold: a lip at each end standing this far proud of the face
     lip_tolerance: 0.0      # a lip lies wholly beyond the face's span
     progress_scale: 0.02
+  scoop_balls:
+    # Handle frame under the task's mount (handle_quat +90 deg about x, root (0.19778, 0.065, 0.006)):
+    # world (x, y, z) = root + (x, -z, y): the head hangs down (-y is world down), the sweep runs
+    # toward world -x = -x, and the two floating balls (centres world y 0.0575 / 0.0725, z -0.06515)
+    # lie side by side along z at z = -/+0.0075, their bottoms at y = -0.07615, 5.85 mm above
+    # box A's floor (world z -0.076, y = -0.082).
+    stages: 3               # approach, sweep, lift
+    mode: pitch             # the lift tips the scoop 15 deg about the pitch axis
+    ball_radius: 0.005
+    floor_thickness_max: 0.00585   # approach: a floor that slides between a floating ball's bottom and the pool's floor
+    cavity_width: 0.025     # sweep/lift: across (z) both balls as they float, 15 mm apart, radius 5 mm
+    cavity_depth: 0.010     # along the sweep (x): one ball diameter
+    wall_height: 0.005      # walls stand a ball radius proud of the floor's top: above a resting ball's centre
+    wall_gap: 0.002         # a wall may stand this far off the floor's edge (a 10 mm ball cannot pass)
+    handle_half: [0.0045, 0.04, 0.0045]   # the handle's box: the cavity's mouth must be free of it too
+  hammer_extract_nail:
+    # Handle frame under the task's mount (root (0.123, 0, 0) flipped 180 deg about x, handle_quat
+    # +90 deg about z): world (x, y, z) = root + (-y, -x, -z). At roll 0 world down is +z; the roll
+    # axis is the handle's own (y), so a roll turns any face across the handle (normal x or z) down
+    # and stands a shank direction x or z up, never y. Nails (world x 0.185: y = -0.062): the
+    # down-nail's cap top at x = -0.03, z = +0.014, the up-nail's cap (18 x 18 x 4 mm, its
+    # underside world z -0.021) over a 4 x 4 mm shank at x = +0.12.
+    stages: 5               # hammer_contact, nail_down, transfer, engage, extract
+    mode: roll              # the reference's auxiliary joint; the claw's shank direction needs it
+    # Under roll (about the handle's y, world x), within the action bound 2.0625 rad (118 deg),
+    # local +z (world down at roll 0) and +-x (at -+90 deg) can face down, -z cannot (180 deg):
+    # world(roll t) = Rx(t) (-y, -x, -z). A strike needs its face turned down; a pry needs the
+    # prongs' cap-side ends turned up (-z at roll 0, +x at -90 deg, -x at +90 deg), and the slot
+    # opening toward the transfer's motion, world -y (pre_engage_offset: the claw comes from +y),
+    # which is local +x, +z, -z at those rolls. The slot straddles the shank across world x
+    # (the cap's left and right parts), which a roll keeps: the handle's y.
+    strike_normals: ["+z", "+x", "-x"]
+    cap_sides: {"-z": "+x", "+x": "+z", "-x": "-z"}   # cap side up -> the slot's open end
+    claw_across: y
+    strike_width_min: 0.009   # hammer_contact: a striking face at least half the cap wide
+    cap_width: 0.018          # nail_down: the face covers the down-nail's 18 mm cap
+    strike_clearance: 0.010   # nothing of the tool within 10 mm in front of the face
+    shank_width: 0.004        # transfer: the prongs face each other along at least this
+    gap_min: 0.0045           # the slot takes the 4 mm shank with 0.25 mm clearance a side
+    gap_max: 0.0075           # and at most 1.75 mm play a side (the hook zone's 1.5 mm, plus rounding of the library's 7.07 mm)
+    hook_depth: 0.006         # engage: the claw's marker (the prongs' mean centre) at most 6 mm under the cap (the task's hook zone)
+    hook_reach: 0.0075        # and the shank's axis at most 7.5 mm beyond it along the slot (hook zone)
+    flush_tolerance: 0.001    # their cap-side ends level within 1 mm: both push the cap at once
+    cap_half: 0.009           # the cap's half-width: room over the prongs and open slot beyond the tip
+    cap_thickness: 0.004
+    handle_half: [0.0045, 0.04, 0.0045]
+# Terminal counts of the spaces too large to sweep (all rotation modes): the one place the
+# bench (hot_core.search.geometric.terminal_count) reads them from. Estimates from the
+# README's space table (hot_core/space_estimate.py; heavy-tailed: the stderr understates the
+# spread between runs). Replace with a tighter estimate when there is one.
+terminal_estimates:
+  scoop_balls: {terminals: 139000000, stderr: 32000000, source: "hot space scoop_balls --estimate 3000 --seed 2 --json (+1,500 samples at seed 1, pooled)"}
+  hammer_extract_nail: {terminals: 76000000, stderr: 7000000, source: "hot space hammer_extract_nail --estimate 5000 --seed 2 --json (+1,500 samples at seed 1, pooled)"}

@@ -3,7 +3,8 @@ on one design space with an outcome oracle; the calibration x lookahead
 ablation (paper Table 2a); and the CPU cost of guided proposals in real runs.
 
 Random search's FSI is drawn exactly rather than simulated when the oracle
-knows its success count: the FSI of uniform sampling without replacement is
+knows its success count (on a space too large to sweep: the pruned census's exact S
+and the estimated T of config/oracles.yaml, whose stderr the ratios carry as a range): the FSI of uniform sampling without replacement is
 the rank of the earliest of the S successes in a uniform random order, so we
 draw S distinct ranks out of T (Floyd's method) and take the smallest.
 """
@@ -19,6 +20,7 @@ import numpy as np
 from hot_core.search import METHODS, make_searcher
 from hot_core.search.config import search_config, stages_for
 from hot_core.search.geometric import GeometricOracle
+from hot_core.search.geometric import terminal_count as geometric_terminal_count
 from hot_core.search.oracles import ReplayOracle, random_fsi, random_fsi_median
 from hot_core.search.runner import run_to_success
 
@@ -108,10 +110,17 @@ def main(args) -> int:
     task = None if args.task == "toy" else args.task
     stages = stages_for(task, search_config())
     T = space.terminal_count()
+    t_info = {"terminals": T, "stderr": 0, "exact": True, "source": "exact sweep"}
     if T is None:
-        raise ValueError(f"{args.task}: the space is too large to sweep, so random search's exact "
-                         "median is unknown (4-head spaces: not supported yet)")
-    _log(f"space {args.task}: {T} terminals ({time.time() - t0:.1f}s)")
+        if args.oracle != "geometric":
+            raise ValueError(f"{args.task}: the space is too large to sweep; only the geometric oracle "
+                             "knows its success count (pruned census) and terminal count (estimate)")
+        # a space too large to sweep: the terminal count is an estimate read from one place
+        # (config/oracles.yaml terminal_estimates); the success count stays exact
+        t_info = geometric_terminal_count(space, args.task)
+        T = t_info["terminals"]
+    _log(f"space {args.task}: {T} terminals ({'exact' if t_info['exact'] else 'estimate +- ' + str(t_info['stderr'])}, "
+         f"{time.time() - t0:.1f}s)")
     seeds = list(range(args.seed_offset, args.seed_offset + args.seeds))
     oracles = {s: _oracle(args, space, s, stages) for s in seeds}
     succ = sorted({o.successes for o in oracles.values()})
@@ -134,8 +143,15 @@ def main(args) -> int:
            "successes": succ[0] if len(succ) == 1 else succ,
            "calibration_budget": args.calibration_budget, "budget": args.budget, "batch": args.batch,
            "seeds": seeds, "searcher_options": args.searcher_option, "methods": {}}
+    out.update(terminals_exact=t_info["exact"], terminals_stderr=t_info["stderr"], terminals_source=t_info["source"])
     exact = random_fsi_median(T, succ[0]) if len(succ) == 1 and succ[0] > 0 else None
     out["random_fsi_median_exact"] = exact
+    # exact in S; with an estimated T it carries T's uncertainty: the median at T -+ 1 stderr
+    spread = None
+    if exact is not None and t_info["stderr"]:
+        spread = [random_fsi_median(max(T - t_info["stderr"], succ[0]), succ[0]),
+                  random_fsi_median(T + t_info["stderr"], succ[0])]
+    out["random_fsi_median_range"] = spread
     for m in methods:
         fsis, t1 = [], time.time()
         for s in seeds:
@@ -154,6 +170,8 @@ def main(args) -> int:
     for m, r in out["methods"].items():
         # against the exact median of random search, never a median of a few draws
         r["ratio_to_random"] = round(exact / r["fsi_median"], 2) if exact and r["fsi_median"] else None
+        r["ratio_to_random_range"] = ([round(x / r["fsi_median"], 2) for x in spread]
+                                      if spread and r["fsi_median"] else None)
     if args.json:
         print(json.dumps(out))
         return 0
