@@ -17,8 +17,21 @@ handle frame: the handle runs along y, its head end at y = -half length):
     stages sweep (a face at ball height one ball wide), contain (wide and
     centred), hold (a lip standing proud at each end of the face, a function
     leaf on a lip, pitch mode).
-The 4-head tasks (scoop_balls, hammer_extract_nail) have no oracle yet: their
-spaces cannot be swept, so a feature's success density could not be measured.
+  scoop_balls: a cavity that holds two balls. The tool hangs head down (-y is world down),
+    sweeps toward -x and lifts: stages approach (a floor thin enough to slide between a
+    floating ball and the pool's floor, the tool's lowest box, a ball wide), sweep (the floor
+    with a back wall on its +x side, the two enclosing both balls' width along z and a ball's
+    depth along x), lift (side walls on both z edges, the cavity's mouth free of boxes and of
+    the handle, a function leaf on a cavity box, pitch mode).
+  hammer_extract_nail: a striking face plus a claw slot. Stages hammer_contact (the hammer
+    group's single leaf, mounted on a side of the handle, shows its opposite face, one a roll
+    within the task's bound turns down, clear in front, half the cap wide), nail_down (the face
+    covers the cap), transfer (the extract group's two leaves leave a gap that takes the
+    4 mm shank with its play), engage (a claw: the gap across the roll axis, the prongs thin
+    enough for the hook zone under the cap, their cap-side ends flush and turnable up, the slot
+    open toward the transfer's motion with room for the cap), extract (roll mode).
+Every coordinate is derived from the task YAML's mount and scene (config/oracles.yaml says
+how, task by task).
 Milestones are partial versions of the feature, progress within the first
 unpassed stage is a continuous closeness to the next one, and the rotation
 mode gates only the last stage (a wrong axis still reaches and engages).
@@ -26,8 +39,12 @@ mode gates only the last stage (a wrong axis still reaches and engages).
 Noise (per terminal, fixed by a hash of the oracle seed and the terminal's
 stable id, so one terminal always returns one outcome): invalid evaluations,
 infeasible ones, milestone drops and rises, and Gaussian progress noise. A
-success is never hidden by noise, so the success count is exact
-(`census`, over every terminal of a swept space).
+success is never hidden by noise, so the success count is exact (`census`: over
+every terminal of a swept space; on the 4-head spaces, which cannot be swept, by a
+depth-first enumeration of the canonical DAG pruned to the states that can still become a
+success, `dfs_census`). A space that cannot be swept has an estimated terminal count
+(`terminal_count`, config/oracles.yaml terminal_estimates): the density and random search's
+median carry its uncertainty, the success count does not.
 """
 from __future__ import annotations
 
