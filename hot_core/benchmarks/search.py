@@ -109,7 +109,8 @@ def main(args) -> int:
     space = _space(args.task)
     task = None if args.task == "toy" else args.task
     stages = stages_for(task, search_config())
-    T = space.terminal_count()
+    swept = getattr(space, "sweepable", True)
+    T = space.terminal_count() if swept else None
     t_info = {"terminals": T, "stderr": 0, "exact": True, "source": "exact sweep"}
     if T is None:
         if args.oracle != "geometric":
