@@ -79,8 +79,8 @@ tasks:
     handle_half: [0.0045, 0.04, 0.0045]
 # Terminal counts of the spaces too large to sweep (all rotation modes): the one place the
 # bench (hot_core.search.geometric.terminal_count) reads them from. Estimates from the
-# README's space table (hot_core/space_estimate.py; heavy-tailed: the stderr understates the
-# spread between runs). Replace with a tighter estimate when there is one.
+# README's space table: the exact uniform sampler's acceptance rate (hot_core/space_uniform.py,
+# an unbiased binomial estimate; its stderr is the real one, about 1%).
 terminal_estimates:
   scoop_balls: {terminals: 167118755, stderr: 1125580, source: "hot space scoop_balls --estimate 400000 --estimator superset --seed 1 --json"}
   hammer_extract_nail: {terminals: 92415514, stderr: 912533, source: "hot space hammer_extract_nail --estimate 150000 --estimator superset --seed 1 --json"}
