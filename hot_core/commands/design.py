@@ -20,7 +20,8 @@ def register(sub):
     p.add_argument("--backend", choices=("serial", "local", "ray"), help="where evaluations run (default: local)")
     p.add_argument("--seed", type=int, metavar="S", help="seed of the search and of every evaluation")
     p.add_argument("--calibration", type=int, metavar="N", help="uniform random evaluations before guided search")
-    p.add_argument("--method", help="searcher: bass2 (default), bass1, thompson, uct, random")
+    from hot_core.search import METHODS
+    p.add_argument("--method", choices=METHODS, help="searcher (default: config/run.yaml's, bass2)")
     p.add_argument("--out", metavar="DIR", help="run directory (default: runs/TASK-sSEED)")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR (after a crash or kill -9)")
     p.add_argument("--timeout", type=float, metavar="SECONDS", help="wall time per evaluation before its worker is killed")
