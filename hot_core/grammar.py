@@ -394,18 +394,7 @@ class Grammar:
         missing = self.n_groups - len(groups)
         remaining = self.max_links - n_links
         if remaining > 0:
-            if cgroup >= 0:
-                g_min = groups[cgroup][1]
-                depth_ok = g_min is None or cdepth + 1 <= g_min + self.delta
-                flags = (False,) if depth_ok and remaining - 1 >= missing else ()
-            else:
-                flags = []
-                # A new group root: only outside groups, while groups are missing.
-                if missing >= 1:
-                    flags.append(True)
-                # A plain connector outside groups must later carry a group root below it.
-                if missing >= 1 and remaining - 1 >= missing:
-                    flags.append(False)
+            flags = self.add_flags(cgroup, groups[cgroup][1] if cgroup >= 0 else None, cdepth, remaining, missing)
             if flags:
                 boxes = self.boxes
                 box_id = self._box_id
@@ -466,6 +455,21 @@ class Grammar:
             child = self.end_child(state)
             if child is not None:
                 yield ("end",), child
+
+    def add_flags(self, cgroup: int, g_min, cdepth: int, remaining: int, missing: int) -> tuple:
+        """The starts_group flags an AddLink below the cursor may take (empty: none is legal).
+        The rule reads no boxes, so hot_core.space_uniform counts with it too."""
+        if cgroup >= 0:
+            depth_ok = g_min is None or cdepth + 1 <= g_min + self.delta
+            return (False,) if depth_ok and remaining - 1 >= missing else ()
+        flags = []
+        # A new group root: only outside groups, while groups are missing.
+        if missing >= 1:
+            flags.append(True)
+        # A plain connector outside groups must later carry a group root below it.
+        if missing >= 1 and remaining - 1 >= missing:
+            flags.append(False)
+        return tuple(flags)
 
     def end_child(self, state):
         """The state after End, or None where End is illegal (cheap: no AddLink is enumerated)."""

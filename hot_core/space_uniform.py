@@ -126,16 +126,7 @@ class UniformSampler:
         missing = g.n_groups - len(groups)
         r = g.max_links - n_links
         if r > 0:
-            if cgroup >= 0:
-                g_min = groups[cgroup][0]
-                depth_ok = g_min is None or cdepth + 1 <= g_min + g.delta
-                flags = (False,) if depth_ok and r - 1 >= missing else ()
-            else:
-                flags = []
-                if missing >= 1:
-                    flags.append(True)
-                if missing >= 1 and r - 1 >= missing:
-                    flags.append(False)
+            flags = g.add_flags(cgroup, groups[cgroup][0] if cgroup >= 0 else None, cdepth, r, missing)
             if flags:
                 rep = self._rep
                 base = tuple((eg, el, self.cls(r - 1, rep[ec])) for eg, el, ec in stack[:-1])
