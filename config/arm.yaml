@@ -131,6 +131,18 @@ timing:
   acceleration_fraction: 1.0
   jerk_fraction: 1.0
   follow_input_timing: true         # never faster than the design's own timing
+  # Each segment between path points is ruckig's motion into the next point's state on a
+  # cubic spline timed inside spline_limit_fraction of the limits; where ruckig's profile
+  # would be more than segment_slack longer than the spline's own piece (its synchronized
+  # profiles cannot take every duration into a moving target: measured 0.7-1.0 s for a
+  # 0.05 s piece of TorqueBolt's turn), the spline's piece, itself within every limit, is used.
+  spline_limit_fraction: 0.98
+  # A design's motion is cut by its horizon, not brought to rest: the arm passes the
+  # path's last point at the path's own speed and brakes after it (time-optimal, ruckig).
+  # Stopping on the point instead slowed the whole end of TorqueBolt's turn 3-5x (the
+  # roll still turns at 2.3 rad/s there); false: stop on it.
+  stop_past_end: true
+  segment_slack: 0.02
   min_segment_s: 0.06               # input points closer than this in time are decimated for IK and ruckig
   check_dt_s: 0.01                  # the timed plan is re-checked against the published limits at this spacing
   max_time_stretch: 8.0             # a design the arm can only follow 8x slower (or 8x over the TCP speed) is refused as limit-violating
@@ -222,6 +234,12 @@ compliant_wrist:
   #     slows it 2.5-5x).
   #   filtered_setpoints (unclipped), setpoints (raw): no better on the seeds
   #     tool_path loses.
+  # Those figures predate the arm's timing fix (spline pieces, braking past the end) and the
+  # noslip fix. A task may choose its own (its YAML's arm.follow): TorqueBolt, whose drive
+  # envelope is the arm's, so that the arm follows at the design's timing, takes
+  # filtered_setpoints (13 of 14 stage-1 successes kept, force ratio at most 1.46, against 14 of
+  # 15 and 2.7 with tool_path); SweepBalls with filtered_setpoints lost 2 of 13 to tracking (its
+  # 10 N m hinge saturates the wrist joints), ScoopBalls kept 15 of 15 either way.
   follow: tool_path
 
 safety:

@@ -239,11 +239,11 @@ class ExecutorNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.param("frame_id")
         msg.joint_names = list(plan.cfg.joint_names)
-        tp = plan.timed
-        for k in range(len(tp.times)):
+        t, q, qd, qdd = plan.timed.waypoints()
+        for k in range(len(t)):
             msg.points.append(JointTrajectoryPoint(
-                positions=tp.q[k].tolist(), velocities=tp.qd[k].tolist(), accelerations=tp.qdd[k].tolist(),
-                time_from_start=_duration(float(tp.times[k]))))
+                positions=q[k].tolist(), velocities=qd[k].tolist(), accelerations=qdd[k].tolist(),
+                time_from_start=_duration(float(t[k]))))
         return msg
 
     def _play(self, report):

@@ -74,15 +74,15 @@ def test_torque_reference_succeeds_under_arm_execution(torque):
     for key in ("scene", "tool"):
         assert r["clearance"][key]["pairs_checked"] > 0 and r["clearance"][key]["min_distance_m"] > 0
     assert r["under_arm"]["peak_contact_force_n"] > 0
-    # the arm is slower than the ideal drive: the milestones were checked on the slowed motion
-    assert r["time_stretch"] > 1.5
+    # TorqueBolt's drive envelope is the arm's: the arm follows the design at its own timing
+    # (it was 3.4-4.2x slower before the envelope and the timing fix); the milestones are
+    # checked at the executed knot times
+    assert r["time_stretch"] < 1.1
     t = np.asarray(r["outcome"]["knot_times_executed_s"])
-    assert np.all(np.diff(t) > 0) and abs(t[-1] - r["duration_s"]) < 0.01
+    assert np.all(np.diff(t) > 0) and abs(t[-1] - (r["duration_s"] - r["stop_duration_s"])) < 0.01
     json.dumps({k: v for k, v in r.items() if k not in ("report", "observer")})
 
 
-@pytest.mark.xfail(strict=True, reason="issue 12 open: the jaw squeezes the bolt head under the arm's 3.9x slower, "
-                   "kinematically imposed turn (about 280 N against 97 N in stage 1; 1.6 kN at mu 0.8)")
 def test_the_torque_tool_meets_the_bolt_no_harder_than_in_stage_1(torque):
     """The tool meets the bolt through the wrist's compliance, no harder than in stage 1 (issue 12's 1.5x bar)."""
     assert 0 < torque["under_arm"]["peak_contact_force_n"] <= 1.5 * torque["stage1"]["peak_contact_force_n"]

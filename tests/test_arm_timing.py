@@ -44,7 +44,7 @@ def test_plan_is_within_velocity_acceleration_and_jerk_limits(speed):
     assert np.all(lim.v <= cfg.v_max)
     # every path point is passed exactly, at its planned time
     qs, _, _ = plan.sample(plan.times)
-    assert np.allclose(qs, q, atol=1e-9)
+    assert np.allclose(qs, q, atol=1e-7)     # ruckig's precision into a moving target state
     # never faster than the design's own timing
     assert np.all(np.diff(plan.times) >= np.diff(t) - 1e-9)
     if speed == 0.5:
@@ -61,7 +61,51 @@ def test_segments_join_with_continuous_velocity_and_acceleration():
         p0, v0, a0 = plan.segments[i - 1].at_time(plan.segments[i - 1].duration)
         p1, v1, a1 = plan.segments[i].at_time(0.0)
         assert np.allclose(p0, p1, atol=1e-9) and np.allclose(v0, v1, atol=1e-9) and np.allclose(a0, a1, atol=1e-9)
-    assert np.allclose(plan.qd[[0, -1]], 0.0) and np.allclose(plan.qdd[[0, -1]], 0.0)
+    assert np.allclose(plan.qd[0], 0.0) and np.allclose(plan.qdd[0], 0.0)
+    # the last point is passed moving; the braking after it joins it smoothly and ends at rest
+    if plan.stop is not None:
+        p0, v0, a0 = plan.segments[-1].at_time(plan.segments[-1].duration)
+        p1, v1, a1 = plan.stop.at_time(0.0)
+        assert np.allclose(p0, p1, atol=1e-9) and np.allclose(v0, v1, atol=1e-9) and np.allclose(a0, a1, atol=1e-9)
+    _, v_end, a_end = plan.sample(np.array([plan.duration]))
+    assert np.allclose(v_end, 0.0, atol=1e-9) and np.allclose(a_end, 0.0, atol=1e-9)
+    stopped = parameterize(q, t, cfg, stop_past_end=False)
+    assert stopped.stop is None and np.allclose(stopped.qd[-1], 0.0) and np.allclose(stopped.qdd[-1], 0.0)
+
+
+def cut_path(n=120, h=0.02, rate=2.0):
+    """A design cut by its horizon: joint 7 turns at `rate` rad/s up to the last point
+    (as TorqueBolt's roll does), after a smooth start from rest."""
+    t = np.arange(n) * h
+    ramp = np.clip(t / 0.8, 0.0, 1.0)
+    speed = rate * ramp ** 2 * (3 - 2 * ramp)                 # smoothstep up to `rate`
+    q = np.tile(np.radians([0, 40, 0, 80, 0, 50, 0]), (n, 1))
+    q[:, 6] += np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * h)])
+    return t, q
+
+
+def test_a_design_cut_moving_is_followed_on_time_and_braked_past_its_end():
+    cfg = load_arm_config()
+    t, q = cut_path()
+    lim = Limits.planning(cfg)
+    past = parameterize(q, t, cfg, follow_timing=True, stop_past_end=True)
+    on = parameterize(q, t, cfg, follow_timing=True, stop_past_end=False)
+    assert_within(past, lim)
+    assert_within(on, lim)
+    # braking past the end keeps the design's timing; stopping on the last point slows its end
+    assert past.time_stretch < 1.02 < 1.2 < on.time_stretch
+    assert past.stop is not None and past.stop_duration > 0.2      # 2 rad/s at 7.5 rad/s^2 and 75 rad/s^3
+    qs, _, _ = past.sample(past.times)
+    assert np.allclose(qs, q, atol=1e-9)
+
+
+def test_segments_ruckig_would_stretch_are_the_feasible_splines_own_pieces():
+    cfg = load_arm_config()
+    t, q = cut_path(rate=2.5)
+    plan = parameterize(q, t, cfg, follow_timing=True)
+    # every segment keeps the spline's duration to within the slack (no blocked-interval detours)
+    assert np.all(np.diff(plan.times) <= np.diff(t) * (1 + float(cfg.timing["segment_slack"])) + 1e-9)
+    assert plan.spline_pieces >= 0
 
 
 def test_fastest_mode_scales_a_slow_design_up_and_stays_within_limits():

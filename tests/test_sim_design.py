@@ -11,7 +11,7 @@ from hot_core.evaluate import evaluate, replay
 
 def test_design_round_trip_with_action_and_trajectory(tmp_path):
     d = reference_design("torque_bolt")
-    ev = evaluate("torque_bolt", d, optimizer="trust_region", seed=0)
+    ev = evaluate("torque_bolt", d, seed=0)
     assert ev.success
     attach(d, ev)
     path = tmp_path / "wrench.design.json"

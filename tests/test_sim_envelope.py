@@ -75,15 +75,17 @@ def test_no_envelope_is_plain_linear_interpolation():
 
 
 def test_a_speed_only_envelope_caps_the_speed_and_keeps_feasible_knots():
-    """TorqueBolt's envelope is a speed cap: knots the cap allows are reached at their time."""
-    built, sim, tk = _setup("torque_bolt", reference_design("torque_bolt").geometry())
+    """An envelope of speed alone is a rate limiter: knots the cap allows are reached at their time
+    (TorqueBolt's envelope before it took the arm's acceleration and jerk)."""
+    built, sim, tk = _setup("torque_bolt", reference_design("torque_bolt").geometry(),
+                            overrides={"action": {"envelope": {"speed": [0.3, 0.3, 0.3, 6.0]}}})
     env = sim.envelope
     assert env is not None and env.accel is None and env.smoothing_s == 0.0
     sp = sim.setpoints(_random_actions(sim)) - sim.q0
     v = np.abs(np.diff(sp, axis=1)).max(axis=(0, 1)) / sim.dt
     assert np.all(v <= env.speed * 1.001) and v[3] > 0.9 * env.speed[3]
     slow = np.zeros((1, sim.K, 4))
-    slow[0, :, 3] = np.linspace(0.1, 1.2, sim.K)          # 0.1 rad per 0.1 s: 1 rad/s
+    slow[0, :, 3] = np.linspace(0.1, 1.2, sim.K)          # 0.1 rad per knot interval: well under the cap
     sp = sim.setpoints(slow) - sim.q0
     steps = sim.knot_steps[1:] - 1
     assert np.allclose(sp[0, steps, 3], slow[0, :, 3])

@@ -24,7 +24,15 @@ sim:
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
   impratio: 1.0
-  noslip_iterations: 10          # dry friction as a threshold (nail joints and contacts), not a damper
+  # dry friction as a threshold (nail joints and contacts), not a damper. Not trustworthy under an
+  # impact (issue 12): a steady push is a clean 60 N threshold at 10 or 100 iterations, but the
+  # stored strike drives the down-nail 21 mm at 10 and 0 mm at 100 (at 30 N friction: 21 / 3 mm),
+  # and neither is checked against the strike's energy (a rough estimate, 1 kg of drive armature at
+  # 0.8 m/s against 60 N less the drive's 40 N: about 16 mm). Noslip solves friction with the normal
+  # forces of the soft main solve held fixed, which an impact on a light nail breaks; this nail
+  # needs another friction model. TorqueBolt, where 10 iterations under-resolved the turning
+  # bolt's friction, uses 100.
+  noslip_iterations: 10
   contact_solref: [0.004, 1.0]
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   tool_friction: [0.8, 0.005, 0.0001]   # tool-scene mu (reference 0.8); tool geoms carry tool_priority

@@ -19,7 +19,10 @@ sim:
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
   impratio: 1.0
-  noslip_iterations: 10       # dry friction as a threshold: the bolt's seat does not act as a damper
+  # dry friction as a threshold: the bolt's seat does not act as a damper. 10 iterations left the
+  # turning bolt's friction under-resolved (median 0.137 of its 0.2 N m, seed 0; the arm's combined
+  # model resolved all of it, so the arm met a harder bolt than stage 1 had); 30 resolve it fully.
+  noslip_iterations: 100
   contact_solref: [0.004, 1.0]   # time constant 2 dt: the stiffest MuJoCo accepts at dt 2 ms
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   # PLA on steel, dry: 0.4, the middle of published values (about 0.3-0.5; the reference's 2.5 is a
@@ -66,18 +69,28 @@ mount:
 # The drive models a held tool: the arm's reflected inertia (armature) and a stiff
 # position servo. Reference gains P 2000 / D 200 are model-unit numbers; these are
 # chosen so the servo has natural frequency about 40 rad/s and damping ratio 1.
+# The slides push with at most 25 N: about what the RM75-B's 10 N m wrist joints hold at the
+# jaw (0.3 m out); at 40 N the arm, pressing as the drive did, lost 5 mm of tracking.
 drive:
-  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}       # kg, N/m, N s/m, N
+  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 25.0}       # kg, N/m, N s/m, N
   hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}       # kg m^2, N m/rad, N m s/rad, N m
 action:
-  horizon_s: 1.2               # reference 1200 steps x 1e-3 s
+  # reference 1200 steps x 1e-3 s; here 3 s, so that the turn window (knots 6-12, 1.5 s) holds
+  # a 135 deg turn within the RM75-B's joint-7 speed, acceleration and jerk (envelope below)
+  horizon_s: 3.0
   knots: 12                    # piecewise-linear set-points at t_k = k T / knots, knot 0 = initial pose
   # bounds of the set-point offsets from the initial pose: reference scales x 5, y 5, z 5 (cm), roll 3 rad
   bounds: [0.05, 0.05, 0.05, 3.0]
-  # speed cap only (hot_core.sim.envelope): random structures' actions asked for up to 30 rad/s
-  # of roll, which the RM75-B's joint 7 (3.9 rad/s) could only follow 10x slower; 6 rad/s still
-  # turns 120 deg in the 0.6 s turn window. Accelerations stay the drive's (see the README).
-  envelope: {speed: [0.3, 0.3, 0.3, 6.0]}
+  # The drive's motion envelope (hot_core.sim.envelope) is the arm's: the roll is joint 7's
+  # (config/arm.yaml: 90 % of 225 deg/s, 7.5 rad/s^2, 75 rad/s^3), the slides SweepBalls'.
+  # With the 1.2 s reference horizon and a 6 rad/s speed cap only, the arm followed the turn
+  # 3.4-4.2x slower and met the bolt 2.1x harder (median peak force) than stage 1 did; with this
+  # envelope it follows at the design's timing (`hot bench arm-tasks`, README).
+  envelope: {speed: [0.3, 0.3, 0.3, 3.5], accel: [1.5, 1.5, 1.5, 7.5], jerk: [30.0, 30.0, 30.0, 75.0], smoothing_s: 0.25}
+# How the arm reproduces the drive (config/arm.yaml compliant_wrist.follow): at the design's
+# timing, the drive's set-points filtered by its time constant give the wrist exactly the
+# drive's force (hot_core.execution.task_scene.setpoint_series)
+arm: {follow: filtered_setpoints}
 functions: [torque]            # marker groups the task reads
 milestones:
   # (name, knot window end); the gates are in hot_core/tasks/torque_bolt.py, thresholds here
@@ -95,7 +108,9 @@ thresholds:
   severe_penetration: 0.003    # deeper than half the head anywhere: infeasible (geometry audit)
   align_progress_scale: 0.10   # progress 1 - d / 10 cm
   engage_progress_scale: 0.013
-  guess_overshoot: 1.1         # the turn stage's first guess rolls to 1.1 x the target angle
+  # the turn stage's first guess rolls to 1.2 x the target angle: the hinge spring lags the
+  # seated bolt's 0.2 N m by 7 deg (1.1: 5 of 8 seeds succeed, 1.2: 7, 1.3: 6)
+  guess_overshoot: 1.2
 loss:
   # four kinds of terms (paper eq. 1): outcome, geometry, interaction, regularization
   outcome: 100.0        # bolt angle error to 120 deg, normalized by the target
@@ -109,13 +124,12 @@ loss:
   axial_scale: 0.013
 optimizer:
   default: cma
-  budget_s: 6.0               # core-seconds per evaluation before giving up
-  stage_budget_s: [0.6, 2.0, 3.4]
-  # the optimizer's turn gate asks for 15 deg more than the milestone: the arm turns the tool
-  # about 3.8x slower than designed (joint 7's limits) through a compliant wrist, and the
-  # seated bolt's dry friction takes some of the turn back (5 deg kept 2 of 6 seeds under the
-  # arm, 15 deg 6 of 6)
-  gate_margin: {turn_angle_deg: 15.0}
+  budget_s: 10.0              # core-seconds per evaluation before giving up (the horizon is 2.5x the reference's)
+  stage_budget_s: [1.0, 3.4, 5.6]
+  # the optimizer's gates ask for 15 deg more turn than the milestone, and the jaw 0.5 mm
+  # closer at align, engage and the end: the arm's tool follows its stage-1 path to 0.1-0.5 mm,
+  # and without the distance margins 3 of 15 stage-1 successes lost engage under the arm
+  gate_margin: {turn_angle_deg: 15.0, align_distance: -0.0005, engage_distance: -0.0005, final_pose_error: -0.0005}
   cma: {popsize: 16, sigma: [0.3, 0.1, 0.15], max_generations: [20, 40, 60], patience: [8, 8, 15]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [10, 25, 30], accept_ratio: 1.0e-4, growth_ratio: 0.75}
 render: {lookat: [0.215, 0.0, 0.0], distance: 0.14, azimuth: 150.0, elevation: -20.0}   # hot render's offscreen camera (metres, degrees)

@@ -49,9 +49,10 @@ class ExecutionReport:
     plan_cpu_seconds: float      # CPU time of planning (plan_seconds is wall time)
     plan_breakdown: dict         # seconds per planning stage (validate_place, model, ik, ruckig, check)
     execute_seconds: float
-    duration_s: float
+    duration_s: float            # until the arm is at rest: its path, then the braking past the path's end
     nominal_duration_s: float
-    time_stretch: float
+    time_stretch: float          # the path's duration over the design's (the braking not counted)
+    stop_duration_s: float       # the braking past the path's end (0: the path ends at rest)
     n_points: int
     n_path_points: int
     ik_iterations: int
@@ -325,6 +326,7 @@ def _report(plan, grid, rec, q_ref, dt, execute_seconds, observer) -> ExecutionR
         plan_seconds=plan.plan_seconds, plan_cpu_seconds=plan.plan_cpu_seconds,
         plan_breakdown=dict(plan.plan_breakdown), execute_seconds=execute_seconds, duration_s=plan.duration,
         nominal_duration_s=plan.timed.nominal_duration, time_stretch=plan.timed.time_stretch,
+        stop_duration_s=plan.timed.stop_duration,
         n_points=len(traj.t), n_path_points=len(plan.path_t), ik_iterations=plan.ik.iterations,
         ik_max_joint_step_rad=plan.ik.max_joint_step, base=plan.base.as_dict(), timestep_s=dt,
         task=task, reasons=reasons, plan=plan, wrist=_wrist_figures(plan, rec),

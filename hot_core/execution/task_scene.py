@@ -230,6 +230,21 @@ def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool, tool_qp
     return s, w
 
 
+FOLLOW_MODES = ("tool_path", "filtered_setpoints", "clipped_setpoints", "drive_force", "setpoints")
+
+
+def follow_mode(cfg: ArmConfig, task: str, task_cfg: dict) -> str:
+    """What the arm moves the wrist along (setpoint_series): the task's own choice
+    (its YAML's arm.follow), else config/arm.yaml compliant_wrist.follow."""
+    from hot_core.sim.scene import task_path
+    own = (task_cfg.get("arm") or {}).get("follow")
+    mode = str(own if own is not None else (cfg.raw.get("compliant_wrist") or {}).get("follow", "tool_path"))
+    if mode not in FOLLOW_MODES:
+        where = (task_path(task), "arm.follow") if own is not None else (cfg.path, "compliant_wrist.follow")
+        raise ConfigError(where[0], where[1], f"must be one of {', '.join(FOLLOW_MODES)}, got {mode!r}")
+    return mode
+
+
 def _path(sim, coords, every):
     pos, quat = drive_poses(sim.m, coords[::every])
     t = np.arange(len(coords))[::every] * sim.dt
@@ -579,7 +594,7 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     plan_traj, stage1, s_pos = trajectory, None, None
     if tr is not None:
         every = max(1, int(round(1.0 / (float(settings["trajectory_rate_hz"]) * sim.dt))))
-        follow = str((cfg.raw.get("compliant_wrist") or {}).get("follow", "filtered_setpoints"))
+        follow = follow_mode(cfg, task, task_cfg)
         s_coords, w_coords = setpoint_series(tr, wrist, sim.dt, follow in ("filtered_setpoints", "clipped_setpoints"),
                                              tk.b.tool_qpos, clip=follow == "clipped_setpoints",
                                              force=follow == "drive_force", tool_qvel=tk.b.tool_qvel)
