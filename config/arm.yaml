@@ -235,11 +235,14 @@ compliant_wrist:
   #   filtered_setpoints (unclipped), setpoints (raw): no better on the seeds
   #     tool_path loses.
   # Those figures predate the arm's timing fix (spline pieces, braking past the end) and the
-  # noslip fix. A task may choose its own (its YAML's arm.follow): TorqueBolt, whose drive
-  # envelope is the arm's, so that the arm follows at the design's timing, takes
-  # filtered_setpoints (13 of 14 stage-1 successes kept, force ratio at most 1.46, against 14 of
-  # 15 and 2.7 with tool_path); SweepBalls with filtered_setpoints lost 2 of 13 to tracking (its
-  # 10 N m hinge saturates the wrist joints), ScoopBalls kept 15 of 15 either way.
+  # noslip fix. A task may choose its own (its YAML's arm.follow). Where the arm follows the
+  # design at its own timing, filtered_setpoints is the drive exactly: TorqueBolt (its drive
+  # envelope is the arm's) keeps 13 of 14 stage-1 successes with contact forces at most 1.46x
+  # stage 1's, against 14 of 15 at up to 2.7x with tool_path. SweepBalls keeps 10 of 13 with
+  # tool_path; with filtered_setpoints at its drive's 40 N / 10 N m the wrist joints saturate (2
+  # of 13 lost to tracking), and at 25 N / 5 N m it kept 13 of 15 but a single cube then sweeps
+  # both balls in (tests/test_degenerate_tools.py), so neither is taken. ScoopBalls keeps 15 of
+  # 15 with tool_path (15 with filtered_setpoints).
   follow: tool_path
 
 safety:

@@ -161,3 +161,16 @@ def test_path_points_follow_fast_motion_without_interpolating_between_dense_inpu
     q2 = np.tile([1.0, 0, 0, 0], (13, 1))
     k2 = _decimate(np.arange(13) * 0.01, 0.12, p2, q2, 0.03, 0.1, 5e-4, 0.06)
     assert 6 in k2.tolist()
+
+
+def test_braking_past_the_end_never_runs_a_joint_over_its_limit():
+    """A design cut moving close to a joint limit: braking past its end would cross the limit,
+    so the arm stops on the last point instead (and the plan stays within every limit)."""
+    cfg = load_arm_config()
+    lim = Limits.planning(cfg)
+    t, q = cut_path()
+    q[:, 6] += lim.q_max[6] - 0.1 - q[-1, 6]          # the turn ends 0.1 rad short of joint 7's limit
+    plan = parameterize(q, t, cfg, follow_timing=True, stop_past_end=True)
+    assert plan.stop is None and np.allclose(plan.qd[-1], 0.0)
+    qs, _, _ = assert_within(plan, lim)
+    assert qs[:, 6].max() <= lim.q_max[6] + 1e-9

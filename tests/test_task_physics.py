@@ -74,3 +74,29 @@ def test_tool_scene_contacts_use_the_configured_tool_friction(task):
             # tool outranks the scene except where a scene geom says otherwise (smooth steel shanks)
             for h in scene:
                 assert m.geom_priority[h] != m.geom_priority[g], mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, h)
+
+
+def test_the_turning_bolt_meets_its_full_dry_friction_while_the_tool_turns_it():
+    """While the reference jaw turns the bolt (the stored action), the seat's friction is the
+    configured frictionloss, not a fraction of it: with 10 noslip iterations the coupled
+    jaw-bolt contacts left it under-resolved (median 0.137 of 0.2 N m), so stage 1 met an
+    easier bolt than the arm's model did (issue 12)."""
+    import json
+    from pathlib import Path
+    from hot_core.evaluate import replay
+    stored = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())["torque_bolt"]
+    out, tr, sim, tk = replay("torque_bolt", reference_design("torque_bolt"), stored["values"])
+    assert out.success
+    m, d = sim.m, mujoco.MjData(sim.m)
+    dof = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "bolt")]
+    seat = float(m.dof_frictionloss[dof])
+    held = []
+    for k in range(0, tr.qpos.shape[1], 5):
+        d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos[0, k], tr.qvel[0, k], tr.ctrl[0, k]
+        mujoco.mj_forward(m, d)
+        if abs(d.qvel[dof]) > 0.05:
+            rows = [i for i in range(d.nefc) if d.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
+                    and d.efc_id[i] == dof]
+            held.append(abs(d.efc_force[rows[0]]))
+    assert len(held) > 20                          # the bolt turned for a while
+    assert np.median(held) > 0.98 * seat and max(held) <= seat * (1 + 1e-6)

@@ -195,6 +195,20 @@ def spline_timing(q: np.ndarray, dt: np.ndarray, lim: Limits, iterations: int = 
 
 def parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, follow_timing: bool | None = None,
                  min_durations: np.ndarray | None = None, stop_past_end: bool | None = None) -> TimedPlan:
+    """See _parameterize; a plan whose braking past the end would run a joint over its
+    position limit stops on the path's last point instead."""
+    try:
+        return _parameterize(q, t_nominal, cfg, follow_timing, min_durations, stop_past_end)
+    except _StopPastLimit:
+        return _parameterize(q, t_nominal, cfg, follow_timing, min_durations, False)
+
+
+class _StopPastLimit(Exception):
+    pass
+
+
+def _parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, follow_timing: bool | None = None,
+                  min_durations: np.ndarray | None = None, stop_past_end: bool | None = None) -> TimedPlan:
     """Time a joint path (M, 7) with ruckig under the planning limits.
 
     With `follow_timing` (default from config), no segment is faster than the
@@ -303,8 +317,10 @@ def parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, fo
         inp.minimum_duration = None
         stop = Trajectory(dof)
         res = otg.calculate(inp, stop)
-        if res not in _OK:
-            raise LimitViolationError(f"the arm cannot brake to rest after the path's end (ruckig: {res})", index=n - 1)
+        lo = np.array([e.min for e in stop.position_extrema]) if res in _OK else None
+        hi = np.array([e.max for e in stop.position_extrema]) if res in _OK else None
+        if res not in _OK or np.any(lo < lim.q_min) or np.any(hi > lim.q_max):
+            raise _StopPastLimit
     nominal_duration = float(t_nominal[-1] - t_nominal[0]) if t_nominal is not None else float(times[-1])
     plan = TimedPlan(times, q.copy(), v, a, segments, nominal_duration, fallbacks, spline_pieces, stop)
     max_stretch = float(tc["max_time_stretch"])
