@@ -100,3 +100,20 @@ def test_the_turning_bolt_meets_its_full_dry_friction_while_the_tool_turns_it():
             held.append(abs(d.efc_force[rows[0]]))
     assert len(held) > 20                          # the bolt turned for a while
     assert np.median(held) > 0.98 * seat and max(held) <= seat * (1 + 1e-6)
+
+
+def test_a_press_does_not_drive_the_down_nail_through_its_friction():
+    """A press with the drive's at most 40 N on the down-nail's cap leaves the 60 N nail in place:
+    only an impact drives it. The fixture is the stored action stage 1 found at 10 noslip
+    iterations, a 0.19 m/s press that sank the nail 21 mm through the under-resolved friction."""
+    import json
+    from pathlib import Path
+    from hot_core.evaluate import _setup
+    press = json.loads((Path(__file__).parent / "fixtures" / "hammer_press_action.json").read_text())
+    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
+    tr = sim.rollout_action(np.asarray(press["values"])[None])
+    h = tk.marker(tr, "hammer")[0]
+    near = np.linalg.norm(h[1:] - tk.cap, axis=-1) < 0.02
+    speed = np.max(np.where(near, -np.diff(h[:, 2]) / sim.dt, 0.0))
+    assert speed < 0.5                                     # a press, not a strike
+    assert tk.scene_q(tr, "nail_down")[0].max() < 0.001    # and the nail stays (21 mm when friction leaked)

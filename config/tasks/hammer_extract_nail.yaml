@@ -24,15 +24,12 @@ sim:
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
   impratio: 1.0
-  # dry friction as a threshold (nail joints and contacts), not a damper. Not trustworthy under an
-  # impact (issue 12): a steady push is a clean 60 N threshold at 10 or 100 iterations, but the
-  # stored strike drives the down-nail 21 mm at 10 and 0 mm at 100 (at 30 N friction: 21 / 3 mm),
-  # and neither is checked against the strike's energy (a rough estimate, 1 kg of drive armature at
-  # 0.8 m/s against 60 N less the drive's 40 N: about 16 mm). Noslip solves friction with the normal
-  # forces of the soft main solve held fixed, which an impact on a light nail breaks; this nail
-  # needs another friction model. TorqueBolt, where 10 iterations under-resolved the turning
-  # bolt's friction, uses 100.
-  noslip_iterations: 10
+  # dry friction as a threshold (nail joints and contacts), not a damper. 10 iterations were not
+  # enough where the tool presses on a nail (issue 12): a steady push on the nail alone is a clean
+  # 60 N threshold at 10 or 100, but the stored "strike" optimized at 10 was a 0.19 m/s press that
+  # sank the down-nail 21 mm with at most the drive's 40 N (at 100: 0 mm; with the stiffest soft
+  # friction and no noslip: 1 mm). At 100 the nail goes down only under a real impact.
+  noslip_iterations: 100
   contact_solref: [0.004, 1.0]
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   tool_friction: [0.8, 0.005, 0.0001]   # tool-scene mu (reference 0.8); tool geoms carry tool_priority
@@ -140,7 +137,10 @@ loss:
   interaction: 0.5      # drive effort (kept low: impacts need it)
   regularization: 0.1   # reference control 0.1
   impact: 2.0           # reference impact 2: downward hammer speed near the cap, target 0.8 m/s... scaled
-  impact_speed: 0.8     # m/s (reference target 8 model units/s)
+  # m/s (reference target 8 model units/s, 0.8 m/s): with the nail's friction resolved, 0.8 m/s of
+  # a 1 kg drive armature is about 0.3 J, 5 mm against 60 N; at 1.6 m/s nail_down is reached by
+  # an impact on 3 of 4 reference seeds (0-3; the stage-1 optimizer's impact term aims at it)
+  impact_speed: 1.6
   penetration: 2000.0
   severe: 50.0          # on (deepest penetration - half the severe depth) / 1 mm, squared
   pose_scale: 0.01
