@@ -63,7 +63,8 @@ def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):
         reports, plans, joints = [], [], []
         peer.create_subscription(String, "hot/arm/report", lambda m: reports.append(json.loads(m.data)), LATCHED)
         peer.create_subscription(JointTrajectory, "hot/arm/plan", plans.append, LATCHED)
-        peer.create_subscription(JointState, "hot/arm/joint_states", joints.append, 100)
+        # the node publishes the whole execution in a burst (realtime_factor 0): a history deeper than it
+        peer.create_subscription(JointState, "hot/arm/joint_states", joints.append, 1000)
         pub_design = peer.create_publisher(String, "hot/design", LATCHED)
         pub_traj = peer.create_publisher(MultiDOFJointTrajectory, "hot/trajectory", 10)
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
