@@ -1,11 +1,15 @@
 """Task objects behave as the task means them (issue 11): the nails hold a Coulomb threshold
 (not a damper), the bolt turns only under torque and does not coast, and a tool-scene contact
 uses the friction the config states."""
+import json
+from pathlib import Path
+
 import mujoco
 import numpy as np
 import pytest
 
 from hot_core.design import reference_design
+from hot_core.evaluate import _setup, replay
 from hot_core.sim.scene import build_model, load_task_config
 
 
@@ -81,9 +85,6 @@ def test_the_turning_bolt_meets_its_full_dry_friction_while_the_tool_turns_it():
     configured frictionloss, not a fraction of it: with 10 noslip iterations the coupled
     jaw-bolt contacts left it under-resolved (median 0.137 of 0.2 N m), so stage 1 met an
     easier bolt than the arm's model did (issue 12)."""
-    import json
-    from pathlib import Path
-    from hot_core.evaluate import replay
     stored = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())["torque_bolt"]
     out, tr, sim, tk = replay("torque_bolt", reference_design("torque_bolt"), stored["values"])
     assert out.success
@@ -106,9 +107,6 @@ def test_a_press_does_not_drive_the_down_nail_through_its_friction():
     """A press with the drive's at most 40 N on the down-nail's cap leaves the 60 N nail in place:
     only an impact drives it. The fixture is the stored action stage 1 found at 10 noslip
     iterations, a 0.19 m/s press that sank the nail 21 mm through the under-resolved friction."""
-    import json
-    from pathlib import Path
-    from hot_core.evaluate import _setup
     press = json.loads((Path(__file__).parent / "fixtures" / "hammer_press_action.json").read_text())
     built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
     tr = sim.rollout_action(np.asarray(press["values"])[None])

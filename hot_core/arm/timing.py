@@ -229,7 +229,7 @@ def _parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, f
     """
     tc = cfg.timing
     follow = bool(tc["follow_input_timing"]) if follow_timing is None else bool(follow_timing)
-    free_end = bool(tc.get("stop_past_end", True)) if stop_past_end is None else bool(stop_past_end)
+    free_end = bool(tc["stop_past_end"]) if stop_past_end is None else bool(stop_past_end)
     lim = Limits.planning(cfg)
     n, dof = q.shape
     if t_nominal is not None:
@@ -246,7 +246,7 @@ def _parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, f
         dt0 = np.maximum(dt0, min_durations)
     # the spline is timed within a hair of the limits, so its states need no clipping and
     # each of its pieces is itself a motion within them
-    margin = float(tc.get("spline_limit_fraction", 0.98))
+    margin = float(tc["spline_limit_fraction"])
     dt, S, feasible = spline_timing(q, dt0, Limits(lim.q_min, lim.q_max, margin * lim.v, margin * lim.a,
                                                    margin * lim.j), free_end=free_end)
     t_knots = np.concatenate([[0.0], np.cumsum(dt)])
@@ -258,7 +258,7 @@ def _parameterize(q: np.ndarray, t_nominal: np.ndarray | None, cfg: ArmConfig, f
     v[0] = a[0] = 0.0
     if not free_end:
         v[-1] = a[-1] = 0.0
-    slack = float(tc.get("segment_slack", 0.02))
+    slack = float(tc["segment_slack"])
     otg = Ruckig(dof)
     inp = InputParameter(dof)
     inp.max_velocity, inp.max_acceleration, inp.max_jerk = lim.v.tolist(), lim.a.tolist(), lim.j.tolist()
