@@ -88,10 +88,9 @@ def test_the_torque_tool_meets_the_bolt_no_harder_than_in_stage_1(torque):
     assert 0 < torque["under_arm"]["peak_contact_force_n"] <= 1.5 * torque["stage1"]["peak_contact_force_n"]
 
 
-HAMMER_UNDER_ARM = pytest.mark.xfail(strict=True, reason="issue 12 open: under the arm the hammer's impact no longer "
-                                     "drives the down-nail past its 60 N dry friction; the noslip solver's friction "
-                                     "under an impact is not trustworthy (the stored strike: 21 mm at 10 iterations, "
-                                     "0 mm at 100; config/tasks/hammer_extract_nail.yaml)")
+HAMMER_UNDER_ARM = pytest.mark.xfail(strict=True, reason="issue 12 open: the stored hammer action (stage-1 seed 2: a "
+                                     "strike at the drive's speed, then a pry by the straddling claw) is refused: its "
+                                     "strike posture runs the gripper into the ground; Hammer's drive is not yet the arm's")
 
 
 @pytest.mark.parametrize("task", ["sweep_balls", "scoop_balls", pytest.param("hammer_extract_nail", marks=HAMMER_UNDER_ARM)])

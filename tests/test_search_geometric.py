@@ -158,8 +158,9 @@ def test_hammer_needs_a_face_and_a_claw():
     # prongs 3 mm further apart: a slot too wide for the shank (nail_down, no transfer)
     wide = (0.0255, -0.033465, -0.003465, 0.03957, -0.026535, 0.003465)
     assert hammer_extract_nail(_hammer_geom("roll", [H_CUBE, C_ROOT, PRONG_1, wide], hammer, extract), c)[0] == 2
-    # the reference's prongs (apart along z, 14 mm along x): a slot (transfer) whose shank would run
-    # along the handle, or whose prongs are too thick to sit under the cap: no engage
+    # prongs apart along z, 14 mm along x (the reference claw before issue 12: docks 1, 2): a slot
+    # (transfer) whose shank would run along the handle, or whose prongs are too thick to sit
+    # under the cap: no engage
     ref = [H_CUBE, C_ROOT, (0.0255, -0.043465, -0.010465, 0.03957, -0.036535, -0.003535),
            (0.0255, -0.043465, 0.003535, 0.03957, -0.036535, 0.010465)]
     assert hammer_extract_nail(_hammer_geom("roll", ref, hammer, extract), c)[0] == 3
@@ -193,8 +194,6 @@ def test_4head_outcome_reads_geometry_only(task):
     from hot_core.design import reference_design
     sp = Space.for_task(task)
     st = reference_design(task, check=False).structure
-    if task == "hammer_extract_nail":
-        st["links"][2]["parent_dock"], st["links"][3]["parent_dock"] = 3, 4
     other = dict(st, links=list(st["links"]))
     other["links"][-2], other["links"][-1] = st["links"][-1], st["links"][-2]
     n1, n2 = sp.node_for_structure(st), sp.node_for_structure(other)

@@ -115,3 +115,40 @@ def test_a_press_does_not_drive_the_down_nail_through_its_friction():
     speed = np.max(np.where(near, -np.diff(h[:, 2]) / sim.dt, 0.0))
     assert speed < 0.5                                     # a press, not a strike
     assert tk.scene_q(tr, "nail_down")[0].max() < 0.001    # and the nail stays (21 mm when friction leaked)
+
+
+def test_hammer_limit_counts_held_penetration_and_severe_every_step():
+    """A strike's brief sink into the cap (MuJoCo's contact compliance for a few ms) is not held
+    penetration; 1.2 mm held for 20 ms is, and the severe depth counts at every step."""
+    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
+    hold = int(round(float(tk.th["penetration_hold_s"]) / sim.dt))
+    assert hold >= 3
+    spike = np.zeros((1, 200))
+    spike[0, 50:50 + hold - 1] = 0.0024                  # 2.4 mm for one step less than the hold
+    assert tk.held_penetration(spike).max() == 0.0
+    held = np.zeros((1, 200))
+    held[0, 50:50 + 2 * hold] = 0.0012
+    assert tk.held_penetration(held).max() == pytest.approx(0.0012)
+    assert tk.held_penetration(held).max() > tk.thr("max_penetration")
+    assert tk.thr("severe_penetration") < 0.005         # a 5 mm spike stays infeasible (raw depth, penetration_verdict)
+
+
+def test_a_stage_guess_ramp_from_must_be_a_known_value():
+    from hot_core.errors import ConfigError
+    from hot_core.optimize.stage1 import optimize
+    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
+    tk.cfg = dict(tk.cfg, optimizer=dict(tk.cfg["optimizer"], ramp_from="elsewhere"))
+    with pytest.raises(ConfigError, match="optimizer.ramp_from"):
+        optimize(tk, sim, budget_s=0.1)
+
+
+def test_the_stored_hammer_success_pries_with_a_claw_that_straddles_the_shaft():
+    """The stored Hammer action: the nail comes out while the claw grips the cap on both sides of
+    the shaft with nothing under its middle column (the reference claw on docks 3 and 4)."""
+    stored = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
+    out, tr, sim, tk = replay("hammer_extract_nail", reference_design("hammer_extract_nail"),
+                              stored["hammer_extract_nail"]["values"])
+    assert out.success
+    k0 = tk.knot_index(tk.stages[-1].k0 - 1, 0) + 1
+    assert tk.pried_share(tr, k0, tr.qpos.shape[1] - 1)[0] >= tk.thr("pried_share")
+    assert tk.pry_grip(tr)[0].max() >= tk.thr("pry_force")

@@ -35,13 +35,7 @@ def sim_knots(task):
     return int(load_task_config(task)["action"]["knots"])
 
 
-NO_HONEST_HAMMER_SUCCESS = pytest.mark.xfail(
-    strict=True, reason="issue 12 open: with the nails' friction resolved (noslip 100) no stage-1 seed of the "
-    "reference hammer succeeds yet (the strike drives the down-nail; the pry fails); the stored action is the old "
-    "press that leaked through the under-resolved friction (tests/fixtures/hammer_press_action.json)")
-
-
-@pytest.mark.parametrize("task", TASKS[:3] + [pytest.param(TASKS[3], marks=NO_HONEST_HAMMER_SUCCESS)])
+@pytest.mark.parametrize("task", TASKS)
 def test_reference_tool_with_stored_action_reaches_every_milestone(task):
     out, tr, sim, tk = replay(task, reference_design(task), STORED[task]["values"])
     assert tr.valid[0]

@@ -130,6 +130,9 @@ thresholds:
   transfer_scale: 0.15
   engage_progress_scale: 0.02
   max_penetration: 0.001
+  # the limit counts depth held this long: a strike at 1.6 m/s sinks ~2.4 mm into the cap for
+  # a few ms through MuJoCo's contact compliance (time constant 4 ms), where steel would not
+  penetration_hold_s: 0.01
   severe_penetration: 0.004
 loss:
   outcome: 200.0        # reference goal 200
@@ -150,9 +153,14 @@ optimizer:
   # the optimizer's gates want the claw 0.5 mm inside the hook zone, the nail 3 mm further out,
   # a 4 N (not 2 N) grip over 40 % (not 25 %) of the rise and the down-nail 1.5 mm deeper than the milestones do,
   # so that the 1 ms certification and the arm keep them; and before that: the nail 0.5 mm
-  # further out, than the milestones do: the arm's execution keeps them (tracking ~0.3 mm)
-  gate_margin: {engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 2.0, pried_share: 0.15, down_depth: 0.0015}
+  # further out, than the milestones do: the arm's execution keeps them (tracking ~0.3 mm).
+  # Held penetration 0.3 mm under the limit: the press a strike ends in goes on into the next
+  # knot interval, which the next stage cannot change (seeds 0-7: 3 certified against 2 without)
+  gate_margin: {max_penetration: -0.0003, engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 2.0, pried_share: 0.15, down_depth: 0.0015}
   stage_budget_s: [2.0, 5.0, 4.0, 4.0, 5.0]
+  # each stage's first guess ramps from where the tool is, not from the last set-point: after a
+  # strike the drive's set-point sits tens of mm inside the cap and board (hot_core.optimize.stage1)
+  ramp_from: tool
   cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}
 render: {lookat: [0.17, -0.04, -0.04], distance: 0.38, azimuth: 150.0, elevation: -25.0}   # hot render's offscreen camera (metres, degrees)
@@ -165,8 +173,8 @@ reference_tool:
   links:
     - {asset: cube, parent: 0, parent_face: 3, parent_dock: 0, child_face: 0, child_dock: 0, facing: 0, starts_group: true}
     - {asset: cube, parent: 0, parent_face: 1, parent_dock: 0, child_face: 0, child_dock: 0, facing: 0, starts_group: true}
-    - {asset: small_cuboid, parent: 2, parent_face: 4, parent_dock: 1, child_face: 0, child_dock: 0, facing: 0, starts_group: false}
-    - {asset: small_cuboid, parent: 2, parent_face: 4, parent_dock: 2, child_face: 0, child_dock: 0, facing: 0, starts_group: false}
+    - {asset: small_cuboid, parent: 2, parent_face: 4, parent_dock: 3, child_face: 0, child_dock: 0, facing: 0, starts_group: false}
+    - {asset: small_cuboid, parent: 2, parent_face: 4, parent_dock: 4, child_face: 0, child_dock: 0, facing: 0, starts_group: false}
   groups:
     - {label: hammer, root: 1, leaves: [1]}
     - {label: extract, root: 2, leaves: [3, 4]}

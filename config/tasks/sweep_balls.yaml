@@ -66,6 +66,12 @@ action:
   # a handle at ~0.4 m from the shoulder gets ~2 m/s^2; 0.3 m/s keeps the balls pushed rather
   # than flicked, which is what the arm's slightly other timing leaves unchanged.
   envelope: {speed: [0.3, 0.3, 0.3, 2.0], accel: [1.5, 1.5, 1.5, 5.0], jerk: [30.0, 30.0, 30.0, 100.0], smoothing_s: 0.1}
+# What the arm moves the compliant wrist along (config/arm.yaml compliant_wrist.follow): the
+# drive's set-points. The wrist then presses the panel on the table as the drive did, and the
+# balls go in on all 13 stage-1 successes of seeds 0-15 (the tool's own path: 10, the sweep
+# falling short); 2 of the 13 lose the tracking tolerance where 40 N at the panel saturates the
+# RM75-B's 10 N m wrist joints (`hot bench arm-tasks --tasks sweep_balls --seeds 16`: 11 kept).
+arm: {follow: setpoints}
 functions: [sweep]
 milestones:
   - {name: sweep, end_knot: 6}

@@ -64,6 +64,18 @@ class _Problem:
         self.invalid = 0
         self.rollouts = 0
 
+    def ramp_start(self) -> np.ndarray:
+        """Where the stage's first guess starts (optimizer.ramp_from): the last set-point
+        ("setpoint"), or the tool's drive coordinates in the state the stage starts from
+        ("tool"): contact can hold the tool far from a saturated set-point (a hammer resting
+        on a cap with its set-point 70 mm inside the board), and a ramp from there first
+        drags the tool along the scene."""
+        if self.a <= 0:
+            return np.zeros(4)
+        if self.task.cfg["optimizer"].get("ramp_from", "setpoint") == "tool":
+            return self.init[1:1 + self.sim.m.nq][self.sim.b.tool_qpos].copy()
+        return self.x[self.a - 1].copy()
+
     def z0(self) -> np.ndarray:
         return (self.x[self.a:self.bk] / self.sim.bounds).reshape(-1)
 
@@ -157,14 +169,14 @@ def _ik_start(prob: _Problem) -> np.ndarray:
     if prob.start == "zero":
         # the ablation: no scripted motion, each stage starts from holding the previous pose
         return z
-    guess = prob.task.stage_guess(prob.s, prob.x, prob.a, prob.bk)
+    q_start = prob.ramp_start()
+    guess = prob.task.stage_guess(prob.s, prob.x, prob.a, prob.bk, q_start)
     if guess is not None:
         return np.clip((guess / prob.sim.bounds).reshape(-1), -1, 1)
     tgt = prob.task.stage_target(prob.s)
     if tgt is None:
         return z
     label, point = tgt
-    q_start = prob.x[prob.a - 1] if prob.a > 0 else np.zeros(4)
     q = ik_setpoint(prob.sim, q_start, label, np.asarray(point, dtype=float))
     if q is None:
         return z
@@ -233,6 +245,7 @@ def trust_region_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, ma
 
 
 STARTS = ("kinematic", "zero")
+RAMP_FROM = ("setpoint", "tool")
 
 
 def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, budget_s: float | None = None,
@@ -242,6 +255,11 @@ def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, bud
     from hot_core.optimize import stage_optimizer
     ocfg = task.cfg["optimizer"]
     start = start or ocfg.get("start", "kinematic")
+    if ocfg.get("ramp_from", "setpoint") not in RAMP_FROM:
+        from hot_core.errors import ConfigError
+        from hot_core.sim.scene import task_path
+        raise ConfigError(task_path(task.name), "optimizer.ramp_from",
+                          f"must be one of {', '.join(RAMP_FROM)}, got {ocfg.get('ramp_from')!r}")
     if start not in STARTS:
         raise ValueError(f"optimizer start must be one of {STARTS}, got {start!r}")
     registered = stage_optimizer(method)

@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.ndimage import minimum_filter1d
 
 from hot_core.errors import ConfigError
 from hot_core.sim.rollout import Simulator, Trace
@@ -94,27 +95,48 @@ class Task:
         scene body or static geom (the ground, a board, a wall), at every step."""
         return np.maximum.reduce([self.penetration(tr, name) for name in self.b.contact_sensor])
 
-    def pen_ok(self, tr: Trace, j: int) -> np.ndarray:
-        """(B,) the tool stayed within max_penetration at every step of the window up to j."""
-        return self.tool_penetration(tr)[:, :j + 1].max(axis=1) <= self.thr("max_penetration")
+    def held_penetration(self, pen: np.ndarray) -> np.ndarray:
+        """(B, N) from (B, N) per-step penetration: the depth held for at least
+        thresholds.penetration_hold_s (the deepest the tool stayed over a window that long;
+        0 or absent: every step counts). MuJoCo's soft contact yields for about its time
+        constant on an impact (a strike at v sinks ~ v tau / e: 2.4 mm at 1.6 m/s, tau 4 ms)
+        where a steel cap would not; the severe depth still applies at every step."""
+        hold = float(self.th.get("penetration_hold_s", 0.0))
+        w = int(round(hold / self.sim.dt))
+        if w <= 1:
+            return pen
+        return minimum_filter1d(pen, size=w, axis=1, mode="nearest")
 
-    def deepest_overlap(self, tr: Trace) -> tuple[float, str]:
-        """The deepest penetration of the whole rollout (row 0) and the scene body it was into."""
+    def pen_ok(self, tr: Trace, j: int) -> np.ndarray:
+        """(B,) the tool stayed within max_penetration (held, see held_penetration) at every
+        step of the window up to j."""
+        held = self.held_penetration(self.tool_penetration(tr)[:, :j + 1])
+        return held.max(axis=1) <= self.thr("max_penetration")
+
+    def deepest_overlap(self, tr: Trace, held: bool = False) -> tuple[float, str]:
+        """The deepest penetration of the whole rollout (row 0) and the scene body it was into
+        (held: the deepest held for penetration_hold_s)."""
         names = list(self.b.contact_sensor)
-        depth = np.array([self.penetration(tr, n)[0].max() for n in names])
+        depth = np.array([(self.held_penetration(self.penetration(tr, n)[:1]) if held else
+                           self.penetration(tr, n)[:1]).max() for n in names])
         i = int(np.argmax(depth))
         return float(depth[i]), ("the scene's static geometry" if names[i] == "world" else names[i])
 
     def penetration_verdict(self, tr: Trace) -> tuple[bool, bool, str, dict]:
         """(feasible, within the limit at every step, reason, details) for the whole rollout:
         deeper than severe_penetration anywhere is infeasible; a success needs at most
-        max_penetration anywhere, at any time."""
+        max_penetration anywhere, at any time (held for penetration_hold_s where a task sets it)."""
         depth, where = self.deepest_overlap(tr)
         det = {"max_penetration_m": depth, "max_penetration_into": where}
         if depth > self.thr("severe_penetration"):
             return False, False, f"severe overlap: tool {depth * 1000:.1f} mm into {where}", det
+        if self.th.get("penetration_hold_s"):
+            depth, where = self.deepest_overlap(tr, held=True)
+            det["held_penetration_m"] = depth
         if depth > self.thr("max_penetration"):
-            return True, False, f"penetration: tool {depth * 1000:.2f} mm into {where} (limit {self.thr('max_penetration') * 1000:.1f} mm)", det
+            held = f" for {float(self.th['penetration_hold_s']) * 1e3:g} ms" if self.th.get("penetration_hold_s") else ""
+            return True, False, (f"penetration: tool {depth * 1000:.2f} mm into {where}{held} "
+                                 f"(limit {self.thr('max_penetration') * 1000:.1f} mm)"), det
         return True, True, "", det
 
     def scene_q(self, tr: Trace, joint: str) -> np.ndarray:
@@ -149,8 +171,9 @@ class Task:
         """(marker label, world point) the stage wants the marker at by its end, or None."""
         return None
 
-    def stage_guess(self, s: int, x: np.ndarray, a: int, b: int):
-        """An initial (b - a, 4) block of knots for stage s (x: the current action), or None."""
+    def stage_guess(self, s: int, x: np.ndarray, a: int, b: int, start: np.ndarray):
+        """An initial (b - a, 4) block of knots for stage s (x: the current action; start: the
+        drive coordinates the stage ramps from, optimizer.ramp_from), or None."""
         return None
 
     # ---- to implement ----

@@ -29,15 +29,17 @@ class HammerExtractNail(Task):
         lo, hi = (self.zone_lo, self.zone_hi) if shift is None else (self.zone_lo + shift, self.zone_hi + shift)
         return np.linalg.norm(np.maximum(lo - p, 0.0) + np.maximum(p - hi, 0.0), axis=-1)
 
-    def stage_guess(self, s, x, a, b):
+    def stage_guess(self, s, x, a, b, start):
         """The extract stage starts from a straight pull: the engaged claw raised along world +z
-        by the lift the milestone needs (plus its margin), the other set-points held."""
+        by the lift the milestone needs (plus its margin), from `start` (this task ramps from
+        the tool, optimizer.ramp_from: an engage that presses the claw against the shaft leaves
+        the set-point millimetres away, and pulling from there drags the slot off the shaft)."""
         if s != len(self.stages) - 1:
             return None
         R = quat_to_mat(np.asarray(self.cfg["mount"]["root_quat"], dtype=float))
         up_in_root = R.T @ np.array([0.0, 0.0, 1.0])   # the drive's x, y, z are root-frame
         n = b - a
-        blk = np.repeat(x[a - 1:a], n, axis=0)
+        blk = np.repeat(np.asarray(start, float)[None], n, axis=0)
         lift = self.thr("up_target") + self.thr("guess_extra_lift")
         blk[:, :3] += np.linspace(1.0 / n, 1.0, n)[:, None] * lift * up_in_root[None]
         return np.clip(blk, -self.sim.bounds, self.sim.bounds)
@@ -138,7 +140,7 @@ class HammerExtractNail(Task):
         down, up = self.scene_q(tr, "nail_down"), self.scene_q(tr, "nail_up")
         e = self.marker(tr, "extract")
         if s == 0:
-            ok = self._contact_ok(tr)[:, :j + 1].any(axis=1)
+            ok = self._contact_ok(tr)[:, :j + 1].any(axis=1) & pen_ok
             d = np.min(np.linalg.norm(self.marker(tr, "hammer")[:, :j + 1] - self.cap, axis=-1), axis=1)
             return ok, 1 - d / self.thr("approach_scale")
         if s == 1:
@@ -146,7 +148,7 @@ class HammerExtractNail(Task):
         held = down[:, j] >= self.thr("down_depth")
         if s == 2:
             d = self._zone_dist(e[:, j], self.offset)
-            return ((d <= self.thr("transfer_distance")) & held & (up[:, j] <= self.thr("premature_lift")),
+            return ((d <= self.thr("transfer_distance")) & held & pen_ok & (up[:, j] <= self.thr("premature_lift")),
                     1 - d / self.thr("transfer_scale"))
         if s == 3:
             d = self._zone_dist(e[:, j])

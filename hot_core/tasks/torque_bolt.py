@@ -28,7 +28,7 @@ class TorqueBolt(Task):
     def stage_target(self, s):
         return ("torque", self.pre) if s == 0 else ("torque", self.centre) if s == 1 else None
 
-    def stage_guess(self, s, x, a, b):
+    def stage_guess(self, s, x, a, b, start):
         if s != 2 or self.geometry.rotation_mode != "roll":
             return None
         # a roll about the bolt axis, ramped to a little past the target; translations held
