@@ -49,15 +49,26 @@ scene:
         type: slide
         axis: [0, 0, -1]
         range: [0.0, 0.025]            # reference limit [0, 2.5]
-        # the drive presses with at most 40 N, so 60 N of friction makes this a nail that only an impact drives
-        frictionloss: 60.0
-        damping: 40.0                  # N s/m: further loss while it moves
-        armature: 0.01
+        # The drive presses with at most 40 N, so 45 N of friction makes this a nail that only an
+        # impact drives (a strike, then the drive's push behind it). At 60 N with 40 N s/m of
+        # damping, an honest strike within the action bounds (the drive's 40 N against its own
+        # 80 N s/m damping caps it near 1.2 m/s) did not drive it on 6 of 8 seeds; the earlier
+        # successes were a sideways sweep dragging the cap down by friction (see nail_down_cap).
+        frictionloss: 45.0
+        damping: 10.0                  # N s/m: further loss while it moves
+        # The joint's inertia. At 0.01 kg (about the nail's own mass) the contact with a 1 kg
+        # hammer is soft in force terms (MuJoCo's contact is acceleration-based): the pressed cap
+        # sank 2.4 mm for tens of ms and the strike's outcome changed with the step. At 0.2 kg
+        # the down-nail's depth agrees within 2 mm from 2 ms to 0.25 ms (4 seeds) and the cap
+        # stays within the 1 mm limit (tests/test_task_physics.py).
+        armature: 0.2
       geoms:
         # steel shaft 0.4 x 0.4 x 6 and cap 1.8 x 1.8 x 0.4 at +3.2; nails never collide with the board.
         # The shank is smooth steel (mu 0.05, priority above the tool's so it is the value used).
         - {name: nail_down_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
-        - {name: nail_down_cap, type: box, pos: [0.0, 0.0, 0.032], size: [0.009, 0.009, 0.002], density: 7850, rgba: [0.8, 0.3, 0.3, 1], contype: 0, conaffinity: 2}
+        # Smooth steel like the shank: a tool sweeping down past the cap's rim cannot drag the nail
+        # down by friction (at the tool's mu 0.8 a sideways blow sank it 24 mm at 2 ms, 10 at 0.25 ms)
+        - {name: nail_down_cap, type: box, pos: [0.0, 0.0, 0.032], size: [0.009, 0.009, 0.002], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.8, 0.3, 0.3, 1], contype: 0, conaffinity: 2}
     - name: nail_up
       pos: [0.185, -0.12, -0.051]      # reference joint (18.5, -12, -5.1), axis +Z
       joint:
