@@ -56,6 +56,7 @@ gripper:
   # housing radius and mass. The paper's experiments gripped the handle with one.
   length_m: 0.12          # flange to the grasp centre, along the flange's +Z
   radius_m: 0.035
+  housing_length_m: 0.084 # the housing's cylinder from the flange (the fingers reach on to the grasp)
   mass_kg: 0.45
 
 tool_mount:

@@ -99,6 +99,10 @@ mount:
   root_pos: [0.123, 0.0, 0.0]               # reference root (12.3, 0, 0)
   root_quat: [0.0, 1.0, 0.0, 0.0]           # flipped 180 deg about X: root-frame y and z are mirrored
   handle_quat: [0.70710678, 0.0, 0.0, 0.70710678]   # handle along X, head end toward +X
+  # the RM75-B's gripper housing (config/arm.yaml) rides behind the grip end and collides in
+  # stage 1: with the handle level a few cm above the board, 6 of 10 stage-1 successes ran the
+  # gripper 4.6-24.5 mm into the board and the arm refused them
+  gripper_housing: true
 drive:
   slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}
   hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}

@@ -217,9 +217,9 @@ def build_arm_spec(cfg: ArmConfig | None = None, tool: ToolGeometry | None = Non
         act.forcerange = [-cfg.effort[i], cfg.effort[i]]
         parent = body
     parent.add_site(name=FLANGE_SITE, size=[0.006, 0, 0])
-    gl = float(cfg.gripper["length_m"])
+    hl = float(cfg.gripper["housing_length_m"])
     parent.add_geom(name=PREFIX + "gripper", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
-                    size=[float(cfg.gripper["radius_m"]), 0.35 * gl, 0], pos=[0, 0, 0.35 * gl],
+                    size=[float(cfg.gripper["radius_m"]), 0.5 * hl, 0], pos=[0, 0, 0.5 * hl],
                     mass=float(cfg.gripper["mass_kg"]), contype=0, conaffinity=0,
                     rgba=[0.3, 0.3, 0.3, 1])
     add_tool(parent, tool, cfg, ToolMount.from_config(cfg, tool), wrist=wrist, spec=spec)

@@ -57,6 +57,19 @@ def need(cfg: dict, key: str, task: str):
     return cfg[key]
 
 
+def gripper_housing(handle_half_length: float) -> tuple[float, float, float]:
+    """The RM75-B gripper's housing in the handle frame, from config/arm.yaml (gripper,
+    tool_mount): (radius, y0, y1), a cylinder along the handle's +Y from y0 to y1. The arm
+    holds the handle grip_inset in from its +Y end with the flange length_m further back
+    (hot_core.arm.model.ToolMount); the housing spans housing_length_m from the flange."""
+    from hot_core import config_dir
+    with open(config_dir() / "arm.yaml") as fh:
+        arm = yaml.safe_load(fh)
+    g, mount = arm["gripper"], arm["tool_mount"]
+    flange = handle_half_length - float(mount["grip_inset_m"]) + float(g["length_m"])
+    return float(g["radius_m"]), flange - float(g["housing_length_m"]), flange
+
+
 def material_density() -> float:
     from hot_core.library import load_library
     return load_library().density
@@ -271,6 +284,19 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
         g.density = rho
         solid(g)
         g.rgba = [0.2, 0.5, 0.9, 1.0] if b.group is None else [0.95, 0.45, 0.15, 1.0]
+    if mount.get("gripper_housing"):
+        # the arm's gripper housing moves with the tool: stage 1 keeps it out of the scene too
+        # (its contacts count as the tool's: penetration and the severe limit), massless
+        r, y0, y1 = gripper_housing(float(h.half_extents[1]))
+        gg = tool.add_geom()
+        gg.name = "gripper_housing"
+        gg.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+        gg.size = [r, 0.5 * (y1 - y0), 0.0]
+        gg.pos = np.asarray(h.center, dtype=float) + np.array([0.0, 0.5 * (y0 + y1), 0.0])
+        gg.quat = [0.70710678, 0.70710678, 0.0, 0.0]
+        gg.density = 0.0
+        solid(gg)
+        gg.rgba = [0.3, 0.3, 0.3, 0.4]
     for grp in geometry.groups:
         s = tool.add_site()
         s.name = f"marker_{grp.label}"
