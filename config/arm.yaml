@@ -242,8 +242,9 @@ compliant_wrist:
   # stage 1's, against 14 of 15 at up to 2.7x with tool_path. SweepBalls keeps 10 of 13 with
   # tool_path; with filtered_setpoints at its drive's 40 N / 10 N m the wrist joints saturate (2
   # of 13 lost to tracking), and at 25 N / 5 N m it kept 13 of 15 but a single cube then sweeps
-  # both balls in (tests/test_degenerate_tools.py), so neither is taken. ScoopBalls keeps 15 of
-  # 15 with tool_path (15 with filtered_setpoints).
+  # both balls in (tests/test_degenerate_tools.py), so neither is taken; with the raw set-points
+  # (setpoints) all 13 keep the task and 11 the tracking tolerance, which SweepBalls now uses.
+  # ScoopBalls keeps 15 of 15 with tool_path (15 with filtered_setpoints).
   follow: tool_path
 
 safety:
