@@ -212,6 +212,10 @@ compliant_wrist:
   match_task_drive: true
   slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}     # kg, N/m, N s/m, N (per axis)
   hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}     # kg m^2, N m/rad, N m s/rad, N m
+  # [EST] The most the unit pushes with, whatever the task's drive: what the RM75-B's 10 N m
+  # wrist joints (5-7) hold with the tool 0.3-0.4 m beyond joint 5. At SweepBalls' 40 N / 10 N m
+  # two executions saturated joints 5 and 6 and lost 9-15 mm of tracking; capped, both keep it.
+  force_limit_max: {slide: 25.0, hinge: 5.0}
   hinge_axis_handle: [0.0, 1.0, 0.0]   # free space: the compliant turn is about the handle's own axis
   # the unit's springs are preloaded for the tool's weight, as the sim's drive holds the tool
   # gravity-compensated (MuJoCo gravcomp on the tool body)
@@ -243,7 +247,8 @@ compliant_wrist:
   # tool_path; with filtered_setpoints at its drive's 40 N / 10 N m the wrist joints saturate (2
   # of 13 lost to tracking), and at 25 N / 5 N m it kept 13 of 15 but a single cube then sweeps
   # both balls in (tests/test_degenerate_tools.py), so neither is taken; with the raw set-points
-  # (setpoints) all 13 keep the task and 11 the tracking tolerance, which SweepBalls now uses.
+  # (setpoints) all 13 keep the task and 11 the tracking tolerance, 13 with force_limit_max
+  # above: SweepBalls now uses setpoints.
   # ScoopBalls keeps 15 of 15 with tool_path (15 with filtered_setpoints).
   follow: tool_path
 

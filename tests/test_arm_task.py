@@ -291,3 +291,26 @@ def test_the_wrist_moved_along_the_filtered_set_points_exerts_the_drives_force()
     lim = np.array([wrist.slide["force_limit"]] * 3 + [wrist.hinge["force_limit"]])
     v = np.vstack([np.zeros((1, 4)), tr.qvel[0][:, tk.b.tool_qvel]])
     assert np.allclose(kp * (wf - x), np.clip(kp * (s - x) - kv * v, -lim, lim))
+
+
+def test_the_wrist_never_pushes_harder_than_the_arm_holds():
+    """SweepBalls' drive pushes with 40 N and 10 N m; the wrist on the RM75-B takes the drive's
+    stiffness but at most compliant_wrist.force_limit_max (what its 10 N m wrist joints hold)."""
+    import copy
+    from hot_core.arm.config import load_arm_config
+    from hot_core.arm.model import Wrist
+    from hot_core.errors import ConfigError
+    from hot_core.execution.task_scene import task_wrist
+    cfg = load_arm_config()
+    cap = cfg.raw["compliant_wrist"]["force_limit_max"]
+    task_cfg = load_task_config("sweep_balls")
+    _, _, sim, _ = replay("sweep_balls", reference_design("sweep_balls"), np.zeros((12, 4)))
+    wrist = task_wrist(cfg, sim.m, task_cfg)
+    assert task_cfg["drive"]["slide"]["force_limit"] > cap["slide"]
+    assert wrist.slide["force_limit"] == cap["slide"] and wrist.hinge["force_limit"] == cap["hinge"]
+    assert wrist.slide["kp"] == task_cfg["drive"]["slide"]["kp"]        # the drive's stiffness kept
+    broken = copy.copy(cfg)
+    broken.raw = copy.deepcopy(cfg.raw)
+    del broken.raw["compliant_wrist"]["force_limit_max"]
+    with pytest.raises(ConfigError, match="compliant_wrist.force_limit_max"):
+        Wrist.from_config(broken, drive=task_cfg["drive"])

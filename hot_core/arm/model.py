@@ -62,6 +62,11 @@ class Wrist:
         keys = ("armature", "kp", "kv", "force_limit")
         slide = {k: float(src["slide"][k]) for k in keys}
         hinge = {k: float(src["hinge"][k]) for k in keys}
+        # the unit never pushes harder than the arm behind it can hold (compliant_wrist.force_limit_max)
+        from hot_core.arm.config import need
+        cap = need(w, "force_limit_max", cfg, "compliant_wrist")
+        slide["force_limit"] = min(slide["force_limit"], float(cap["slide"]))
+        hinge["force_limit"] = min(hinge["force_limit"], float(cap["hinge"]))
         axis = np.asarray(hinge_axis if hinge_axis is not None else w["hinge_axis_handle"], float)
         axis = axis / np.linalg.norm(axis)
         return cls(slide, hinge, tuple(float(x) for x in axis), bool(w.get("gravity_compensated", True)))
