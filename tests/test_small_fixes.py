@@ -57,3 +57,16 @@ def test_the_demo_executes_its_design_on_the_arm(tmp_path, capsys):
     assert r["refused"] is False and r["success"] is True, r.get("reasons")
     assert json.loads((tmp_path / "execution_report.json").read_text())["milestones"] == 3
     assert "arm execution: success=True" in capsys.readouterr().out
+
+
+def test_a_refused_structure_is_infeasible_evidence_not_silence():
+    """A structure refused before simulation (validate's "design: ...", the space's unrealizable
+    terminals) is a verdict on that terminal: the searcher gets an infeasible outcome (category 0);
+    a crash or a timeout stays an invalid one (no evidence)."""
+    refused = [{"valid": False, "reason": "design: body 3 (panel): touches the rest of the tool only along edges"},
+               {"valid": False, "reason": "structure.unrealizable: no construction of this terminal has actual docks"}]
+    for r in refused:
+        o, why = DesignRun._outcome(None, r)
+        assert o.valid and not o.feasible and o.milestones == 0 and why == ""
+    o, why = DesignRun._outcome(None, {"valid": False, "reason": "timed out after 120 s; worker killed and replaced"})
+    assert not o.valid and why.startswith("timed out")

@@ -49,6 +49,11 @@ class _Stopped(Exception):
     """stop() during the space sweep: the sweep is abandoned (nothing cached), the store closed."""
 
 
+# invalid results whose reason is a refusal of the structure before any simulation
+# (hot_core.validate's "design: ...", the space's "structure.unrealizable: ...")
+REFUSED_STRUCTURE = ("design", "structure.unrealizable")
+
+
 def reason_key(reason: str) -> str:
     """The kind of an invalid result, as its stored reason names it: the config-style key it
     names ("structure.unrealizable: ..." and "raised ValueError: proposal 7:
@@ -423,6 +428,12 @@ class DesignRun:
         """(Outcome for the searcher, reason it is invalid or '')."""
         from hot_core.search import Outcome
         if not r["valid"]:
+            if reason_key(r.get("reason") or "") in REFUSED_STRUCTURE:
+                # a verdict on the terminal itself (no dock sequence builds it, or a part hangs on
+                # an edge): infeasible evidence, category 0, as a severe overlap is. As no evidence
+                # the DAG region holding such terminals kept its prior while real failures lowered
+                # the rest: BASS sent 96 % of a ScoopBalls run's guided proposals there.
+                return Outcome(milestones=0, valid=True, feasible=False), ""
             return Outcome(milestones=0, valid=False), r.get("reason") or "invalid"
         try:
             o = Outcome(milestones=int(r["milestones"]), progress=float(r["progress"]),
