@@ -88,9 +88,9 @@ def test_the_torque_tool_meets_the_bolt_no_harder_than_in_stage_1(torque):
     assert 0 < torque["under_arm"]["peak_contact_force_n"] <= 1.5 * torque["stage1"]["peak_contact_force_n"]
 
 
-HAMMER_UNDER_ARM = pytest.mark.xfail(strict=True, reason="issue 12 open: the stored hammer action (stage-1 seed 1: a "
-                                     "strike, then a pry by the straddling claw) is refused: its strike posture runs the "
-                                     "gripper into the board; Hammer's drive and mount are not yet the arm's")
+HAMMER_UNDER_ARM = pytest.mark.xfail(strict=True, reason="issue 12 open: the stored hammer action (stage-1 seed 0: a "
+                                     "strike, then a pry by the straddling claw) reaches hammer_contact only under the "
+                                     "arm: the arm follows it ~3x slower and its strike no longer drives the nail")
 
 
 @pytest.mark.parametrize("task", ["sweep_balls", "scoop_balls", pytest.param("hammer_extract_nail", marks=HAMMER_UNDER_ARM)])
