@@ -130,11 +130,12 @@ class Task:
         det = {"max_penetration_m": depth, "max_penetration_into": where}
         if depth > self.thr("severe_penetration"):
             return False, False, f"severe overlap: tool {depth * 1000:.1f} mm into {where}", det
-        if self.th.get("penetration_hold_s"):
+        hold = float(self.th.get("penetration_hold_s", 0.0))
+        if hold:
             depth, where = self.deepest_overlap(tr, held=True)
             det["held_penetration_m"] = depth
         if depth > self.thr("max_penetration"):
-            held = f" for {float(self.th['penetration_hold_s']) * 1e3:g} ms" if self.th.get("penetration_hold_s") else ""
+            held = f" for {hold * 1e3:g} ms" if hold else ""
             return True, False, (f"penetration: tool {depth * 1000:.2f} mm into {where}{held} "
                                  f"(limit {self.thr('max_penetration') * 1000:.1f} mm)"), det
         return True, True, "", det

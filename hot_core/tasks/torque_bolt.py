@@ -33,9 +33,9 @@ class TorqueBolt(Task):
             return None
         # a roll about the bolt axis, ramped to a little past the target; translations held
         n = b - a
-        blk = np.repeat(x[a - 1:a], n, axis=0)
+        blk = np.repeat(np.asarray(start, float)[None], n, axis=0)
         overshoot = self.thr("guess_overshoot")
-        blk[:, 3] = x[a - 1, 3] + np.linspace(1.0 / n, 1.0, n) * (self.target * overshoot)
+        blk[:, 3] = start[3] + np.linspace(1.0 / n, 1.0, n) * (self.target * overshoot)
         return blk
 
     def _split(self, p: np.ndarray, target: np.ndarray):
