@@ -40,8 +40,10 @@ def test_nails_hold_a_dry_friction_threshold(dt):
     # just below / above the threshold
     assert abs(_push("hammer_extract_nail", "nail_up", force=cfg["nail_up"] - 1.0, dt=dt)["nail_up"]) < 1e-5
     assert _push("hammer_extract_nail", "nail_up", force=cfg["nail_up"] + 1.0, dt=dt)["nail_up"] > 0.015
-    # the down-nail: the drive's 40 N press does nothing, more than its friction drives it
-    assert abs(_push("hammer_extract_nail", "nail_down", force=-40.0, dt=dt)["nail_down"]) < 1e-5
+    # the down-nail: the drive's hardest press does nothing, more than its friction drives it
+    press = load_task_config("hammer_extract_nail")["drive"]["slide"]["force_limit"]
+    assert press < cfg["nail_down"]
+    assert abs(_push("hammer_extract_nail", "nail_down", force=-press, dt=dt)["nail_down"]) < 1e-5
     assert _push("hammer_extract_nail", "nail_down", force=-(cfg["nail_down"] + 2.0), dt=dt)["nail_down"] > 0.015
 
 

@@ -498,6 +498,9 @@ class TaskObserver:
                      and np.abs(qvel[:, self.v_dst]).max(initial=0.0) < sim.max_speed)
         tr = Trace(t=np.arange(1, n + 1) * dt, qpos=qpos[None], qvel=qvel[None], sensor=sensor[None],
                    ctrl=drive[None], valid=np.array([valid]))
+        # the gripper's clearance is the arm's own to measure (self.clearance, on the real
+        # gripper), not the set-point probe's: this trace's ctrl is the tool's executed pose
+        tr.gripper_pen = np.zeros((1, n))
         return tr, view, t_exec
 
     def summary(self) -> dict:

@@ -41,6 +41,10 @@ class Trace:
     sensor: np.ndarray       # (B, N, nsensordata)
     ctrl: np.ndarray         # (B, N, nu)
     valid: np.ndarray        # (B,) bool: finite and within speed limits
+    # where the arm will carry its gripper (B, N, 4), for a task that checks it there
+    # (mount.gripper_housing: setpoint); and that gripper's penetration once measured (B, N)
+    followed: np.ndarray | None = None
+    gripper_pen: np.ndarray | None = None
 
 
 class Simulator:
@@ -139,7 +143,19 @@ class Simulator:
     def rollout_action(self, action: np.ndarray, step0: int = 0, step1: int | None = None,
                        init_state: np.ndarray | None = None) -> Trace:
         ctrl = self.setpoints(action, step0, step1)
-        return self.run(self.state0 if init_state is None else init_state, ctrl)
+        tr = self.run(self.state0 if init_state is None else init_state, ctrl)
+        self._follow(tr, action, step0, step1)
+        return tr
+
+    def _follow(self, tr: Trace, action: np.ndarray, step0: int, step1: int | None) -> None:
+        """Attach to the trace where the arm will carry its gripper (tr.followed, like ctrl),
+        for a task that checks it there (hot_core.sim.scene.GripperProbe): a filter over the
+        set-points from the start, so a stage's window gets the filter's state at its start."""
+        probe = self.b.gripper_probe
+        if probe is None:
+            return
+        full = tr.ctrl if step0 == 0 else self.setpoints(action[None] if action.ndim == 2 else action, 0, step1)
+        tr.followed = probe.followed(full, self.dt)[:, step0:]
 
     def state_at(self, action: np.ndarray, step: int) -> np.ndarray:
         """Full state after `step` steps of one action (0 = initial)."""
@@ -191,6 +207,7 @@ class Simulator:
             valid = False
         tr = Trace(t=(np.arange(1, N + 1) * self.dt), qpos=qpos[None], qvel=qvel[None], sensor=sens[None],
                    ctrl=ctrl[None], valid=np.array([valid]))
+        self._follow(tr, action, 0, None)
         return tr, pen, names
 
     def initial_penetration(self):

@@ -57,17 +57,150 @@ def need(cfg: dict, key: str, task: str):
     return cfg[key]
 
 
+def _arm_yaml() -> dict:
+    from hot_core import config_dir
+    with open(config_dir() / "arm.yaml") as fh:
+        return yaml.safe_load(fh)
+
+
 def gripper_housing(handle_half_length: float) -> tuple[float, float, float]:
     """The RM75-B gripper's housing in the handle frame, from config/arm.yaml (gripper,
     tool_mount): (radius, y0, y1), a cylinder along the handle's +Y from y0 to y1. The arm
     holds the handle grip_inset in from its +Y end with the flange length_m further back
     (hot_core.arm.model.ToolMount); the housing spans housing_length_m from the flange."""
-    from hot_core import config_dir
-    with open(config_dir() / "arm.yaml") as fh:
-        arm = yaml.safe_load(fh)
+    arm = _arm_yaml()
     g, mount = arm["gripper"], arm["tool_mount"]
     flange = handle_half_length - float(mount["grip_inset_m"]) + float(g["length_m"])
     return float(g["radius_m"]), flange - float(g["housing_length_m"]), flange
+
+
+# mount.gripper_housing: where stage 1 keeps the arm's gripper out of the scene. "tool": on the
+# tool (it collides; the arm follows the tool's own path, compliant_wrist.follow tool_path);
+# "setpoint": where the drive's set-point puts it (measured, not simulated: the arm carries the
+# gripper along the set-points and the compliant wrist lets the tool lag behind it, so after a
+# strike the gripper is where the set-point is, tens of mm below the tool). true means "tool".
+GRIPPER_HOUSING = ("tool", "setpoint")
+
+
+def gripper_housing_mode(mount: dict, task: str) -> str | None:
+    v = mount.get("gripper_housing")
+    if v is None or v is False:
+        return None
+    v = "tool" if v is True else v
+    if v not in GRIPPER_HOUSING:
+        raise ConfigError(task_path(task), "mount.gripper_housing",
+                          f"must be false, true, {' or '.join(GRIPPER_HOUSING)}; got {v!r}")
+    return v
+
+
+def _housing_geom(body, handle, r: float, y0: float, y1: float):
+    g = body.add_geom()
+    g.name = "gripper_housing"
+    g.type = mujoco.mjtGeom.mjGEOM_CYLINDER
+    g.size = [r, 0.5 * (y1 - y0), 0.0]
+    g.pos = np.asarray(handle.center, dtype=float) + np.array([0.0, 0.5 * (y0 + y1), 0.0])
+    g.quat = [0.70710678, 0.70710678, 0.0, 0.0]
+    g.density = 0.0
+    g.rgba = [0.3, 0.3, 0.3, 0.4]
+    return g
+
+
+class GripperProbe:
+    """The arm's gripper housing at the drive's set-points, against the scene: a copy of the
+    task model with a second, never-simulated tool chain carrying only the housing. Its pose
+    is the set-point's (the same slides and hinge), the scene bodies' the rollout's; MuJoCo's
+    collision finds how deep the housing would run into any geom the tool may touch, as the
+    arm's own plan check (hot_core.arm.clearance) will."""
+
+    def __init__(self, spec: mujoco.MjSpec, geometry: ToolGeometry, cfg: dict, task: str, nq: int):
+        mount, drive = cfg["mount"], cfg["drive"]
+        rot_axis = ROTATION_AXES[geometry.rotation_mode]
+        # the path the arm carries the gripper along (config/arm.yaml compliant_wrist.follow, or
+        # the task's arm.follow): the set-points themselves, or filtered by the drive's time
+        # constant kv / kp (hot_core.execution.task_scene.setpoint_series)
+        follow = (cfg.get("arm") or {}).get("follow") or _arm_yaml()["compliant_wrist"]["follow"]
+        if follow not in ("setpoints", "filtered_setpoints"):
+            raise ConfigError(task_path(task), "mount.gripper_housing",
+                              f"setpoint needs the arm to follow the set-points (arm.follow setpoints or "
+                              f"filtered_setpoints), not {follow!r}")
+        self.tau = None if follow == "setpoints" else np.array(
+            [float(drive["slide"]["kv"]) / float(drive["slide"]["kp"])] * 3
+            + [float(drive["hinge"]["kv"]) / float(drive["hinge"]["kp"])])
+        spec = spec.copy()
+        root = spec.worldbody.add_body()
+        root.name = "gripper_probe_root"
+        root.pos = mount["root_pos"]
+        root.quat = _quat(mount.get("root_quat", [1.0, 0.0, 0.0, 0.0]))
+        for name, ax in zip(TOOL_DOF, [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), rot_axis]):
+            jn = root.add_joint()
+            jn.name = f"gripper_probe_{name}"
+            jn.type = mujoco.mjtJoint.mjJNT_HINGE if name == "rot" else mujoco.mjtJoint.mjJNT_SLIDE
+            jn.axis = ax
+        body = root.add_body()
+        body.name = "gripper_probe"
+        body.quat = _quat(mount["handle_quat"])
+        body.mass, body.inertia, body.explicitinertial = 1e-3, [1e-6, 1e-6, 1e-6], True
+        h = geometry.bodies[0]
+        g = _housing_geom(body, h, *gripper_housing(float(h.half_extents[1])))
+        g.contype, g.conaffinity = TOOL_CONTYPE, TOOL_CONAFFINITY
+        self.m = spec.compile()
+        m = self.m
+        tool = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool")
+        off = m.geom_bodyid == tool          # the tool itself is not the arm's business here
+        m.geom_contype[off], m.geom_conaffinity[off] = 0, 0
+        self.geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "gripper_housing")
+        j0 = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "gripper_probe_x")
+        self.q_probe = int(m.jnt_qposadr[j0])
+        if self.q_probe != nq:
+            raise RuntimeError("the gripper probe's joints must follow the task model's")
+        self.nq = nq
+        self.d = mujoco.MjData(m)
+        self.every = max(1, int(round(float(_arm_yaml()["safety"]["check_interval_s"]) / m.opt.timestep)))
+
+    def followed(self, ctrl: np.ndarray, dt: float) -> np.ndarray:
+        """(B, N, 4) set-points applied from step 0 -> where the arm holds the gripper after each
+        step: w_{k+1} = s_k + (w_k - s_k) exp(-dt / tau), w_0 = s_0, as the arm is commanded."""
+        if self.tau is None:
+            return ctrl
+        from scipy.signal import lfilter
+        out = np.empty_like(ctrl)
+        for j, tau in enumerate(self.tau):
+            a = float(np.exp(-dt / max(tau, 1e-12)))
+            out[:, :, j] = lfilter([1.0 - a], [1.0, -a], ctrl[:, :, j], axis=1, zi=a * ctrl[:, :1, j])[0]
+        return out
+
+    def depth(self, qpos: np.ndarray, setpoint: np.ndarray) -> tuple[np.ndarray, list]:
+        """(N,) penetration of the housing (metres, >= 0) with the scene at qpos (N, nq) and the
+        drive at setpoint (N, 4), and the geom each deepest one is into (None where clear)."""
+        m, d = self.m, self.d
+        out, into = np.zeros(len(qpos)), [None] * len(qpos)
+        for i in range(len(qpos)):
+            d.qpos[:self.nq] = qpos[i]
+            d.qpos[self.q_probe:self.q_probe + 4] = setpoint[i]
+            mujoco.mj_kinematics(m, d)
+            mujoco.mj_collision(m, d)
+            if not d.ncon:
+                continue
+            c = d.contact
+            mine = (c.geom[:, 0] == self.geom) | (c.geom[:, 1] == self.geom)
+            if mine.any():
+                k = int(np.flatnonzero(mine)[np.argmin(c.dist[mine])])
+                if c.dist[k] < 0:
+                    out[i] = -float(c.dist[k])
+                    other = int(c.geom[k, 0] if c.geom[k, 1] == self.geom else c.geom[k, 1])
+                    into[i] = m.geom(other).name or "the scene's static geometry"
+        return out, into
+
+    def penetration(self, qpos: np.ndarray, setpoint: np.ndarray) -> np.ndarray:
+        """(B, N) from (B, N, nq) and (B, N, 4): depth at every `every`-th step (the arm's plan
+        check spacing, config/arm.yaml safety.check_interval_s), held until the next."""
+        B, N = qpos.shape[:2]
+        idx = np.arange(self.every - 1, N, self.every) if N >= self.every else np.array([N - 1])
+        out = np.zeros((B, N))
+        for b in range(B):
+            dep = self.depth(qpos[b, idx], setpoint[b, idx])[0]
+            out[b] = np.repeat(dep, self.every)[:N] if N >= self.every else dep[-1]
+        return out
 
 
 def material_density() -> float:
@@ -93,6 +226,7 @@ class BuiltModel:
     scene_bodies: dict       # scene body name -> body id
     head_geoms: list         # geom ids of the tool heads
     rot_axis: np.ndarray
+    gripper_probe: GripperProbe | None = None   # mount.gripper_housing: setpoint
 
 
 def _quat(v) -> np.ndarray:
@@ -284,19 +418,11 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
         g.density = rho
         solid(g)
         g.rgba = [0.2, 0.5, 0.9, 1.0] if b.group is None else [0.95, 0.45, 0.15, 1.0]
-    if mount.get("gripper_housing"):
+    info["gripper_housing"] = gripper_housing_mode(mount, task)
+    if info["gripper_housing"] == "tool":
         # the arm's gripper housing moves with the tool: stage 1 keeps it out of the scene too
         # (its contacts count as the tool's: penetration and the severe limit), massless
-        r, y0, y1 = gripper_housing(float(h.half_extents[1]))
-        gg = tool.add_geom()
-        gg.name = "gripper_housing"
-        gg.type = mujoco.mjtGeom.mjGEOM_CYLINDER
-        gg.size = [r, 0.5 * (y1 - y0), 0.0]
-        gg.pos = np.asarray(h.center, dtype=float) + np.array([0.0, 0.5 * (y0 + y1), 0.0])
-        gg.quat = [0.70710678, 0.70710678, 0.0, 0.0]
-        gg.density = 0.0
-        solid(gg)
-        gg.rgba = [0.3, 0.3, 0.3, 0.4]
+        solid(_housing_geom(tool, h, *gripper_housing(float(h.half_extents[1]))))
     for grp in geometry.groups:
         s = tool.add_site()
         s.name = f"marker_{grp.label}"
@@ -378,6 +504,8 @@ def build_model(task: str, geometry: ToolGeometry, timestep: float | None = None
     if edit_spec is not None:
         edit_spec(spec)
     m = spec.compile()
+    if info["gripper_housing"] == "setpoint":
+        info["gripper_probe"] = GripperProbe(spec, geometry, info["cfg"], task, m.nq)
     water = info["cfg"].get("water")
     if water:
         from hot_core.sim import water as water_mod
@@ -420,4 +548,5 @@ def index_model(m: mujoco.MjModel, task: str, geometry: ToolGeometry, info: dict
         scene_bodies={n: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in info["scene_bodies"]},
         head_geoms=heads,
         rot_axis=np.array(ROTATION_AXES[geometry.rotation_mode]),
+        gripper_probe=info.get("gripper_probe"),
     )

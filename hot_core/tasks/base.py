@@ -92,8 +92,25 @@ class Task:
 
     def tool_penetration(self, tr: Trace) -> np.ndarray:
         """(B, N) deepest penetration of any part of the tool, handle included, into any
-        scene body or static geom (the ground, a board, a wall), at every step."""
-        return np.maximum.reduce([self.penetration(tr, name) for name in self.b.contact_sensor])
+        scene body or static geom (the ground, a board, a wall), at every step; with the arm's
+        gripper at the set-points (mount.gripper_housing: setpoint), the gripper's too."""
+        pen = np.maximum.reduce([self.penetration(tr, name) for name in self.b.contact_sensor])
+        grip = self.gripper_penetration(tr)
+        return pen if grip is None else np.maximum(pen, grip)
+
+    def gripper_penetration(self, tr: Trace) -> np.ndarray | None:
+        """(B, N) how deep the arm's gripper housing, carried along the drive's set-points, runs
+        into the scene (hot_core.sim.scene.GripperProbe), or None where the task does not place
+        it there. Computed once per trace. A trace may carry its own (`gripper_pen`: the arm's
+        execution, whose gripper the arm's clearance check measures)."""
+        probe = self.b.gripper_probe
+        if probe is None:
+            return None
+        pen = tr.gripper_pen
+        if pen is None:
+            pen = probe.penetration(tr.qpos, tr.followed if tr.followed is not None else tr.ctrl)
+            tr.gripper_pen = pen
+        return pen
 
     def held_penetration(self, pen: np.ndarray) -> np.ndarray:
         """(B, N) from (B, N) per-step penetration: the depth held for at least
@@ -117,9 +134,15 @@ class Task:
         """The deepest penetration of the whole rollout (row 0) and the scene body it was into
         (held: the deepest held for penetration_hold_s)."""
         names = list(self.b.contact_sensor)
-        depth = np.array([(self.held_penetration(self.penetration(tr, n)[:1]) if held else
-                           self.penetration(tr, n)[:1]).max() for n in names])
+        pens = [self.penetration(tr, n)[:1] for n in names]
+        grip = self.gripper_penetration(tr)
+        if grip is not None:
+            names.append("gripper")
+            pens.append(grip[:1])
+        depth = np.array([(self.held_penetration(p) if held else p).max() for p in pens])
         i = int(np.argmax(depth))
+        if names[i] == "gripper":
+            return float(depth[i]), "the scene (the arm's gripper at the drive's set-point)"
         return float(depth[i]), ("the scene's static geometry" if names[i] == "world" else names[i])
 
     def penetration_verdict(self, tr: Trace) -> tuple[bool, bool, str, dict]:
