@@ -250,6 +250,9 @@ compliant_wrist:
   # (setpoints) all 13 keep the task and 11 the tracking tolerance, 13 with force_limit_max
   # above: SweepBalls now uses setpoints.
   # ScoopBalls keeps 15 of 15 with tool_path (15 with filtered_setpoints).
+  # A task's YAML may also place the slides' force limits in its drive's frame (arm:
+  # {wrist_limits: task_frame}; default wrist, along the slides, which roll with joint 7):
+  # hot_core.arm.model.Wrist.limit_frame, README "What the simulator promised".
   follow: tool_path
 
 safety:

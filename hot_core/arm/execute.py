@@ -138,6 +138,27 @@ def servo_commands(ff_model: mujoco.MjModel, cfg, sample, grid: np.ndarray, dt: 
     return q_cmd + (kd * qd_cmd + tau_ff) / kp, q_cmd
 
 
+def _wrist_servo(model: mujoco.MjModel, ix: ArmIndex):
+    """The compliant wrist's slide servo with its force limits in a frame of their own
+    (hot_core.arm.model.Wrist.limit_frame), or None where its actuators are MuJoCo's own
+    position servos. Each step: the spring-damper force -kp d - kv d' along the slides, seen
+    in the limits' frame, clipped per axis there and applied back along the slides (motor
+    actuators): the task drive's force law, whose slides do not roll with the flange."""
+    if ix.wrist_limit_site < 0 or ix.wrist_servo is None:
+        return None
+    kp, kv, lim = (float(v) for v in ix.wrist_servo)
+    qa, va, joints = ix.wrist_qpos[:3], ix.wrist_qvel[:3], ix.wrist_joints[:3]
+    acts, site = ix.wrist_actuators[:3], ix.wrist_limit_site
+
+    def apply(data):
+        f = -kp * data.qpos[qa] - kv * data.qvel[va]
+        axes = data.xaxis[joints]                       # rows: the slides' directions in the world
+        box = data.site_xmat[site].reshape(3, 3)         # columns: the limits' axes in the world
+        f_box = np.clip(box.T @ (axes.T @ f), -lim, lim)
+        data.ctrl[acts] = axes @ (box @ f_box)
+    return apply
+
+
 def run_servo(model: mujoco.MjModel, cfg, setpoint: np.ndarray, q0: np.ndarray, observer: Observer | None = None,
               on_step: Callable | None = None, q_cmd: np.ndarray | None = None) -> dict:
     """Step the arm in `model` from rest at q0 through the servo set-points (one per
@@ -176,6 +197,7 @@ def run_servo(model: mujoco.MjModel, cfg, setpoint: np.ndarray, q0: np.ndarray, 
     integ = np.zeros(7)
     dt = float(model.opt.timestep)
     use_i = q_cmd is not None and np.any(rate > 0)
+    servo = _wrist_servo(model, ix)
     record(0)
     for k in range(n_steps):
         u = setpoint[k]
@@ -183,6 +205,8 @@ def run_servo(model: mujoco.MjModel, cfg, setpoint: np.ndarray, q0: np.ndarray, 
             integ = np.clip(integ + rate * (q_cmd[k] - data.qpos[ix.qpos]) * dt, -wind, wind)
             u = setpoint[k] + integ
         data.ctrl[act] = u
+        if servo is not None:
+            servo(data)
         mujoco.mj_step(model, data)
         TAU[k] = data.actuator_force[act]
         if len(wa):

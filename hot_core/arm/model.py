@@ -37,6 +37,8 @@ HANDLE_SITE = PREFIX + "handle"
 HANDLE_REF_SITE = PREFIX + "handle_ref"
 FLANGE_SITE = PREFIX + "flange"
 WRIST_JOINTS = ("wrist_x", "wrist_y", "wrist_z", "wrist_rot")
+WRIST_LIMIT_SITE = PREFIX + "wrist_limit_frame"
+WRIST_SERVO_NUMERIC = PREFIX + "wrist_slide_servo"
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,11 @@ class Wrist:
     hinge: dict
     hinge_axis: tuple
     gravity_compensated: bool = True
+    # where the slides' per-axis force limits lie: None, along the slides themselves (they roll
+    # with the flange); else a world quaternion, the frame of the task drive's slides, which do
+    # not roll (the task's arm.wrist_limits: task_frame). The servo is then computed each step
+    # (hot_core.arm.execute.run_servo): an actively controlled compliance unit
+    limit_frame: tuple | None = None
 
     @classmethod
     def from_config(cls, cfg: ArmConfig, drive: dict | None = None, hinge_axis=None) -> "Wrist | None":
@@ -73,7 +80,8 @@ class Wrist:
 
     def as_dict(self) -> dict:
         return {"slide": dict(self.slide), "hinge": dict(self.hinge), "hinge_axis_handle": list(self.hinge_axis),
-                "gravity_compensated": self.gravity_compensated}
+                "gravity_compensated": self.gravity_compensated,
+                "limit_frame": None if self.limit_frame is None else list(self.limit_frame)}
 
 
 
@@ -139,9 +147,22 @@ def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount
             j = body.add_joint(name=PREFIX + name, axis=list(ax), armature=d["armature"],
                                type=mujoco.mjtJoint.mjJNT_HINGE if name == "wrist_rot" else mujoco.mjtJoint.mjJNT_SLIDE)
             act = spec.add_actuator(name=PREFIX + name, target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            act.set_to_position(kp=d["kp"], kv=d["kv"])
+            if wrist.limit_frame is not None and name != "wrist_rot":
+                act.set_to_motor()          # run_servo computes the servo force, limited in limit_frame
+            else:
+                act.set_to_position(kp=d["kp"], kv=d["kv"])
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
             act.forcerange = [-d["force_limit"], d["force_limit"]]
+        if wrist.limit_frame is not None:
+            # the limits' frame is fixed in the world (a site of it), the servo's numbers travel in the model
+            spec.worldbody.add_site(name=WRIST_LIMIT_SITE, quat=list(wrist.limit_frame), size=[0.001, 0, 0])
+            num = spec.add_numeric()
+            num.name = WRIST_SERVO_NUMERIC
+            num.data = [wrist.slide["kp"], wrist.slide["kv"], wrist.slide["force_limit"]]
+            # a motor's force is the box's projection, so each slide may need up to sqrt(3) x the limit
+            for name in WRIST_JOINTS[:3]:
+                a = spec.actuator(PREFIX + name)
+                a.forcerange = [-np.sqrt(3.0) * wrist.slide["force_limit"], np.sqrt(3.0) * wrist.slide["force_limit"]]
     if tool is None:
         radius = float(cfg.tool_mount["default_handle_radius_m"])
         half = mount.handle_half_length
@@ -244,9 +265,15 @@ class ArmIndex:
     handle_ref_site: int = -1
     wrist_actuators: np.ndarray | None = None   # the compliant wrist's servos (empty when rigid)
     wrist_qpos: np.ndarray | None = None
+    wrist_qvel: np.ndarray | None = None
+    wrist_joints: np.ndarray | None = None
+    wrist_limit_site: int = -1                   # Wrist.limit_frame's site (-1: the slides' own axes)
+    wrist_servo: np.ndarray | None = None        # (kp, kv, force limit) of the slides when run_servo computes them
 
     @classmethod
     def of(cls, model: mujoco.MjModel, cfg: ArmConfig) -> "ArmIndex":
+        wj = np.array([j for j in (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, PREFIX + n)
+                                   for n in WRIST_JOINTS) if j >= 0], int)
         jid = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, PREFIX + n) for n in cfg.joint_names])
         aid = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, PREFIX + n) for n in cfg.joint_names])
         if np.any(jid < 0) or np.any(aid < 0):
@@ -260,5 +287,14 @@ class ArmIndex:
                    wrist_actuators=np.array([a for a in (mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR,
                                                                            PREFIX + n) for n in WRIST_JOINTS)
                                              if a >= 0], int),
-                   wrist_qpos=np.array([model.jnt_qposadr[j] for j in (mujoco.mj_name2id(
-                       model, mujoco.mjtObj.mjOBJ_JOINT, PREFIX + n) for n in WRIST_JOINTS) if j >= 0], int))
+                   wrist_qpos=model.jnt_qposadr[wj].copy(), wrist_qvel=model.jnt_dofadr[wj].copy(), wrist_joints=wj,
+                   wrist_limit_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, WRIST_LIMIT_SITE),
+                   wrist_servo=_numeric(model, WRIST_SERVO_NUMERIC))
+
+
+def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray | None:
+    i = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_NUMERIC, name)
+    if i < 0:
+        return None
+    a = int(model.numeric_adr[i])
+    return model.numeric_data[a:a + int(model.numeric_size[i])].copy()

@@ -73,6 +73,7 @@ Numbers are in config/arm.yaml, section task_scene.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import time
 
 import mujoco
@@ -171,7 +172,24 @@ def task_wrist(cfg: ArmConfig, sim_model: mujoco.MjModel, task_cfg: dict) -> Wri
     tool = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_BODY, "tool")
     hinge = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_JOINT, TOOL_JOINTS[3])
     axis = quat_rotate_inv(sim_model.body_quat[tool], sim_model.jnt_axis[hinge])
-    return Wrist.from_config(cfg, drive=task_cfg.get("drive"), hinge_axis=axis)
+    wrist = Wrist.from_config(cfg, drive=task_cfg.get("drive"), hinge_axis=axis)
+    limits = (task_cfg.get("arm") or {}).get("wrist_limits", "wrist")
+    if limits not in WRIST_LIMITS:
+        from hot_core.sim.scene import task_path
+        raise ConfigError(task_path(task_cfg.get("name", "")), "arm.wrist_limits",
+                          f"must be one of {', '.join(WRIST_LIMITS)}, got {limits!r}")
+    if wrist is not None and limits == "task_frame":
+        # the drive's slides hang in the task's root frame: the wrist's force limits lie there too
+        root = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_BODY, "tool_root")
+        wrist = dataclasses.replace(wrist, limit_frame=tuple(float(v) for v in sim_model.body_quat[root]))
+    return wrist
+
+
+# arm.wrist_limits in a task's YAML: where the compliant wrist's per-axis slide force limits
+# lie. wrist: along its slides, which roll with the flange (joint 7). task_frame: along the
+# task drive's slides, which do not roll; with the roll turned 0.2-0.4 rad during Hammer's
+# strike the two boxes push differently once saturated, and the arm's tool slid past the cap.
+WRIST_LIMITS = ("wrist", "task_frame")
 
 
 def drive_poses(sim_model: mujoco.MjModel, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,63 @@
+"""The compliant wrist's force limits may lie in the task drive's frame (issue 12): the drive's
+slides hang in the task's root frame and do not roll, the wrist's slides roll with joint 7. A
+task that asks for it (arm.wrist_limits: task_frame) gets the drive's force box on the arm."""
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from hot_core.arm.config import load_arm_config
+from hot_core.arm.execute import _wrist_servo
+from hot_core.arm.model import ArmIndex, Wrist, build_arm_spec
+from hot_core.design import reference_design
+from hot_core.errors import ConfigError
+from hot_core.execution.task_scene import task_wrist
+from hot_core.sim.scene import build_model, load_task_config
+
+
+def _pressed(limit_frame, roll):
+    """The wrist's force in the world with the flange rolled `roll` rad by joint 7 (its axis
+    horizontal, along world x, as Hammer's handle) and the tool held 50 mm above where the
+    wrist puts it (the saturated press of a strike)."""
+    cfg = load_arm_config()
+    wrist = dataclasses.replace(Wrist.from_config(cfg), limit_frame=limit_frame)
+    m = build_arm_spec(cfg, wrist=wrist).compile()
+    ix = ArmIndex.of(m, cfg)
+    d = mujoco.MjData(m)
+    d.qpos[ix.qpos] = np.radians([0, 30, 0, 90, 0, -30, 0])
+    d.qpos[ix.qpos[6]] += roll
+    mujoco.mj_forward(m, d)
+    assert np.allclose(np.abs(d.xaxis[ix.joints[6]]), [1.0, 0.0, 0.0], atol=1e-9)
+    axes = d.xaxis[ix.wrist_joints[:3]]
+    d.qpos[ix.wrist_qpos[:3]] = axes @ np.array([0.0, 0.0, 0.05])   # the tool 50 mm up (world +z)
+    mujoco.mj_forward(m, d)
+    servo = _wrist_servo(m, ix)
+    if servo is None:
+        mujoco.mj_forward(m, d)
+        f = d.actuator_force[ix.wrist_actuators[:3]]
+    else:
+        servo(d)
+        f = d.ctrl[ix.wrist_actuators[:3]]
+    return axes.T @ f, wrist.slide["force_limit"]
+
+
+def test_a_task_frame_limit_presses_like_the_drive_whatever_the_roll():
+    for roll in (0.0, 0.3):
+        f, lim = _pressed((1.0, 0.0, 0.0, 0.0), roll)
+        assert f[2] == pytest.approx(-lim, rel=1e-9)                  # down with the limit, no more
+        assert np.abs(f[:2]).max() < 1e-9 * lim                        # and nothing sideways
+    # the wrist's own box, turned with the flange, pushes otherwise once saturated: harder, and sideways
+    f, lim = _pressed(None, 0.3)
+    assert np.linalg.norm(f - [0.0, 0.0, -lim]) > 0.1 * lim
+
+
+def test_hammer_can_ask_for_the_drive_frame_and_a_bad_value_names_the_key():
+    task = "hammer_extract_nail"
+    built = build_model(task, reference_design(task).geometry())
+    cfg = load_task_config(task)
+    assert task_wrist(load_arm_config(), built.model, cfg).limit_frame is None   # shipped: the wrist's own
+    w = task_wrist(load_arm_config(), built.model, dict(cfg, arm={"wrist_limits": "task_frame"}))
+    assert np.allclose(w.limit_frame, cfg["mount"]["root_quat"])
+    with pytest.raises(ConfigError, match="arm.wrist_limits"):
+        task_wrist(load_arm_config(), built.model, dict(cfg, arm={"wrist_limits": "flange"}))
