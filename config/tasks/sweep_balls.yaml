@@ -104,7 +104,10 @@ optimizer:
   # the optimizer's gates want the balls 3 mm further inside the pan than the milestones
   # do, so that the arm's execution (slightly other timing, sub-mm tracking) keeps them in
   gate_margin: {depth_min: 0.003, depth_max: -0.003, lateral_max: -0.003}
-  cma: {popsize: 16, sigma: 0.3, max_generations: [40, 30, 30]}
+  # restarts: a stalled contain or hold search starts again from its first guess (another seed)
+  # while the budget lasts: reference seeds 0-15, 13 -> 15 certified (seed 4's contain stalled
+  # after 0.5 s; seed 2's needed 4 restarts to keep 1 mm off the ball); hot_core.optimize.stage1.cma_stage
+  cma: {popsize: 16, sigma: 0.3, max_generations: [40, 30, 30], restarts: [0, 4, 4]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [25, 15, 15], growth_ratio: 0.75}
 render: {lookat: [0.08, 0.0, -0.04], distance: 0.32, azimuth: 120.0, elevation: -35.0}   # hot render's offscreen camera (metres, degrees)
 

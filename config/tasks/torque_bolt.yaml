@@ -130,7 +130,10 @@ optimizer:
   # closer at align, engage and the end: the arm's tool follows its stage-1 path to 0.1-0.5 mm,
   # and without the distance margins 3 of 15 stage-1 successes lost engage under the arm
   gate_margin: {turn_angle_deg: 15.0, align_distance: -0.0005, engage_distance: -0.0005, final_pose_error: -0.0005}
-  cma: {popsize: 16, sigma: [0.3, 0.1, 0.15], max_generations: [20, 40, 60], patience: [8, 8, 15]}
+  # restarts: a stalled engage or turn search starts again from its first guess (another seed)
+  # while the budget lasts: reference seeds 0-15, 14 -> 15 certified (seed 12's engage stalled
+  # after 0.5 s); hot_core.optimize.stage1.cma_stage
+  cma: {popsize: 16, sigma: [0.3, 0.1, 0.15], max_generations: [20, 40, 60], patience: [8, 8, 15], restarts: [0, 2, 2]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [10, 25, 30], accept_ratio: 1.0e-4, growth_ratio: 0.75}
 render: {lookat: [0.215, 0.0, 0.0], distance: 0.14, azimuth: 150.0, elevation: -20.0}   # hot render's offscreen camera (metres, degrees)
 

@@ -106,10 +106,6 @@ def _per_stage(v, s: int, default):
 
 def cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: int):
     z0 = _ik_start(prob)
-    opts = {"seed": int(seed) + 1, "popsize": int(cfg.get("popsize", 16)), "bounds": [-1.0, 1.0],
-            "verbose": -9, "maxiter": max_gen, "tolfun": 1e-12, "tolx": 1e-8}
-    es = cma.CMAEvolutionStrategy(z0, float(_per_stage(cfg.get("sigma"), prob.s, 0.3)), opts)
-    best = (np.inf, z0, False)
     t0 = time.process_time()
     # the incumbent itself first: a held pose may already pass
     l0, g0, _ = prob(z0[None])
@@ -117,20 +113,29 @@ def cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: in
     if best[2]:
         return best
     patience = int(_per_stage(cfg.get("patience"), prob.s, 15))
-    history = []
-    while not es.stop() and time.process_time() - t0 < budget_s:
-        Z = np.array(es.ask())
-        loss, gate, _ = prob(Z)
-        es.tell(list(Z), list(np.minimum(loss, BIG)))
-        if gate.any():
-            i = int(np.flatnonzero(gate)[np.argmin(loss[gate])])
-            return float(loss[i]), Z[i], True
-        i = int(np.argmin(loss))
-        if loss[i] < best[0]:
-            best = (float(loss[i]), Z[i], False)
-        history.append(best[0])
-        # a stage whose best loss has not moved by 1% for `patience` generations will not pass
-        if len(history) > patience and history[-1] > 0.99 * history[-1 - patience]:
+    # cma.restarts: a search that stalls (patience) starts again from the stage's first guess with
+    # another seed while the stage's budget lasts, at most this many times (default 0: it gives up)
+    restarts = int(_per_stage(cfg.get("restarts"), prob.s, 0))
+    for r in range(restarts + 1):
+        opts = {"seed": int(seed) + 1 + 7919 * r, "popsize": int(cfg.get("popsize", 16)), "bounds": [-1.0, 1.0],
+                "verbose": -9, "maxiter": max_gen, "tolfun": 1e-12, "tolx": 1e-8}
+        es = cma.CMAEvolutionStrategy(z0, float(_per_stage(cfg.get("sigma"), prob.s, 0.3)), opts)
+        history = []
+        while not es.stop() and time.process_time() - t0 < budget_s:
+            Z = np.array(es.ask())
+            loss, gate, _ = prob(Z)
+            es.tell(list(Z), list(np.minimum(loss, BIG)))
+            if gate.any():
+                i = int(np.flatnonzero(gate)[np.argmin(loss[gate])])
+                return float(loss[i]), Z[i], True
+            i = int(np.argmin(loss))
+            if loss[i] < best[0]:
+                best = (float(loss[i]), Z[i], False)
+            history.append(best[0])
+            # a search that has not moved the stage's best loss by 1% for `patience` generations will not pass
+            if len(history) > patience and history[-1] > 0.99 * history[-1 - patience]:
+                break
+        if time.process_time() - t0 >= budget_s:
             break
     return best
 
