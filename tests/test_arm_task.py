@@ -88,6 +88,18 @@ def test_the_torque_tool_meets_the_bolt_no_harder_than_in_stage_1(torque):
     assert 0 < torque["under_arm"]["peak_contact_force_n"] <= 1.5 * torque["stage1"]["peak_contact_force_n"]
 
 
+def test_the_peak_force_is_also_reported_over_the_designs_own_path(torque):
+    """After the path the arm brakes what still moves and settles; stage 1 stops at its
+    horizon. The in-path peak leaves that out, and it can only be the smaller one."""
+    ua = torque["under_arm"]
+    assert 0 < ua["peak_contact_force_in_path_n"] <= ua["peak_contact_force_n"]
+    assert torque["force_ratio_in_path"] == pytest.approx(
+        ua["peak_contact_force_in_path_n"] / torque["stage1"]["peak_contact_force_n"])
+    path_end = torque["duration_s"] - torque["stop_duration_s"]
+    if ua["peak_contact_force_t_s"] <= path_end:
+        assert ua["peak_contact_force_in_path_n"] == ua["peak_contact_force_n"]
+
+
 HAMMER_UNDER_ARM = pytest.mark.xfail(strict=True, reason="issue 12 open: the stored hammer action (stage-1 seed 0: a "
                                      "strike, then a pry by the straddling claw) reaches hammer_contact only under the "
                                      "arm: the arm follows it ~3x slower and its strike no longer drives the nail")

@@ -44,7 +44,9 @@ def one_case(task: str, seed: int) -> dict:
     if not r.get("refused"):
         s1, ua = r.get("stage1") or {}, r.get("under_arm") or {}
         row.update(stage1_peak_force_n=s1.get("peak_contact_force_n"), arm_peak_force_n=ua.get("peak_contact_force_n"),
-                   force_ratio=r.get("force_ratio"),
+                   force_ratio=r.get("force_ratio"), force_ratio_in_path=r.get("force_ratio_in_path"),
+                   arm_peak_force_t_s=ua.get("peak_contact_force_t_s"),
+                   path_end_s=(r["duration_s"] - r["stop_duration_s"]) if r.get("duration_s") is not None else None,
                    stage1_setpoint_error_max_m=s1.get("setpoint_error_max_m"),
                    arm_setpoint_error_max_m=ua.get("setpoint_error_max_m"),
                    tool_path_error_rms_m=ua.get("tool_path_error_rms_m"),
@@ -75,6 +77,9 @@ def _summary(task: str, rows: list) -> dict:
             "refused": sum(1 for r in ideal if r.get("refused")),
             "arm_scene_collisions": sum(1 for r in ran if r.get("arm_scene_overlaps")),
             "max_force_ratio": max((r["force_ratio"] for r in ran if r.get("force_ratio") is not None), default=None),
+            # over the design's own path only (the arm's braking past its end and settling left out)
+            "max_force_ratio_in_path": max((r["force_ratio_in_path"] for r in ran
+                                            if r.get("force_ratio_in_path") is not None), default=None),
             "median_stage1_peak_force_n": med("stage1_peak_force_n"), "median_arm_peak_force_n": med("arm_peak_force_n"),
             "max_arm_peak_force_n": max((r["arm_peak_force_n"] for r in ran if r.get("arm_peak_force_n") is not None),
                                         default=None),
@@ -104,7 +109,7 @@ def run(args):
         print(json.dumps({"benchmark": "arm-tasks", "seeds": args.seeds, "summary": summaries, "rows": rows}))
         return 0
     head = (f"{'task':<20} {'sim ok':>6} {'kept':>5} {'stretch':>7} {'RMS mm':>7} {'max mm':>7} {'viol':>4} "
-            f"{'coll':>4} {'F s1 N':>7} {'F arm N':>7} {'F max x':>7} {'plan ms':>7}")
+            f"{'coll':>4} {'F s1 N':>7} {'F arm N':>7} {'F max x':>7} {'in path':>7} {'plan ms':>7}")
     print(head)
     print("-" * len(head))
     for s in summaries:
@@ -114,7 +119,8 @@ def run(args):
               f"{f(s['median_time_stretch']):>7} {f(s['median_tracking_rms_m'], 1e3, '{:.3f}'):>7} "
               f"{f(s['max_tracking_m'], 1e3, '{:.3f}'):>7} {s['limit_violations']:>4} {s['arm_scene_collisions']:>4} "
               f"{f(s['median_stage1_peak_force_n'], 1, '{:.1f}'):>7} {f(s['median_arm_peak_force_n'], 1, '{:.1f}'):>7} "
-              f"{f(s['max_force_ratio']):>7} {f(s['median_plan_seconds'], 1e3, '{:.0f}'):>7}")
+              f"{f(s['max_force_ratio']):>7} {f(s['max_force_ratio_in_path']):>7} "
+              f"{f(s['median_plan_seconds'], 1e3, '{:.0f}'):>7}")
         for why, n in s["failures"].items():
             print(f"{'':<20}   lost x{n}: {why}")
     return 0

@@ -410,6 +410,7 @@ class TaskObserver:
         self.outcome = None
         self.clearance = {"samples": 0, "overlap_samples": 0, "min_distance_m": float("inf"), "worst_pair": None}
         self.peak_force, self.peak_force_step = 0.0, 0
+        self.force = []          # the tool's contact force on the scene at every step (N)
 
     def _index(self, model):
         self.model = model
@@ -462,10 +463,10 @@ class TaskObserver:
         self.sensor.append(data.sensordata.copy())
         self.hpos.append(data.site_xpos[self.site].copy())
         self.hquat.append(data.xquat[self.tool_body].copy())
-        if data.ncon:
-            f = tool_contact_force(model, data, self.tool_body)
-            if f > self.peak_force:
-                self.peak_force, self.peak_force_step = f, self.step
+        f = tool_contact_force(model, data, self.tool_body) if data.ncon else 0.0
+        self.force.append(f)
+        if f > self.peak_force:
+            self.peak_force, self.peak_force_step = f, self.step
         self.step += 1
         if self.step % self.every == 0:
             self._measure(model, data)
@@ -645,6 +646,11 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     out.update(base)
     dt = report.timestep_s
     under_arm = {"peak_contact_force_n": observer.peak_force, "peak_contact_force_t_s": observer.peak_force_step * dt}
+    # the same over the design's own path only: after it the arm brakes what is still moving
+    # (timing.stop_past_end) and settles, which stage 1, cut at its horizon, never simulates
+    path_end = report.duration_s - report.stop_duration_s
+    in_path = np.asarray(observer.force[:int(round(path_end / dt)) + 1])
+    under_arm["peak_contact_force_in_path_n"] = float(in_path.max()) if len(in_path) else 0.0
     under_arm.update(_tool_deviation(report, plan, trajectory, s_pos, sim))
     out.update({
         "success": bool(execution_ok and outcome["success"] and not clear["overlap_samples"]),
@@ -657,6 +663,8 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
         "under_arm": under_arm,
         "force_ratio": (under_arm["peak_contact_force_n"] / stage1["peak_contact_force_n"]
                         if stage1 and stage1["peak_contact_force_n"] > 1e-9 else None),
+        "force_ratio_in_path": (under_arm["peak_contact_force_in_path_n"] / stage1["peak_contact_force_n"]
+                                if stage1 and stage1["peak_contact_force_n"] > 1e-9 else None),
         "arm_scene_clearance": {**clear, "tolerance_m": float(settings["clearance_tolerance_m"]),
                                 "interval_s": float(settings["clearance_interval_s"])},
         "reasons": reasons,
