@@ -11,7 +11,7 @@ from hot_core.design import reference_design
 from hot_core.errors import ConfigError
 from hot_core.evaluate import _setup
 from hot_core.execution.task_scene import setpoint_series, task_wrist
-from hot_core.sim.scene import build_model, load_task_config
+from hot_core.sim.scene import build_model, drive_filtered, load_task_config
 
 TASK = "hammer_extract_nail"
 AT_SETPOINTS = {"mount": {"gripper_housing": "setpoint"}, "arm": {"follow": "filtered_setpoints"}}
@@ -38,6 +38,11 @@ def test_the_probe_follows_the_path_the_arm_is_commanded():
     wrist = task_wrist(load_arm_config(), sim.m, load_task_config(TASK))   # its kv / kp is the drive's
     _, w = setpoint_series(tr, wrist, sim.dt, prefilter=True)
     assert np.abs(tr.followed[0] - w[1:]).max() < 1e-12
+    # the fixed-step filter (scipy's lfilter) is the recursion the arm's own pacing uses
+    s = np.vstack([tr.ctrl[0], tr.ctrl[0, -1:]])
+    tau = wrist.slide["kv"] / wrist.slide["kp"], wrist.hinge["kv"] / wrist.hinge["kp"]
+    steps = np.full(len(s) - 1, sim.dt)
+    assert np.abs(drive_filtered(s, [tau[0]] * 3 + [tau[1]], steps) - w).max() < 1e-12
     # a stage's window starts from the filter's state there, not from rest
     k0 = int(sim.knot_steps[sim.K // 2])
     part = sim.rollout_action(x, k0, sim.nstep, sim.state_at(x[0], k0))

@@ -88,6 +88,7 @@ from hot_core.arm.model import HANDLE_SITE, PREFIX, Wrist
 from hot_core.arm.plan import plan_trajectory
 from hot_core.errors import ConfigError
 from hot_core.rotations import quat_conj, quat_mul, quat_rotate_inv, twist_angle
+from hot_core.sim.scene import drive_filtered
 
 SCENE_PREFIX = "scene/"
 # the reason execute_plan gives when the observer's summary says the task failed
@@ -232,12 +233,7 @@ def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool, tool_qp
         return s, s.copy()
     tau = np.array([wrist.slide["kv"] / wrist.slide["kp"]] * 3 + [wrist.hinge["kv"] / wrist.hinge["kp"]])
     # dt: the step, or the execution times of the states (the arm's own, slower pacing)
-    steps = np.diff(dt) if np.ndim(dt) else np.full(len(s) - 1, float(dt))
-    decay = np.exp(-steps[:, None] / np.maximum(tau, 1e-12)[None, :])
-    w = np.empty_like(s)
-    w[0] = s[0]
-    for k in range(len(s) - 1):
-        w[k + 1] = s[k] + (w[k] - s[k]) * decay[k]
+    w = drive_filtered(s, tau, np.diff(dt) if np.ndim(dt) else float(dt))
     if clip and tool_qpos is not None:
         # beyond force_limit / kp from the tool the drive is saturated: a set-point
         # further away asks for no more force, only for a longer reach of the arm
@@ -409,7 +405,6 @@ class TaskObserver:
         self.model = None
         self.outcome = None
         self.clearance = {"samples": 0, "overlap_samples": 0, "min_distance_m": float("inf"), "worst_pair": None}
-        self.peak_force, self.peak_force_step = 0.0, 0
         self.force = []          # the tool's contact force on the scene at every step (N)
 
     def _index(self, model):
@@ -463,10 +458,7 @@ class TaskObserver:
         self.sensor.append(data.sensordata.copy())
         self.hpos.append(data.site_xpos[self.site].copy())
         self.hquat.append(data.xquat[self.tool_body].copy())
-        f = tool_contact_force(model, data, self.tool_body) if data.ncon else 0.0
-        self.force.append(f)
-        if f > self.peak_force:
-            self.peak_force, self.peak_force_step = f, self.step
+        self.force.append(tool_contact_force(model, data, self.tool_body) if data.ncon else 0.0)
         self.step += 1
         if self.step % self.every == 0:
             self._measure(model, data)
@@ -645,12 +637,13 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     out = report.summary()     # every field of the plain execution report, as `hot execute` prints it
     out.update(base)
     dt = report.timestep_s
-    under_arm = {"peak_contact_force_n": observer.peak_force, "peak_contact_force_t_s": observer.peak_force_step * dt}
+    force = np.asarray(observer.force) if observer.force else np.zeros(1)
+    peak = int(np.argmax(force))
     # the same over the design's own path only: after it the arm brakes what is still moving
     # (timing.stop_past_end) and settles, which stage 1, cut at its horizon, never simulates
     path_end = report.duration_s - report.stop_duration_s
-    in_path = np.asarray(observer.force[:int(round(path_end / dt)) + 1])
-    under_arm["peak_contact_force_in_path_n"] = float(in_path.max()) if len(in_path) else 0.0
+    under_arm = {"peak_contact_force_n": float(force[peak]), "peak_contact_force_t_s": peak * dt,
+                 "peak_contact_force_in_path_n": float(force[:int(round(path_end / dt)) + 1].max())}
     under_arm.update(_tool_deviation(report, plan, trajectory, s_pos, sim))
     out.update({
         "success": bool(execution_ok and outcome["success"] and not clear["overlap_samples"]),

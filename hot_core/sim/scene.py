@@ -105,6 +105,28 @@ def _housing_geom(body, handle, r: float, y0: float, y1: float):
     return g
 
 
+def drive_filtered(s: np.ndarray, tau, dt) -> np.ndarray:
+    """The drive's set-points s (..., N, 4) filtered by its time constants tau (4,) = kv / kp:
+    w_0 = s_0, w_{k+1} = s_k + (w_k - s_k) exp(-dt_k / tau). A wrist moved along w exerts the
+    drive's own force (hot_core.execution.task_scene.setpoint_series). dt: the step, or the
+    N - 1 intervals between the set-points' times."""
+    s = np.asarray(s, dtype=float)
+    tau = np.maximum(np.asarray(tau, dtype=float), 1e-12)
+    w = np.empty_like(s)
+    w[..., 0, :] = s[..., 0, :]
+    if np.ndim(dt) == 0:
+        from scipy.signal import lfilter
+        a = np.exp(-float(dt) / tau)
+        for j in range(s.shape[-1]):
+            w[..., 1:, j] = lfilter([1.0 - a[j]], [1.0, -a[j]], s[..., :-1, j], axis=-1,
+                                    zi=a[j] * s[..., :1, j])[0]
+        return w
+    decay = np.exp(-np.asarray(dt, dtype=float)[:, None] / tau[None, :])
+    for k in range(s.shape[-2] - 1):
+        w[..., k + 1, :] = s[..., k, :] + (w[..., k, :] - s[..., k, :]) * decay[k]
+    return w
+
+
 class GripperProbe:
     """The arm's gripper housing at the drive's set-points, against the scene: a copy of the
     task model with a second, never-simulated tool chain carrying only the housing. Its pose
@@ -159,15 +181,10 @@ class GripperProbe:
 
     def followed(self, ctrl: np.ndarray, dt: float) -> np.ndarray:
         """(B, N, 4) set-points applied from step 0 -> where the arm holds the gripper after each
-        step: w_{k+1} = s_k + (w_k - s_k) exp(-dt / tau), w_0 = s_0, as the arm is commanded."""
+        step (drive_filtered, as the arm is commanded)."""
         if self.tau is None:
             return ctrl
-        from scipy.signal import lfilter
-        out = np.empty_like(ctrl)
-        for j, tau in enumerate(self.tau):
-            a = float(np.exp(-dt / max(tau, 1e-12)))
-            out[:, :, j] = lfilter([1.0 - a], [1.0, -a], ctrl[:, :, j], axis=1, zi=a * ctrl[:, :1, j])[0]
-        return out
+        return drive_filtered(np.concatenate([ctrl, ctrl[:, -1:]], axis=1), self.tau, dt)[:, 1:]
 
     def depth(self, qpos: np.ndarray, setpoint: np.ndarray) -> tuple[np.ndarray, list]:
         """(N,) penetration of the housing (metres, >= 0) with the scene at qpos (N, nq) and the
