@@ -193,6 +193,12 @@ task_scene:
   # plan was checked before it was commanded; scene bodies move): a penetration
   # deeper than safety.clearance_tolerance_m fails the execution.
   clearance_interval_s: 0.01
+  # The peak tool-scene contact force, here and in stage 1, is the peak of the net force
+  # averaged over this window (what a wrist force sensor filtered at 100 Hz reads). A single
+  # 2 ms step is not a measurement of a soft-constraint contact: TorqueBolt's jaw lost its
+  # contact for one step and came back at twice its force the next (0, then 40.5 N, about
+  # 22 N before and after), the impulse unchanged; the single-step peak is reported as well.
+  force_window_s: 0.01
 
 compliant_wrist:
   # hot_core.arm.model.Wrist: the tool is held through a compliant wrist (a

@@ -88,16 +88,63 @@ def test_the_torque_tool_meets_the_bolt_no_harder_than_in_stage_1(torque):
     assert 0 < torque["under_arm"]["peak_contact_force_n"] <= 1.5 * torque["stage1"]["peak_contact_force_n"]
 
 
+def test_the_net_contact_force_is_what_the_scene_pushes_the_tool_with():
+    """tool_contact_forces' net force is the tool body's external force (MuJoCo's own
+    cfrc_ext after mj_rnePostConstraint), in stage 1's model along the stored action;
+    the normal sum also counts the jaw's squeeze on the bolt head, so it reads more."""
+    from hot_core.execution.task_scene import tool_contact_forces
+    task = "torque_bolt"
+    _, tr, sim, _ = replay(task, reference_design(task), np.asarray(STORED[task]["values"]))
+    m, d = sim.m, mujoco.MjData(sim.m)
+    tool = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool")
+    squeezed = 0
+    for k in range(0, tr.qpos.shape[1], 25):
+        d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos[0, k], tr.qvel[0, k], tr.ctrl[0, k]
+        mujoco.mj_forward(m, d)
+        mujoco.mj_rnePostConstraint(m, d)
+        net, normal = tool_contact_forces(m, d, tool)
+        assert net == pytest.approx(np.linalg.norm(d.cfrc_ext[tool][3:]), abs=1e-9)
+        squeezed += normal > 1.5 * net + 1.0
+    assert squeezed > 10       # the turn: the two prongs press the head from opposite sides
+
+
 def test_the_peak_force_is_also_reported_over_the_designs_own_path(torque):
     """After the path the arm brakes what still moves and settles; stage 1 stops at its
     horizon. The in-path peak leaves that out, and it can only be the smaller one."""
     ua = torque["under_arm"]
-    assert 0 < ua["peak_contact_force_in_path_n"] <= ua["peak_contact_force_n"]
+    assert 0 < ua["peak_contact_force_in_path_n"] <= ua["peak_contact_force_n"] <= ua["peak_contact_force_step_n"]
     assert torque["force_ratio_in_path"] == pytest.approx(
         ua["peak_contact_force_in_path_n"] / torque["stage1"]["peak_contact_force_n"])
     path_end = torque["duration_s"] - torque["stop_duration_s"]
-    if ua["peak_contact_force_t_s"] <= path_end:
+    if ua["peak_contact_force_t_s"] + ua["force_window_s"] / 2 <= path_end:
         assert ua["peak_contact_force_in_path_n"] == ua["peak_contact_force_n"]
+    # the figures are the observer's per-step series, averaged over the configured window
+    ob = torque["observer"]
+    w = int(round(ua["force_window_s"] / torque["timestep_s"]))
+    assert w > 1
+    assert ua["peak_contact_force_n"] == pytest.approx(np.convolve(ob.force, np.ones(w) / w, "valid").max())
+    assert ua["peak_contact_force_step_n"] == max(ob.force)
+    assert ua["peak_normal_force_sum_n"] == max(ob.normal_force)
+
+
+def test_a_one_step_contact_dropout_does_not_make_a_peak():
+    """A soft contact that lets go for one step comes back at twice its force the next, the
+    impulse unchanged: the single-step peak doubles, the 10 ms window (5 steps) reads at most
+    one step's excess spread over it."""
+    from hot_core.execution.task_scene import force_figures
+    steady = np.full(200, 22.0)
+    chatter = steady.copy()
+    chatter[100], chatter[101] = 0.0, 44.0
+    a, b = force_figures(steady, steady, 0.002, 0.01), force_figures(chatter, chatter, 0.002, 0.01)
+    assert a["peak_contact_force_n"] == pytest.approx(22.0) and b["peak_contact_force_n"] == pytest.approx(22.0 + 22.0 / 5)
+    assert b["peak_contact_force_step_n"] == 44.0 and b["peak_normal_force_sum_n"] == 44.0
+    # a real rise lasting longer than the window is read in full
+    rise = steady.copy()
+    rise[50:70] = 60.0
+    f = force_figures(rise, rise, 0.002, 0.01, until_step=60)
+    assert f["peak_contact_force_n"] == pytest.approx(60.0) and f["peak_contact_force_t_s"] == pytest.approx(0.105)
+    assert f["peak_contact_force_in_path_n"] == pytest.approx(60.0)
+    assert force_figures(rise, rise, 0.002, 0.01, until_step=40)["peak_contact_force_in_path_n"] == pytest.approx(22.0)
 
 
 HAMMER_UNDER_ARM = pytest.mark.xfail(strict=True, reason="issue 12 open: the stored hammer action (stage-1 seed 0: a "
@@ -134,12 +181,17 @@ def test_the_bolt_is_turned_by_the_arm_held_tool_in_one_model(torque):
     assert m.nu == 11
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "tool_rot") < 0
     assert mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "arm/joint7") >= 0
-    # the wrist has the task drive's compliance (config/tasks/torque_bolt.yaml drive)
+    # the wrist has the task drive's compliance (config/tasks/torque_bolt.yaml drive): the hinge
+    # as a MuJoCo position servo, the slides as motors whose servo (kp, kv, force limit) runs in
+    # the drive's frame (arm.wrist_limits: task_frame; hot_core.arm.execute._wrist_servo)
+    from hot_core.arm.model import WRIST_SERVO_NUMERIC
     drive = load_task_config("torque_bolt")["drive"]
+    hinge = m.actuator("arm/wrist_rot")
+    assert np.isclose(hinge.gainprm[0], drive["hinge"]["kp"]) and np.isclose(-hinge.biasprm[2], drive["hinge"]["kv"])
+    assert np.isclose(hinge.forcerange[1], drive["hinge"]["force_limit"])
+    servo = m.numeric(WRIST_SERVO_NUMERIC).data
+    assert np.allclose(servo[:3], [drive["slide"][k] for k in ("kp", "kv", "force_limit")])
     for name, kind in (("arm/wrist_x", "slide"), ("arm/wrist_rot", "hinge")):
-        a = m.actuator(name)
-        assert np.isclose(a.gainprm[0], drive[kind]["kp"]) and np.isclose(-a.biasprm[2], drive[kind]["kv"])
-        assert np.isclose(a.forcerange[1], drive[kind]["force_limit"])
         assert np.isclose(m.dof_armature[m.jnt_dofadr[m.joint(name).id]], drive[kind]["armature"])
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "scene/bolt")
     assert j >= 0

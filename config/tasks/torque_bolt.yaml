@@ -20,9 +20,14 @@ sim:
   cone: elliptic
   impratio: 1.0
   # dry friction as a threshold: the bolt's seat does not act as a damper. 10 iterations left the
-  # turning bolt's friction under-resolved (median 0.137 of its 0.2 N m, seed 0; the arm's combined
-  # model resolved all of it, so the arm met a harder bolt than stage 1 had); 30 resolve it fully.
-  noslip_iterations: 100
+  # turning bolt's friction under-resolved (median 0.137 of its 0.2 N m, seed 0). The arm's
+  # combined model (hot_core.execution.task_scene copies this) needs many more sweeps than this
+  # small one: at 100 the jaw wedged deeper on the head as the turn slowed and the contact
+  # points' normal forces rose to 1.8x stage 1's (seed 12; 1.10x at 300, 1.12x at 1,000, 1.13x at
+  # 3,000); stage 1 itself moved by up to 18 % from 100 to 300 (seed 8). The sweeps stop at
+  # MuJoCo's noslip_tolerance, so the cap costs nothing where they converge early
+  # (tests/test_solver_convergence.py).
+  noslip_iterations: 1000
   contact_solref: [0.004, 1.0]   # time constant 2 dt: the stiffest MuJoCo accepts at dt 2 ms
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   # PLA on steel, dry: 0.4, the middle of published values (about 0.3-0.5; the reference's 2.5 is a
@@ -69,10 +74,12 @@ mount:
 # The drive models a held tool: the arm's reflected inertia (armature) and a stiff
 # position servo. Reference gains P 2000 / D 200 are model-unit numbers; these are
 # chosen so the servo has natural frequency about 40 rad/s and damping ratio 1.
-# The slides push with at most 25 N: about what the RM75-B's 10 N m wrist joints hold at the
-# jaw (0.3 m out); at 40 N the arm, pressing as the drive did, lost 5 mm of tracking.
+# The slides push with at most 15 N each: the three together then stay within 26 N, about what
+# the RM75-B's 10 N m wrist joints hold at the jaw (0.3 m out). At 25 N per slide (43 N together)
+# three of 15 stage-1 successes pressed with 29 N, joint 6 saturated at its 10 N m and the arm
+# lost 6.3-6.8 mm of tracking (at 40 N: 5 mm); at 20 N one lost 5.3 mm (`hot bench arm-tasks`, README).
 drive:
-  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 25.0}       # kg, N/m, N s/m, N
+  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 15.0}       # kg, N/m, N s/m, N
   hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}       # kg m^2, N m/rad, N m s/rad, N m
 action:
   # reference 1200 steps x 1e-3 s; here 3 s, so that the turn window (knots 6-12, 1.5 s) holds
@@ -89,8 +96,10 @@ action:
   envelope: {speed: [0.3, 0.3, 0.3, 3.5], accel: [1.5, 1.5, 1.5, 7.5], jerk: [30.0, 30.0, 30.0, 75.0], smoothing_s: 0.25}
 # How the arm reproduces the drive (config/arm.yaml compliant_wrist.follow): at the design's
 # timing, the drive's set-points filtered by its time constant give the wrist exactly the
-# drive's force (hot_core.execution.task_scene.setpoint_series)
-arm: {follow: filtered_setpoints}
+# drive's force (hot_core.execution.task_scene.setpoint_series). The wrist's force limits lie
+# in the drive's frame, not in the flange's, which rolls with the turn: rolled, the wrist's
+# box let the arm press 2x harder than the drive after the path (seed 10: 51 against 26 N).
+arm: {follow: filtered_setpoints, wrist_limits: task_frame}
 functions: [torque]            # marker groups the task reads
 milestones:
   # (name, knot window end); the gates are in hot_core/tasks/torque_bolt.py, thresholds here
@@ -124,6 +133,10 @@ loss:
   axial_scale: 0.013
 optimizer:
   default: cma
+  # the turn's first guess ramps from where the tool is, not from the engage's set-point: with
+  # the slides at 15 N the set-point ends the engage pressed 8 mm past the jaw and 28 deg behind
+  # it, and a turn from there never reached 110 deg (seed 2; stage 1 14 -> 15 of 16 seeds)
+  ramp_from: tool
   budget_s: 10.0              # core-seconds per evaluation before giving up (the horizon is 2.5x the reference's)
   stage_budget_s: [1.0, 3.4, 5.6]
   # the optimizer's gates ask for 15 deg more turn than the milestone, and the jaw 0.5 mm

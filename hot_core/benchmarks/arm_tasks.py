@@ -6,7 +6,11 @@ task's own optimizer and seed), and a successful action is executed by the arm
 in the task scene (hot_core.execution.task_scene.execute_in_task). Reported per task:
 how many actions succeeded in simulation, how many of those kept success under
 the arm (the rate the issue asks about), and the medians of the arm's time
-stretch, tracking error and planning time, with the reasons of the failures.
+stretch, tracking error and planning time, with the reasons of the failures, and
+the peak tool-scene contact force under the arm against stage 1's: the net force
+(what the hand holding the tool pushes the scene with) averaged over
+task_scene.force_window_s, and, for comparison, its single-step peak and the
+contact points' normal forces added up (hot_core.execution.task_scene.force_figures).
 """
 import json
 import statistics
@@ -45,6 +49,7 @@ def one_case(task: str, seed: int) -> dict:
         s1, ua = r.get("stage1") or {}, r.get("under_arm") or {}
         row.update(stage1_peak_force_n=s1.get("peak_contact_force_n"), arm_peak_force_n=ua.get("peak_contact_force_n"),
                    force_ratio=r.get("force_ratio"), force_ratio_in_path=r.get("force_ratio_in_path"),
+                   force_ratio_step=r.get("force_ratio_step"), normal_force_sum_ratio=r.get("normal_force_sum_ratio"),
                    arm_peak_force_t_s=ua.get("peak_contact_force_t_s"),
                    path_end_s=(r["duration_s"] - r["stop_duration_s"]) if r.get("duration_s") is not None else None,
                    stage1_setpoint_error_max_m=s1.get("setpoint_error_max_m"),
@@ -80,6 +85,12 @@ def _summary(task: str, rows: list) -> dict:
             # over the design's own path only (the arm's braking past its end and settling left out)
             "max_force_ratio_in_path": max((r["force_ratio_in_path"] for r in ran
                                             if r.get("force_ratio_in_path") is not None), default=None),
+            "max_force_ratio_step": max((r["force_ratio_step"] for r in ran
+                                         if r.get("force_ratio_step") is not None), default=None),
+            # the contact points' normal forces added up (a squeeze counts, and the collider's
+            # point count: hot_core.execution.task_scene.tool_contact_forces)
+            "max_normal_force_sum_ratio": max((r["normal_force_sum_ratio"] for r in ran
+                                               if r.get("normal_force_sum_ratio") is not None), default=None),
             "median_stage1_peak_force_n": med("stage1_peak_force_n"), "median_arm_peak_force_n": med("arm_peak_force_n"),
             "max_arm_peak_force_n": max((r["arm_peak_force_n"] for r in ran if r.get("arm_peak_force_n") is not None),
                                         default=None),
@@ -109,7 +120,7 @@ def run(args):
         print(json.dumps({"benchmark": "arm-tasks", "seeds": args.seeds, "summary": summaries, "rows": rows}))
         return 0
     head = (f"{'task':<20} {'sim ok':>6} {'kept':>5} {'stretch':>7} {'RMS mm':>7} {'max mm':>7} {'viol':>4} "
-            f"{'coll':>4} {'F s1 N':>7} {'F arm N':>7} {'F max x':>7} {'in path':>7} {'plan ms':>7}")
+            f"{'coll':>4} {'F s1 N':>7} {'F arm N':>7} {'F max x':>7} {'in path':>7} {'Fn sum x':>8} {'plan ms':>7}")
     print(head)
     print("-" * len(head))
     for s in summaries:
@@ -120,6 +131,7 @@ def run(args):
               f"{f(s['max_tracking_m'], 1e3, '{:.3f}'):>7} {s['limit_violations']:>4} {s['arm_scene_collisions']:>4} "
               f"{f(s['median_stage1_peak_force_n'], 1, '{:.1f}'):>7} {f(s['median_arm_peak_force_n'], 1, '{:.1f}'):>7} "
               f"{f(s['max_force_ratio']):>7} {f(s['max_force_ratio_in_path']):>7} "
+              f"{f(s['max_normal_force_sum_ratio']):>8} "
               f"{f(s['median_plan_seconds'], 1e3, '{:.0f}'):>7}")
         for why, n in s["failures"].items():
             print(f"{'':<20}   lost x{n}: {why}")

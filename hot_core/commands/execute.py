@@ -72,7 +72,8 @@ def run(args):
             s1, ua = out.get("stage1") or {}, out.get("under_arm") or {}
             if s1:
                 print(f"{'peak contact force':>22}: {ua['peak_contact_force_n']:.1f} N under the arm, "
-                      f"{s1['peak_contact_force_n']:.1f} N in stage 1")
+                      f"{s1['peak_contact_force_n']:.1f} N in stage 1 (net; contact points' normals "
+                      f"added up: {ua['peak_normal_force_sum_n']:.1f} / {s1['peak_normal_force_sum_n']:.1f} N)")
     return 0 if out["success"] else 1
 
 

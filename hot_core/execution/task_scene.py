@@ -107,7 +107,7 @@ def _settings(cfg: ArmConfig) -> dict:
     sec = cfg.raw.get("task_scene")
     if not isinstance(sec, dict):
         raise ConfigError(cfg.path, "task_scene", "missing section (hot_core.execution.task_scene)")
-    for key in ("trajectory_rate_hz", "clearance_interval_s"):
+    for key in ("trajectory_rate_hz", "clearance_interval_s", "force_window_s"):
         if key not in sec:
             raise ConfigError(cfg.path, f"task_scene.{key}", "missing")
     safe = safety_settings(cfg)
@@ -265,8 +265,19 @@ def _path(sim, coords, every):
     return {"t": [round(float(x), 6) for x in t], "position": pos.tolist(), "quaternion": quat.tolist()}
 
 
-def tool_contact_force(model: mujoco.MjModel, data: mujoco.MjData, tool_body: int, _f=np.zeros(6)) -> float:
-    """Total normal force (N) of the contacts between the tool and anything else."""
+def tool_contact_forces(model: mujoco.MjModel, data: mujoco.MjData, tool_body: int,
+                        _f=np.zeros(6)) -> tuple[float, float]:
+    """(net, normal sum) of the contacts between the tool and anything else, in N.
+
+    net: the magnitude of the summed contact forces on the tool, normal and friction, in
+    the world frame -- what the scene pushes the tool with and the hand holding it pushes
+    back, what a force sensor at the wrist reads. normal sum: the normal forces of the
+    contact points added up. It also counts a squeeze the tool puts on one body from two
+    sides (a wrench's prongs on a bolt head), and it depends on how many points the
+    collider makes for one face (box on box: one to four): TorqueBolt's jaw read 103, 205
+    and 233 N on three consecutive steps as its prongs went from three contact points to
+    four and five, with the net force steady."""
+    net = np.zeros(3)
     total = 0.0
     for i in range(data.ncon):
         c = data.contact[i]
@@ -274,17 +285,40 @@ def tool_contact_force(model: mujoco.MjModel, data: mujoco.MjData, tool_body: in
         if (b1 == tool_body) != (b2 == tool_body) and c.efc_address >= 0:
             mujoco.mj_contactForce(model, data, i, _f)
             total += _f[0]
-    return float(total)
+            # the contact frame's rows are its normal and tangents in the world; the force
+            # acts on geom[1] and, opposite, on geom[0]
+            world = c.frame.reshape(3, 3).T @ _f[:3]
+            net += world if b2 == tool_body else -world
+    return float(np.linalg.norm(net)), float(total)
 
 
-def stage1_figures(sim, tr, s_pos: np.ndarray) -> dict:
-    """Peak tool-scene contact force and the tool's deviation from the drive's set-point
-    path in stage 1 (the replayed action), for comparison with the arm's execution."""
+def force_figures(net: np.ndarray, normal: np.ndarray, dt: float, window_s: float,
+                  until_step: int | None = None) -> dict:
+    """Peak contact forces of per-step series (tool_contact_forces): the net force averaged
+    over window_s (config/arm.yaml task_scene.force_window_s) and its time, the same up to
+    step until_step (the design's own path), and the single-step peaks of the net force
+    and of the normal sum."""
+    net, normal = np.asarray(net, float), np.asarray(normal, float)
+    w = max(1, int(round(window_s / dt)))
+    mean = np.convolve(net, np.ones(w) / w, mode="valid") if len(net) >= w else np.array([net.mean(initial=0.0)])
+    at = int(np.argmax(mean))
+    out = {"peak_contact_force_n": float(mean[at]), "peak_contact_force_t_s": (at + w / 2) * dt,
+           "peak_contact_force_step_n": float(net.max(initial=0.0)),
+           "peak_normal_force_sum_n": float(normal.max(initial=0.0)), "force_window_s": w * dt}
+    if until_step is not None:
+        out["peak_contact_force_in_path_n"] = float(mean[:max(1, until_step - w + 2)].max())
+    return out
+
+
+def stage1_figures(sim, tr, s_pos: np.ndarray, window_s: float) -> dict:
+    """Peak tool-scene contact force (net, and the normal sum: tool_contact_forces) and the
+    tool's deviation from the drive's set-point path in stage 1 (the replayed action), for
+    comparison with the arm's execution."""
     m = sim.m
     d = mujoco.MjData(m)
     tool = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool")
     qpos, qvel, ctrl = tr.qpos[0], tr.qvel[0], tr.ctrl[0]
-    peak, at = 0.0, 0
+    net, normal = np.zeros(len(ctrl)), np.zeros(len(ctrl))
     for k in range(len(ctrl)):
         if k == 0:
             from hot_core.sim.rollout import STATE_SPEC
@@ -293,13 +327,11 @@ def stage1_figures(sim, tr, s_pos: np.ndarray) -> dict:
             d.qpos[:], d.qvel[:] = qpos[k - 1], qvel[k - 1]
         d.ctrl[:] = ctrl[k]
         mujoco.mj_forward(m, d)
-        f = tool_contact_force(m, d, tool)
-        if f > peak:
-            peak, at = f, k
+        net[k], normal[k] = tool_contact_forces(m, d, tool)
     hp = sim.b.handle_pos_sensor
     x = tr.sensor[0, :, hp:hp + 3]           # row k: the state at k dt
     err = np.linalg.norm(x - s_pos[:len(x)], axis=1)
-    return {"peak_contact_force_n": peak, "peak_contact_force_t_s": at * sim.dt,
+    return {**force_figures(net, normal, sim.dt, window_s),
             "setpoint_error_rms_m": float(np.sqrt(np.mean(err ** 2))), "setpoint_error_max_m": float(err.max())}
 
 
@@ -405,7 +437,8 @@ class TaskObserver:
         self.model = None
         self.outcome = None
         self.clearance = {"samples": 0, "overlap_samples": 0, "min_distance_m": float("inf"), "worst_pair": None}
-        self.force = []          # the tool's contact force on the scene at every step (N)
+        self.force = []          # the tool's net contact force on the scene at every step (N)
+        self.normal_force = []   # and its contact points' normal forces added up (tool_contact_forces)
 
     def _index(self, model):
         self.model = model
@@ -458,7 +491,9 @@ class TaskObserver:
         self.sensor.append(data.sensordata.copy())
         self.hpos.append(data.site_xpos[self.site].copy())
         self.hquat.append(data.xquat[self.tool_body].copy())
-        self.force.append(tool_contact_force(model, data, self.tool_body) if data.ncon else 0.0)
+        net, normal = tool_contact_forces(model, data, self.tool_body) if data.ncon else (0.0, 0.0)
+        self.force.append(net)
+        self.normal_force.append(normal)
         self.step += 1
         if self.step % self.every == 0:
             self._measure(model, data)
@@ -527,6 +562,13 @@ class TaskObserver:
                 "details": _jsonable(out.details),
                 "knot_times_nominal_s": [round(float(x), 4) for x in self.sim.knot_steps * self.sim.dt],
                 "knot_times_executed_s": [round(float(x), 4) for x in t_exec]}
+
+
+def _ratio(under_arm: dict, stage1: dict | None, arm_key: str, s1_key: str) -> float | None:
+    """under_arm[arm_key] over stage1[s1_key], None without a stage-1 force to compare with."""
+    if not stage1 or stage1[s1_key] <= 1e-9:
+        return None
+    return under_arm[arm_key] / stage1[s1_key]
 
 
 def _jsonable(d):
@@ -615,7 +657,7 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
         if wrist is not None and follow != "tool_path":
             plan_traj = _path(sim, w_coords, every)
         s_pos = drive_poses(sim.m, s_coords)[0]
-        stage1 = stage1_figures(sim, tr, s_pos)
+        stage1 = stage1_figures(sim, tr, s_pos, float(settings["force_window_s"]))
     base["stage1"] = stage1
     try:
         plan = plan_trajectory(plan_traj, geometry, base_pose=base_pose, base_z=base_z, cfg=cfg,
@@ -637,13 +679,11 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     out = report.summary()     # every field of the plain execution report, as `hot execute` prints it
     out.update(base)
     dt = report.timestep_s
-    force = np.asarray(observer.force) if observer.force else np.zeros(1)
-    peak = int(np.argmax(force))
-    # the same over the design's own path only: after it the arm brakes what is still moving
-    # (timing.stop_past_end) and settles, which stage 1, cut at its horizon, never simulates
+    # the peak also over the design's own path alone: after it the arm brakes what still
+    # moves (timing.stop_past_end) and settles, which stage 1, cut at its horizon, never simulates
     path_end = report.duration_s - report.stop_duration_s
-    under_arm = {"peak_contact_force_n": float(force[peak]), "peak_contact_force_t_s": peak * dt,
-                 "peak_contact_force_in_path_n": float(force[:int(round(path_end / dt)) + 1].max())}
+    under_arm = force_figures(observer.force or [0.0], observer.normal_force or [0.0], dt,
+                              float(settings["force_window_s"]), until_step=int(round(path_end / dt)))
     under_arm.update(_tool_deviation(report, plan, trajectory, s_pos, sim))
     out.update({
         "success": bool(execution_ok and outcome["success"] and not clear["overlap_samples"]),
@@ -654,10 +694,11 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
         "progress": outcome["progress"],
         "outcome": outcome,
         "under_arm": under_arm,
-        "force_ratio": (under_arm["peak_contact_force_n"] / stage1["peak_contact_force_n"]
-                        if stage1 and stage1["peak_contact_force_n"] > 1e-9 else None),
-        "force_ratio_in_path": (under_arm["peak_contact_force_in_path_n"] / stage1["peak_contact_force_n"]
-                                if stage1 and stage1["peak_contact_force_n"] > 1e-9 else None),
+        **{f"{name}": _ratio(under_arm, stage1, arm_key, s1_key) for name, arm_key, s1_key in (
+            ("force_ratio", "peak_contact_force_n", "peak_contact_force_n"),
+            ("force_ratio_in_path", "peak_contact_force_in_path_n", "peak_contact_force_n"),
+            ("force_ratio_step", "peak_contact_force_step_n", "peak_contact_force_step_n"),
+            ("normal_force_sum_ratio", "peak_normal_force_sum_n", "peak_normal_force_sum_n"))},
         "arm_scene_clearance": {**clear, "tolerance_m": float(settings["clearance_tolerance_m"]),
                                 "interval_s": float(settings["clearance_interval_s"])},
         "reasons": reasons,
