@@ -17,7 +17,10 @@ with this task's drive numbers (task_wrist), so that the tool meets the scene
 through the compliance stage 1 assumed. What the arm moves the wrist along is
 config/arm.yaml compliant_wrist.follow (setpoint_series). Measured for
 comparison with stage 1 (stage1_figures): the peak tool-scene contact force
-and the tool's deviation from the drive's set-points.
+(force_figures: net, over task_scene.force_window_s) and the tool's deviation
+from the drive's set-points. The two models must agree where their solvers
+have converged; the combined one can need more noslip sweeps than the sim's
+own (TorqueBolt: tests/test_solver_convergence.py).
 
 What is carried over from the sim model so that contact is the same physics:
   * the solver options (timestep, integrator, cone, impratio, gravity,
@@ -694,7 +697,7 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
         "progress": outcome["progress"],
         "outcome": outcome,
         "under_arm": under_arm,
-        **{f"{name}": _ratio(under_arm, stage1, arm_key, s1_key) for name, arm_key, s1_key in (
+        **{name: _ratio(under_arm, stage1, arm_key, s1_key) for name, arm_key, s1_key in (
             ("force_ratio", "peak_contact_force_n", "peak_contact_force_n"),
             ("force_ratio_in_path", "peak_contact_force_in_path_n", "peak_contact_force_n"),
             ("force_ratio_step", "peak_contact_force_step_n", "peak_contact_force_step_n"),
