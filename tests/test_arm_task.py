@@ -74,6 +74,8 @@ def test_torque_reference_succeeds_under_arm_execution(torque):
     for key in ("scene", "tool"):
         assert r["clearance"][key]["pairs_checked"] > 0 and r["clearance"][key]["min_distance_m"] > 0
     assert r["under_arm"]["peak_contact_force_n"] > 0
+    # the arm executes at the step a stage-1 success is certified at (task_scene.timestep)
+    assert r["timestep_s"] == load_task_config("torque_bolt")["sim"]["certify_timestep"] == 0.001
     # TorqueBolt's drive envelope is the arm's: the arm follows the design at its own timing
     # (it was 3.4-4.2x slower before the envelope and the timing fix); the milestones are
     # checked at the executed knot times
@@ -378,3 +380,20 @@ def test_the_wrist_never_pushes_harder_than_the_arm_holds():
     del broken.raw["compliant_wrist"]["force_limit_max"]
     with pytest.raises(ConfigError, match="compliant_wrist.force_limit_max"):
         Wrist.from_config(broken, drive=task_cfg["drive"])
+
+
+def test_the_execution_step_is_the_certification_step_unless_configured_otherwise():
+    import copy
+    from hot_core.arm.config import load_arm_config
+    from hot_core.errors import ConfigError
+    from hot_core.execution.task_scene import execution_timestep
+    cfg = load_arm_config()
+    task_cfg = load_task_config("torque_bolt")
+    assert execution_timestep(cfg, "torque_bolt", task_cfg) == task_cfg["sim"]["certify_timestep"]
+    other = copy.copy(cfg)
+    other.raw = copy.deepcopy(cfg.raw)
+    other.raw["task_scene"]["timestep"] = "sim"
+    assert execution_timestep(other, "torque_bolt", task_cfg) == task_cfg["sim"]["timestep"]
+    other.raw["task_scene"]["timestep"] = "fine"
+    with pytest.raises(ConfigError, match="task_scene.timestep"):
+        execution_timestep(other, "torque_bolt", task_cfg)

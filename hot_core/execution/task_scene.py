@@ -262,6 +262,23 @@ def follow_mode(cfg: ArmConfig, task: str, task_cfg: dict) -> str:
     return mode
 
 
+TIMESTEPS = ("certify", "sim")
+
+
+def execution_timestep(cfg: ArmConfig, task: str, task_cfg: dict) -> float:
+    """The step the arm executes a design in its task scene at (config/arm.yaml
+    task_scene.timestep): the task's certification step (sim.certify_timestep), at which a
+    stage-1 success is re-simulated before it counts, or its optimization step (sim.timestep).
+    A success the arm keeps only at the coarser step is not one: TorqueBolt's seed 1 had its
+    jaw 1.48 mm from the head's centre at the end of engage at 2 ms, 2.29 mm at 1 ms and
+    2.46 mm at 0.5 ms (the milestone asks 2 mm)."""
+    which = cfg.raw["task_scene"].get("timestep", "certify")
+    if which not in TIMESTEPS:
+        raise ConfigError(cfg.path, "task_scene.timestep", f"must be one of {', '.join(TIMESTEPS)}, got {which!r}")
+    sim = task_cfg["sim"]
+    return float(sim.get("certify_timestep", sim["timestep"]) if which == "certify" else sim["timestep"])
+
+
 def _path(sim, coords, every):
     pos, quat = drive_poses(sim.m, coords[::every])
     t = np.arange(len(coords))[::every] * sim.dt
@@ -343,8 +360,8 @@ def stage1_figures(sim, tr, s_pos: np.ndarray, window_s: float) -> dict:
 class SceneMerge:
     """scene_hook for execute_plan: the task scene (sim layer), tool drive removed, into the arm's spec."""
 
-    def __init__(self, task: str, geometry):
-        self.task, self.geometry = task, geometry
+    def __init__(self, task: str, geometry, timestep: float | None = None):
+        self.task, self.geometry, self.timestep = task, geometry, timestep
         self.scene_joints: list[str] = []
 
     def __call__(self, spec: mujoco.MjSpec) -> None:
@@ -355,6 +372,8 @@ class SceneMerge:
         for name in _OPTION_FIELDS:
             if hasattr(scene.option, name):
                 setattr(spec.option, name, copy.deepcopy(getattr(scene.option, name)))
+        if self.timestep is not None:
+            spec.option.timestep = self.timestep
         # the tool's contact parameters (and whether each part collides at all), from the
         # sim's own tool geoms: the handle and every head
         pairs = [(scene.geom("handle"), spec.geom(f"{PREFIX}tool/handle"))]
@@ -662,11 +681,12 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
         s_pos = drive_poses(sim.m, s_coords)[0]
         stage1 = stage1_figures(sim, tr, s_pos, float(settings["force_window_s"]))
     base["stage1"] = stage1
+    step = execution_timestep(cfg, task, task_cfg)
     try:
         plan = plan_trajectory(plan_traj, geometry, base_pose=base_pose, base_z=base_z, cfg=cfg,
-                               follow_timing=follow_timing, wrist=wrist, scene_hook=SceneMerge(task, geometry),
+                               follow_timing=follow_timing, wrist=wrist, scene_hook=SceneMerge(task, geometry, step),
                                ground=SCENE_PREFIX + "ground")
-        merge = SceneMerge(task, geometry)
+        merge = SceneMerge(task, geometry, step)
         observer = TaskObserver(merge, tk, sim, plan, settings)
         report = execute_plan(plan, scene_hook=merge, observer=observer)
     except TrajectoryRefused as exc:
