@@ -140,12 +140,13 @@ optimizer:
   budget_s: 10.0              # core-seconds per evaluation before giving up (the horizon is 2.5x the reference's)
   stage_budget_s: [1.0, 3.4, 5.6]
   # the optimizer's gates ask for 15 deg more turn than the milestone, and the jaw 0.5 mm
-  # closer at align and the end, 0.9 mm at engage: the arm's tool follows its stage-1 path to
-  # 0.1-0.5 mm, and without the distance margins 3 of 15 stage-1 successes lost engage under the
-  # arm; executed at the certification step (config/arm.yaml task_scene.timestep) the arm seats
-  # the jaw later than at 2 ms (seed 1: 1.48 mm from the head's centre at 2 ms, 2.29 at 1 ms, 2.46
-  # at 0.5 ms), and at 0.5 mm 14 of 15 kept, at 0.9 mm 15 of 15 (`hot bench arm-tasks`)
-  gate_margin: {turn_angle_deg: 15.0, align_distance: -0.0005, engage_distance: -0.0009, final_pose_error: -0.0005}
+  # closer at align, engage and the end: the arm's tool follows its stage-1 path to 0.1-0.5 mm,
+  # and without the distance margins 3 of 15 stage-1 successes lost engage under the arm.
+  # Executed at the certification step (config/arm.yaml task_scene.timestep) the arm seats the
+  # jaw later than at 2 ms (seed 1: 1.48 mm from the head's centre at 2 ms, 2.29 at 1 ms, 2.46 at
+  # 0.5 ms; 2 allowed). An engage margin of 0.9 mm kept it (15 of 15 on seeds 0-15) but not on
+  # seeds 16-31 (11 of 13 kept against 13 of 14 at 0.5 mm): not taken (README, issue 12)
+  gate_margin: {turn_angle_deg: 15.0, align_distance: -0.0005, engage_distance: -0.0005, final_pose_error: -0.0005}
   # restarts: a stalled engage or turn search starts again from its first guess (another seed)
   # while the budget lasts: reference seeds 0-15, 14 -> 15 certified (seed 12's engage stalled
   # after 0.5 s); hot_core.optimize.stage1.cma_stage
