@@ -68,37 +68,37 @@ def _summary(task: str, rows: list) -> dict:
     ran = [r for r in ideal if not r.get("refused")]
     kept = [r for r in ideal if r.get("success")]
 
+    def vals(key):
+        return [r[key] for r in ran if r.get(key) is not None]
+
     def med(key):
-        vals = [r[key] for r in ran if r.get(key) is not None]
-        return statistics.median(vals) if vals else None
+        return statistics.median(vals(key)) if vals(key) else None
+
+    def top(key):
+        return max(vals(key), default=None)
 
     why = Counter(reason.split(" (")[0] for r in ideal if not r.get("success") for reason in r["reasons"])
     return {"task": task, "seeds": len(rows), "ideal_successes": len(ideal), "kept_under_arm": len(kept),
             "kept_rate": len(kept) / len(ideal) if ideal else None,
             "median_time_stretch": med("time_stretch"), "median_tracking_rms_m": med("tracking_rms_m"),
-            "max_tracking_m": max((r["tracking_max_m"] for r in ran), default=None),
+            "max_tracking_m": top("tracking_max_m"),
             "limit_violations": sum(r["limit_violations"] or 0 for r in ran),
             "median_plan_seconds": med("plan_seconds"), "median_plan_cpu_seconds": med("plan_cpu_seconds"),
             "refused": sum(1 for r in ideal if r.get("refused")),
             "arm_scene_collisions": sum(1 for r in ran if r.get("arm_scene_overlaps")),
-            "max_force_ratio": max((r["force_ratio"] for r in ran if r.get("force_ratio") is not None), default=None),
+            "max_force_ratio": top("force_ratio"),
             # over the design's own path only (the arm's braking past its end and settling left out)
-            "max_force_ratio_in_path": max((r["force_ratio_in_path"] for r in ran
-                                            if r.get("force_ratio_in_path") is not None), default=None),
-            "max_force_ratio_step": max((r["force_ratio_step"] for r in ran
-                                         if r.get("force_ratio_step") is not None), default=None),
+            "max_force_ratio_in_path": top("force_ratio_in_path"),
+            "max_force_ratio_step": top("force_ratio_step"),
             # the contact points' normal forces added up (a squeeze counts, and the collider's
             # point count: hot_core.execution.task_scene.tool_contact_forces)
-            "max_normal_force_sum_ratio": max((r["normal_force_sum_ratio"] for r in ran
-                                               if r.get("normal_force_sum_ratio") is not None), default=None),
+            "max_normal_force_sum_ratio": top("normal_force_sum_ratio"),
             "median_stage1_peak_force_n": med("stage1_peak_force_n"), "median_arm_peak_force_n": med("arm_peak_force_n"),
-            "max_arm_peak_force_n": max((r["arm_peak_force_n"] for r in ran if r.get("arm_peak_force_n") is not None),
-                                        default=None),
+            "max_arm_peak_force_n": top("arm_peak_force_n"),
             "median_stage1_setpoint_error_max_m": med("stage1_setpoint_error_max_m"),
             "median_arm_setpoint_error_max_m": med("arm_setpoint_error_max_m"),
             "median_tool_path_error_rms_m": med("tool_path_error_rms_m"),
-            "max_tool_path_error_m": max((r["tool_path_error_max_m"] for r in ran
-                                          if r.get("tool_path_error_max_m") is not None), default=None),
+            "max_tool_path_error_m": top("tool_path_error_max_m"),
             "failures": dict(why)}
 
 
