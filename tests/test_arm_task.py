@@ -389,11 +389,11 @@ def test_the_execution_step_is_the_certification_step_unless_configured_otherwis
     from hot_core.execution.task_scene import execution_timestep
     cfg = load_arm_config()
     task_cfg = load_task_config("torque_bolt")
-    assert execution_timestep(cfg, "torque_bolt", task_cfg) == task_cfg["sim"]["certify_timestep"]
+    assert execution_timestep(cfg, task_cfg) == task_cfg["sim"]["certify_timestep"]
     other = copy.copy(cfg)
     other.raw = copy.deepcopy(cfg.raw)
     other.raw["task_scene"]["timestep"] = "sim"
-    assert execution_timestep(other, "torque_bolt", task_cfg) == task_cfg["sim"]["timestep"]
+    assert execution_timestep(other, task_cfg) == task_cfg["sim"]["timestep"]
     other.raw["task_scene"]["timestep"] = "fine"
     with pytest.raises(ConfigError, match="task_scene.timestep"):
-        execution_timestep(other, "torque_bolt", task_cfg)
+        execution_timestep(other, task_cfg)

@@ -265,7 +265,7 @@ def follow_mode(cfg: ArmConfig, task: str, task_cfg: dict) -> str:
 TIMESTEPS = ("certify", "sim")
 
 
-def execution_timestep(cfg: ArmConfig, task: str, task_cfg: dict) -> float:
+def execution_timestep(cfg: ArmConfig, task_cfg: dict) -> float:
     """The step the arm executes a design in its task scene at (config/arm.yaml
     task_scene.timestep): the task's certification step (sim.certify_timestep), at which a
     stage-1 success is re-simulated before it counts, or its optimization step (sim.timestep).
@@ -681,7 +681,7 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
         s_pos = drive_poses(sim.m, s_coords)[0]
         stage1 = stage1_figures(sim, tr, s_pos, float(settings["force_window_s"]))
     base["stage1"] = stage1
-    step = execution_timestep(cfg, task, task_cfg)
+    step = execution_timestep(cfg, task_cfg)
     try:
         plan = plan_trajectory(plan_traj, geometry, base_pose=base_pose, base_z=base_z, cfg=cfg,
                                follow_timing=follow_timing, wrist=wrist, scene_hook=SceneMerge(task, geometry, step),
