@@ -214,7 +214,9 @@ compliant_wrist:
   # (README, issue 7). The wrist gives the arm the drive's compliance: three
   # slides along the handle frame and one hinge about the drive's rotation axis,
   # each a servo at zero with this stiffness (kp), damping (kv), force limit and
-  # armature (the moving mass of the unit, the drive's reflected mass).
+  # armature: the hinge's is a rotor on it; the slides' is the unit's moving mass
+  # (the drive's reflected mass), a body moving with the tool (hot_core.arm.model.add_tool):
+  # as the slides' armature it pushed the tool with that mass times the arm's acceleration.
   enabled: true
   # In a task scene the wrist takes the numbers of that task's own drive (they
   # differ: SweepBalls' hinge is stiffer), so the tool meets the scene through

@@ -193,8 +193,13 @@ def test_the_bolt_is_turned_by_the_arm_held_tool_in_one_model(torque):
     assert np.isclose(hinge.forcerange[1], drive["hinge"]["force_limit"])
     servo = m.numeric(WRIST_SERVO_NUMERIC).data
     assert np.allclose(servo[:3], [drive["slide"][k] for k in ("kp", "kv", "force_limit")])
-    for name, kind in (("arm/wrist_x", "slide"), ("arm/wrist_rot", "hinge")):
-        assert np.isclose(m.dof_armature[m.jnt_dofadr[m.joint(name).id]], drive[kind]["armature"])
+    # the hinge's armature is the drive's; the slides' is the unit's moving mass, a body that
+    # moves with the tool (as armature it would push the tool whenever the arm accelerates)
+    from hot_core.arm.model import WRIST_MASS_BODY
+    assert np.isclose(m.dof_armature[m.jnt_dofadr[m.joint("arm/wrist_rot").id]], drive["hinge"]["armature"])
+    assert m.dof_armature[m.jnt_dofadr[m.joint("arm/wrist_x").id]] == 0.0
+    unit = m.body(WRIST_MASS_BODY)
+    assert np.isclose(unit.mass[0], drive["slide"]["armature"]) and unit.parentid[0] == m.body("arm/tool").id
     j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "scene/bolt")
     assert j >= 0
     # the contact physics of the sim: the heads carry the task's friction and solref

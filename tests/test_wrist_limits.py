@@ -61,3 +61,30 @@ def test_hammer_can_ask_for_the_drive_frame_and_a_bad_value_names_the_key():
     assert np.allclose(w.limit_frame, cfg["mount"]["root_quat"])
     with pytest.raises(ConfigError, match="arm.wrist_limits"):
         task_wrist(load_arm_config(), built.model, dict(cfg, arm={"wrist_limits": "flange"}))
+
+
+def test_a_tool_held_still_in_the_world_needs_no_wrist_force_while_the_arm_accelerates():
+    """The unit's moving mass (the drive's slide armature) moves with the tool: a tool that does
+    not move in the world takes no force from the wrist, however the arm behind it accelerates,
+    as stage 1's drive, whose slides stand in the world, takes none. As armature of the wrist's
+    slides, the same mass pushed the tool with itself times the arm's acceleration."""
+    cfg = load_arm_config()
+    wrist = Wrist.from_config(cfg)
+    m = build_arm_spec(cfg, wrist=wrist).compile()
+    ix = ArmIndex.of(m, cfg)
+    d = mujoco.MjData(m)
+    d.qpos[ix.qpos] = np.radians([0, 30, 0, 90, 0, -30, 0])
+    mujoco.mj_forward(m, d)
+    arm, slides = np.asarray(ix.qvel), np.asarray(ix.wrist_qvel[:3])
+    qacc = np.zeros(m.nv)
+    qacc[arm] = [0.0, 5.0, 0.0, 0.0, 0.0, 0.0, 0.0]         # joint 2, near its 6 rad/s^2 limit
+    jacp = np.zeros((3, m.nv))
+    mujoco.mj_jacBody(m, d, jacp, None, m.body("arm/tool").id)
+    # the slides move the tool back against the arm's acceleration: its origin (the hinge's
+    # centre, where the unit's mass sits) is still in the world
+    qacc[slides] = np.linalg.solve(jacp[:, slides], -jacp[:, arm] @ qacc[arm])
+    d.qacc[:] = qacc
+    mujoco.mj_inverse(m, d)
+    relative = np.linalg.norm(qacc[slides])
+    assert relative > 1.0                                   # m/s^2 of the tool against the flange
+    assert np.linalg.norm(d.qfrc_inverse[slides]) < 0.01 * wrist.slide["armature"] * relative

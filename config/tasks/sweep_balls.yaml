@@ -77,11 +77,13 @@ action:
   # 2 rad/s^2, 20 rad/s^3: 1.12x, one lost on seeds 0-15 and 16-31 each (README, issue 12).
   envelope: {speed: [0.3, 0.3, 0.3, 2.0], accel: [1.5, 1.5, 1.5, 2.0], jerk: [30.0, 30.0, 30.0, 20.0], smoothing_s: 0.1}
 # What the arm moves the compliant wrist along (config/arm.yaml compliant_wrist.follow): the
-# drive's set-points. The wrist then presses the panel on the table as the drive did, and the
-# balls went in on all 13 stage-1 successes of seeds 0-15 (the tool's own path: 10, the sweep
-# falling short; sixth session, 40 N drive). With the 25 N drive, seeds 0-31: all 29 kept
-# (the set-points filtered by the drive's time constant: 28 of 29, the arm 1.05x slower).
-arm: {follow: setpoints}
+# drive's set-points filtered by its time constant, along which the wrist exerts the drive's
+# own force (hot_core.execution.task_scene.setpoint_series). That equivalence is exact since
+# the wrist's moving mass is a mass (hot_core.arm.model.add_tool): before, as armature of the
+# wrist's slides, it pushed the tool with 1 kg times the arm's acceleration, and the raw
+# set-points (kept 29 of 29 of seeds 0-31 then) did better; with the mass, the raw set-points
+# kept 11 of 14 of seeds 0-15, the filtered ones 14 of 14 (README, issue 12).
+arm: {follow: filtered_setpoints}
 functions: [sweep]
 milestones:
   - {name: sweep, end_knot: 6}

@@ -9,8 +9,9 @@ link 7; the handle frame of the tool (hot_core.geometry) is the site
 Compliant wrist (config/arm.yaml compliant_wrist): between the gripper and
 the tool sit three slides (along the handle frame's axes) and one hinge (about
 the axis the task's drive turns the tool), each on a position servo at zero
-with the stiffness, damping, force limit and armature of hot_core/sim's tool
-drive, so that the tool meets the scene through the same compliance it met in
+with the stiffness, damping and force limit of hot_core/sim's tool drive, and
+its reflected mass (the drive's slide armature) as a mass that moves with the
+tool, so that the tool meets the scene through the same compliance it met in
 stage 1 instead of through the stiff arm. The site `arm/handle_ref` is the
 undeflected handle (rigid on link 7): IK and the arm's tracking use it;
 `arm/handle` rides on the tool.
@@ -39,6 +40,7 @@ FLANGE_SITE = PREFIX + "flange"
 WRIST_JOINTS = ("wrist_x", "wrist_y", "wrist_z", "wrist_rot")
 WRIST_LIMIT_SITE = PREFIX + "wrist_limit_frame"
 WRIST_SERVO_NUMERIC = PREFIX + "wrist_slide_servo"
+WRIST_MASS_BODY = PREFIX + "wrist_moving_mass"
 
 
 @dataclass(frozen=True)
@@ -144,7 +146,8 @@ def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount
         axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), wrist.hinge_axis]
         for name, ax in zip(WRIST_JOINTS, axes):
             d = wrist.hinge if name == "wrist_rot" else wrist.slide
-            j = body.add_joint(name=PREFIX + name, axis=list(ax), armature=d["armature"],
+            # the slides' armature is the unit's moving mass (below), not a rotor on them
+            j = body.add_joint(name=PREFIX + name, axis=list(ax), armature=d["armature"] if name == "wrist_rot" else 0.0,
                                type=mujoco.mjtJoint.mjJNT_HINGE if name == "wrist_rot" else mujoco.mjtJoint.mjJNT_SLIDE)
             act = spec.add_actuator(name=PREFIX + name, target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
             if wrist.limit_frame is not None and name != "wrist_rot":
@@ -153,6 +156,14 @@ def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount
                 act.set_to_position(kp=d["kp"], kv=d["kv"])
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
             act.forcerange = [-d["force_limit"], d["force_limit"]]
+        # The unit's moving mass (the drive's slide armature, its reflected mass) is a mass that
+        # moves with the tool, on the hinge axis. As armature of the wrist's slides it resisted
+        # only the tool's motion relative to the flange: whenever the arm accelerated, it pushed
+        # the tool with that mass times the arm's acceleration (3 N at 3 m/s^2, above the capped
+        # press), a force stage 1's drive, whose slides stand in the world, never makes.
+        unit = body.add_body(name=WRIST_MASS_BODY, mass=wrist.slide["armature"], inertia=[1e-9] * 3,
+                             explicitinertial=True)
+        unit.gravcomp = body.gravcomp
         if wrist.limit_frame is not None:
             # the limits' frame is fixed in the world (a site of it), the servo's numbers travel in the model
             spec.worldbody.add_site(name=WRIST_LIMIT_SITE, quat=list(wrist.limit_frame), size=[0.001, 0, 0])
