@@ -159,8 +159,8 @@ def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount
         # The unit's moving mass (the drive's slide armature, its reflected mass) is a mass that
         # moves with the tool, on the hinge axis. As armature of the wrist's slides it resisted
         # only the tool's motion relative to the flange: whenever the arm accelerated, it pushed
-        # the tool with that mass times the arm's acceleration (3 N at 3 m/s^2, above the capped
-        # press), a force stage 1's drive, whose slides stand in the world, never makes.
+        # the tool with that mass times the arm's acceleration (3 N at 3 m/s^2; Hammer's tool ran 4 mm
+        # ahead of stage 1's and met the nail 0.3 s early), a force stage 1's drive, whose slides stand in the world, never makes.
         unit = body.add_body(name=WRIST_MASS_BODY, mass=wrist.slide["armature"], inertia=[1e-9] * 3,
                              explicitinertial=True)
         unit.gravcomp = body.gravcomp
