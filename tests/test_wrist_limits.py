@@ -71,6 +71,7 @@ def test_a_tool_held_still_in_the_world_needs_no_wrist_force_while_the_arm_accel
     cfg = load_arm_config()
     wrist = Wrist.from_config(cfg)
     m = build_arm_spec(cfg, wrist=wrist).compile()
+    m.opt.gravity[:] = 0.0                                  # the unit's inertia alone (its weight: below)
     ix = ArmIndex.of(m, cfg)
     d = mujoco.MjData(m)
     d.qpos[ix.qpos] = np.radians([0, 30, 0, 90, 0, -30, 0])
@@ -88,3 +89,33 @@ def test_a_tool_held_still_in_the_world_needs_no_wrist_force_while_the_arm_accel
     relative = np.linalg.norm(qacc[slides])
     assert relative > 1.0                                   # m/s^2 of the tool against the flange
     assert np.linalg.norm(d.qfrc_inverse[slides]) < 0.01 * wrist.slide["armature"] * relative
+
+
+def test_the_arm_carries_the_weight_the_wrist_springs_are_preloaded_for():
+    """The unit's springs hold the tool and the unit's moving mass up (gravity_compensated), but
+    the arm behind them carries that weight, as it carries a real compliance unit: held still,
+    each joint pushes what the plan's rigid model (tool and moving mass) needs, and the wrist
+    does not sag. MuJoCo's body gravcomp on the tool would have lifted the weight off the arm's
+    joints as well (the tenth session's model: 5.9 N m less at joint 2 here, 2.9 at joint 6)."""
+    from hot_core.arm.execute import feedforward, run_servo, servo_commands
+    cfg = load_arm_config()
+    wrist = Wrist.from_config(cfg)
+    assert wrist.gravity_compensated
+    m = build_arm_spec(cfg, wrist=wrist).compile()
+    carried = build_arm_spec(cfg, wrist=wrist, wrist_rigid=True).compile()
+    bare = build_arm_spec(cfg).compile()
+    assert not m.body_gravcomp.any() and carried.nv == bare.nv == 7
+    q = np.radians([0, 30, 0, 90, 0, -30, 0])
+    still = np.zeros((1, 7))
+    need = feedforward(carried, cfg, q[None], still, still)[0]
+    without_unit = feedforward(bare, cfg, q[None], still, still)[0]
+    assert abs(need[1] - without_unit[1]) > 0.5 * wrist.slide["armature"] * 9.81 * 0.3   # the unit weighs on joint 2
+    dt = float(m.opt.timestep)
+    n = int(0.5 / dt)
+    grid = np.arange(n + 1) * dt
+    sample = lambda t: (np.tile(q, (len(t), 1)), np.zeros((len(t), 7)), np.zeros((len(t), 7)))
+    setpoint, q_cmd = servo_commands(carried, cfg, sample, grid, dt)
+    rec = run_servo(m, cfg, setpoint[:n], q, q_cmd=q_cmd)
+    assert np.allclose(rec["tau"][-2], need, atol=0.01 * np.abs(need).max())
+    assert np.linalg.norm(rec["tool_position"][-1] - rec["handle_position"][-1]) < 1e-5   # the wrist holds the weight
+    assert np.abs(rec["wrist_force"][-2]).max() < 1e-3

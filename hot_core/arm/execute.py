@@ -159,6 +159,24 @@ def _wrist_servo(model: mujoco.MjModel, ix: ArmIndex):
     return apply
 
 
+def _wrist_preload(model: mujoco.MjModel, ix: ArmIndex):
+    """The compliant wrist's springs preloaded for the weight it holds (the tool and the unit's
+    moving mass), or None where the wrist is not gravity compensated (or absent). Each step,
+    at that step's pose: minus gravity's generalized force on the wrist's own joints. It acts
+    between flange and tool, so the arm carries the weight, as it does that of a real unit."""
+    if not ix.wrist_preload:
+        return None
+    dofs = np.asarray(ix.wrist_qvel, int)
+    body = int(ix.tool_body)
+    weight = float(model.body_subtreemass[body]) * np.asarray(model.opt.gravity, float)
+    jac = np.zeros((3, model.nv))
+
+    def apply(data):
+        mujoco.mj_jacSubtreeCom(model, data, jac, body)
+        data.qfrc_applied[dofs] = -(jac[:, dofs].T @ weight)
+    return apply
+
+
 def run_servo(model: mujoco.MjModel, cfg, setpoint: np.ndarray, q0: np.ndarray, observer: Observer | None = None,
               on_step: Callable | None = None, q_cmd: np.ndarray | None = None) -> dict:
     """Step the arm in `model` from rest at q0 through the servo set-points (one per
@@ -198,6 +216,7 @@ def run_servo(model: mujoco.MjModel, cfg, setpoint: np.ndarray, q0: np.ndarray, 
     dt = float(model.opt.timestep)
     use_i = q_cmd is not None and np.any(rate > 0)
     servo = _wrist_servo(model, ix)
+    preload = _wrist_preload(model, ix)
     record(0)
     for k in range(n_steps):
         u = setpoint[k]
@@ -205,9 +224,13 @@ def run_servo(model: mujoco.MjModel, cfg, setpoint: np.ndarray, q0: np.ndarray, 
             integ = np.clip(integ + rate * (q_cmd[k] - data.qpos[ix.qpos]) * dt, -wind, wind)
             u = setpoint[k] + integ
         data.ctrl[act] = u
+        # the step in two halves: the wrist's forces are computed at this step's pose
+        mujoco.mj_step1(model, data)
         if servo is not None:
             servo(data)
-        mujoco.mj_step(model, data)
+        if preload is not None:
+            preload(data)
+        mujoco.mj_step2(model, data)
         TAU[k] = data.actuator_force[act]
         if len(wa):
             WF[k] = data.actuator_force[wa]

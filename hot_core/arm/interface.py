@@ -140,7 +140,7 @@ class JointTrajectoryFollower:
         self.cfg = cfg or load_arm_config()
         wrist = Wrist.from_config(self.cfg)
         self.model = build_arm_spec(self.cfg, tool, wrist=wrist).compile()
-        self.ff_model = build_arm_spec(self.cfg, tool).compile()
+        self.ff_model = build_arm_spec(self.cfg, tool, wrist=wrist, wrist_rigid=True).compile()
         self.dt = float(self.model.opt.timestep)
         self.q = np.zeros(7) if q0 is None else np.asarray(q0, float)
 

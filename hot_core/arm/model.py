@@ -14,7 +14,11 @@ its reflected mass (the drive's slide armature) as a mass that moves with the
 tool, so that the tool meets the scene through the same compliance it met in
 stage 1 instead of through the stiff arm. The site `arm/handle_ref` is the
 undeflected handle (rigid on link 7): IK and the arm's tracking use it;
-`arm/handle` rides on the tool.
+`arm/handle` rides on the tool. The unit's springs are preloaded for the
+weight of the tool and of its moving mass (Wrist.gravity_compensated): a force
+on the wrist's own joints, computed each step by hot_core.arm.execute.run_servo,
+so the arm carries that weight. MuJoCo's body gravcomp, which stage 1's drive
+uses, would lift it off every joint of the chain, the arm's too.
 
 Collision: the arm's own geoms have no contacts (self-collision is not
 modelled); the tool's heads carry contype 2, as in hot_core/sim, so a task
@@ -41,6 +45,7 @@ WRIST_JOINTS = ("wrist_x", "wrist_y", "wrist_z", "wrist_rot")
 WRIST_LIMIT_SITE = PREFIX + "wrist_limit_frame"
 WRIST_SERVO_NUMERIC = PREFIX + "wrist_slide_servo"
 WRIST_MASS_BODY = PREFIX + "wrist_moving_mass"
+WRIST_PRELOAD_NUMERIC = PREFIX + "wrist_gravity_preload"
 
 
 @dataclass(frozen=True)
@@ -132,17 +137,34 @@ def _mdh_child_frame(a: float, alpha: float, d: float) -> tuple[np.ndarray, np.n
     return pos, quat
 
 
+def _add_unit_mass(body, wrist: Wrist):
+    # The unit's moving mass (the drive's slide armature, its reflected mass) is a mass that
+    # moves with the tool, on the hinge axis. As armature of the wrist's slides it resisted
+    # only the tool's motion relative to the flange: whenever the arm accelerated, it pushed
+    # the tool with that mass times the arm's acceleration (3 N at 3 m/s^2; Hammer's tool ran 4 mm
+    # ahead of stage 1's and met the nail 0.3 s early), a force stage 1's drive, whose slides stand in the world, never makes.
+    body.add_body(name=WRIST_MASS_BODY, mass=wrist.slide["armature"], inertia=[1e-9] * 3, explicitinertial=True)
+
+
 def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount,
-             density: float | None = None, wrist: Wrist | None = None, spec: mujoco.MjSpec | None = None):
+             density: float | None = None, wrist: Wrist | None = None, spec: mujoco.MjSpec | None = None,
+             wrist_rigid: bool = False):
     """Add the tool as a child body of `parent` (the flange body) at the mount:
-    rigid, or behind a compliant `wrist` (its servos are added to `spec`)."""
+    rigid, or behind a compliant `wrist` (its servos are added to `spec`). wrist_rigid:
+    the wrist undeflected and locked, only its moving mass carried with the tool (the
+    plan's model: what the arm holds, for feed-forward and the effort check)."""
     density = load_library().density if density is None else density
     parent.add_site(name=HANDLE_REF_SITE, pos=mount.pos_flange_handle, quat=ToolMount.QUAT_FLANGE_HANDLE,
                     size=[0.003, 0, 0])
     body = parent.add_body(name=PREFIX + "tool", pos=mount.pos_flange_handle,
                            quat=ToolMount.QUAT_FLANGE_HANDLE)
-    if wrist is not None:
-        body.gravcomp = 1.0 if wrist.gravity_compensated else 0.0
+    if wrist is not None and wrist_rigid:
+        _add_unit_mass(body, wrist)
+    elif wrist is not None:
+        if wrist.gravity_compensated:
+            num = spec.add_numeric()
+            num.name = WRIST_PRELOAD_NUMERIC
+            num.data = [1.0]
         axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), wrist.hinge_axis]
         for name, ax in zip(WRIST_JOINTS, axes):
             d = wrist.hinge if name == "wrist_rot" else wrist.slide
@@ -156,14 +178,7 @@ def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount
                 act.set_to_position(kp=d["kp"], kv=d["kv"])
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
             act.forcerange = [-d["force_limit"], d["force_limit"]]
-        # The unit's moving mass (the drive's slide armature, its reflected mass) is a mass that
-        # moves with the tool, on the hinge axis. As armature of the wrist's slides it resisted
-        # only the tool's motion relative to the flange: whenever the arm accelerated, it pushed
-        # the tool with that mass times the arm's acceleration (3 N at 3 m/s^2; Hammer's tool ran 4 mm
-        # ahead of stage 1's and met the nail 0.3 s early), a force stage 1's drive, whose slides stand in the world, never makes.
-        unit = body.add_body(name=WRIST_MASS_BODY, mass=wrist.slide["armature"], inertia=[1e-9] * 3,
-                             explicitinertial=True)
-        unit.gravcomp = body.gravcomp
+        _add_unit_mass(body, wrist)
         if wrist.limit_frame is not None:
             # the limits' frame is fixed in the world (a site of it), the servo's numbers travel in the model
             spec.worldbody.add_site(name=WRIST_LIMIT_SITE, quat=list(wrist.limit_frame), size=[0.001, 0, 0])
@@ -202,13 +217,16 @@ def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount
 
 def build_arm_spec(cfg: ArmConfig | None = None, tool: ToolGeometry | None = None,
                    base_pos=(0.0, 0.0, 0.0), base_quat=(1.0, 0.0, 0.0, 0.0),
-                   timestep: float | None = None, wrist: Wrist | None = None) -> mujoco.MjSpec:
+                   timestep: float | None = None, wrist: Wrist | None = None,
+                   wrist_rigid: bool = False) -> mujoco.MjSpec:
     """An MjSpec of the RM75-B on a fixed base at (base_pos, base_quat) in the
     world, with the gripper and `tool` (a ToolGeometry, or a bare default
     handle when None) at the flange. One actuator per joint: a position servo
     whose set-point also carries velocity and torque feed-forward (see
     hot_core.arm.execute). wrist: a compliant Wrist between gripper and tool
-    (None: the tool is rigid in the gripper, as planning assumes)."""
+    (None: the tool is rigid in the gripper, as planning assumes; with wrist_rigid the
+    wrist is locked and only its moving mass rides with the tool, planning's model of
+    what the arm carries)."""
     cfg = cfg or load_arm_config()
     spec = mujoco.MjSpec()
     spec.modelname = "rm75b"
@@ -259,7 +277,7 @@ def build_arm_spec(cfg: ArmConfig | None = None, tool: ToolGeometry | None = Non
                     size=[float(cfg.gripper["radius_m"]), 0.5 * hl, 0], pos=[0, 0, 0.5 * hl],
                     mass=float(cfg.gripper["mass_kg"]), contype=0, conaffinity=0,
                     rgba=[0.3, 0.3, 0.3, 1])
-    add_tool(parent, tool, cfg, ToolMount.from_config(cfg, tool), wrist=wrist, spec=spec)
+    add_tool(parent, tool, cfg, ToolMount.from_config(cfg, tool), wrist=wrist, spec=spec, wrist_rigid=wrist_rigid)
     return spec
 
 
@@ -280,6 +298,7 @@ class ArmIndex:
     wrist_joints: np.ndarray | None = None
     wrist_limit_site: int = -1                   # Wrist.limit_frame's site (-1: the slides' own axes)
     wrist_servo: np.ndarray | None = None        # (kp, kv, force limit) of the slides when run_servo computes them
+    wrist_preload: bool = False                  # the wrist's joints carry the tool's weight (run_servo)
 
     @classmethod
     def of(cls, model: mujoco.MjModel, cfg: ArmConfig) -> "ArmIndex":
@@ -300,7 +319,8 @@ class ArmIndex:
                                              if a >= 0], int),
                    wrist_qpos=model.jnt_qposadr[wj].copy(), wrist_qvel=model.jnt_dofadr[wj].copy(), wrist_joints=wj,
                    wrist_limit_site=mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, WRIST_LIMIT_SITE),
-                   wrist_servo=_numeric(model, WRIST_SERVO_NUMERIC))
+                   wrist_servo=_numeric(model, WRIST_SERVO_NUMERIC),
+                   wrist_preload=len(wj) > 0 and _numeric(model, WRIST_PRELOAD_NUMERIC) is not None)
 
 
 def _numeric(model: mujoco.MjModel, name: str) -> np.ndarray | None:

@@ -158,7 +158,8 @@ def plan_trajectory(trajectory, tool_geometry: ToolGeometry | None = None, *, ba
     # or the tool is not taken.
     first_error, best, tried = None, None, []
     for base in bases:
-        model = build_arm_spec(cfg, tool_geometry, base.pos, base.quat).compile()
+        # rigid, carrying the wrist's moving mass: the model feed-forward and the effort check use
+        model = build_arm_spec(cfg, tool_geometry, base.pos, base.quat, wrist=wrist, wrist_rigid=True).compile()
         index = ArmIndex.of(model, cfg)
         clock.lap("model")
         solver = PathIK(model, index, cfg)
