@@ -230,8 +230,11 @@ compliant_wrist:
   # two executions saturated joints 5 and 6 and lost 9-15 mm of tracking; capped, both keep it.
   force_limit_max: {slide: 25.0, hinge: 5.0}
   hinge_axis_handle: [0.0, 1.0, 0.0]   # free space: the compliant turn is about the handle's own axis
-  # the unit's springs are preloaded for the tool's weight, as the sim's drive holds the tool
-  # gravity-compensated (MuJoCo gravcomp on the tool body)
+  # the unit's springs are preloaded for the weight of the tool and of its moving mass, as the
+  # sim's drive holds the tool gravity-compensated (MuJoCo gravcomp on the tool body, whose
+  # chain is the drive's alone); the arm carries that weight: the preload is a force on the
+  # wrist's own joints (hot_core.arm.execute.run_servo), not body gravcomp, which MuJoCo
+  # applies through the whole chain and so would lift it off the arm's joints too
   gravity_compensated: true
   # What the arm moves the wrist's undeflected handle along, in a task scene
   # (hot_core.execution.task_scene.setpoint_series), measured with
