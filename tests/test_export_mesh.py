@@ -54,10 +54,13 @@ def test_side_mount_gets_a_pad_end_cap_does_not(tmp_path):
 
 
 def test_manifold_fuses_exactly_touching_boxes_but_not_a_hair_gap():
-    # why export pushes attach faces 1 um into the parent: a rounding gap splits the solid
+    # why export pushes attach faces 1 um into the parent: a gap splits the solid. manifold3d
+    # 3.x split it at a rounding gap (1e-9 of these 2-unit boxes); 4.0 bridges gaps below its
+    # tolerance (up to 1e-7 here) and splits from 1e-6: a seam wider than the tolerance still
+    # splits, so the export overlaps its parts instead of relying on the tolerance
     a = Manifold.cube([2.0, 2.0, 2.0], True)
     touching = a + Manifold.cube([1.0, 1.0, 1.0], True).translate([0.0, 0.0, 1.5])
-    gap = a + Manifold.cube([1.0, 1.0, 1.0], True).translate([0.0, 0.0, 1.5 + 1e-9])
+    gap = a + Manifold.cube([1.0, 1.0, 1.0], True).translate([0.0, 0.0, 1.5 + 1e-6])
     assert len(touching.decompose()) == 1
     assert len(gap.decompose()) == 2
 
