@@ -228,6 +228,9 @@ compliant_wrist:
   # [EST] The most the unit pushes with, whatever the task's drive: what the RM75-B's 10 N m
   # wrist joints (5-7) hold with the tool 0.3-0.4 m beyond joint 5. At SweepBalls' 40 N / 10 N m
   # two executions saturated joints 5 and 6 and lost 9-15 mm of tracking; capped, both keep it.
+  # slide: the cap of each slide and of the slides' force together, a magnitude (a force the
+  # joints hold whichever way it points: a per-axis box alone let 25 N slides push 37 N and
+  # brought joint 6 to 99 % of its 10 N m); hinge: the hinge's torque.
   force_limit_max: {slide: 25.0, hinge: 5.0}
   hinge_axis_handle: [0.0, 1.0, 0.0]   # free space: the compliant turn is about the handle's own axis
   # the unit's springs are preloaded for the weight of the tool and of its moving mass, as the

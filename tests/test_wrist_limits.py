@@ -119,3 +119,30 @@ def test_the_arm_carries_the_weight_the_wrist_springs_are_preloaded_for():
     assert np.allclose(rec["tau"][-2], need, atol=0.01 * np.abs(need).max())
     assert np.linalg.norm(rec["tool_position"][-1] - rec["handle_position"][-1]) < 1e-5   # the wrist holds the weight
     assert np.abs(rec["wrist_force"][-2]).max() < 1e-3
+
+
+def test_the_wrist_pushes_at_most_its_cap_whichever_way_it_is_pressed():
+    """force_limit_max is what the arm's wrist joints hold, so it caps the slides' force as a
+    magnitude: pressed along all three slides at once, each saturated at its own limit, the
+    unit pushes with the cap (a per-axis box alone: sqrt(3) times it), in the direction the
+    per-axis law gives; pressed lightly, the spring's own force."""
+    cfg = load_arm_config()
+    wrist = Wrist.from_config(cfg)
+    assert wrist.force_cap == cfg.raw["compliant_wrist"]["force_limit_max"]["slide"]
+    m = build_arm_spec(cfg, wrist=wrist).compile()
+    ix = ArmIndex.of(m, cfg)
+    d = mujoco.MjData(m)
+    d.qpos[ix.qpos] = np.radians([0, 30, 0, 90, 0, -30, 0])
+    servo = _wrist_servo(m, ix)
+    lim, kp = wrist.slide["force_limit"], wrist.slide["kp"]
+    for push, expect in ((np.full(3, 0.05), -wrist.force_cap * np.ones(3) / np.sqrt(3.0)),
+                         (np.array([0.004, 0.0, 0.0]), np.array([-kp * 0.004, 0.0, 0.0]))):
+        d.qpos[ix.wrist_qpos[:3]] = push
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+        servo(d)
+        f = d.ctrl[ix.wrist_actuators[:3]]
+        assert np.allclose(f, expect, rtol=1e-9, atol=1e-9)
+        mujoco.mj_forward(m, d)
+        assert np.allclose(d.actuator_force[ix.wrist_actuators[:3]], f)    # within the actuators' range
+    assert np.sqrt(3.0) * lim > 1.5 * wrist.force_cap                     # the box alone would push much harder

@@ -82,8 +82,11 @@ action:
 # the wrist's moving mass is a mass (hot_core.arm.model.add_tool): before, as armature of the
 # wrist's slides, it pushed the tool with 1 kg times the arm's acceleration, and the raw
 # set-points (kept 29 of 29 of seeds 0-31 then) did better; with the mass, the raw set-points
-# kept 11 of 14 of seeds 0-15, the filtered ones 14 of 14 (README, issue 12).
-arm: {follow: filtered_setpoints}
+# kept 11 of 14 of seeds 0-15, the filtered ones 14 of 14 (README, issue 12). The wrist's
+# limits lie in the drive's frame (wrist_limits: task_frame, as TorqueBolt's): the drive's own
+# force law, capped at what the arm's wrist joints hold (config/arm.yaml
+# compliant_wrist.force_limit_max, a magnitude).
+arm: {follow: filtered_setpoints, wrist_limits: task_frame}
 functions: [sweep]
 milestones:
   - {name: sweep, end_knot: 6}

@@ -139,23 +139,31 @@ def servo_commands(ff_model: mujoco.MjModel, cfg, sample, grid: np.ndarray, dt: 
 
 
 def _wrist_servo(model: mujoco.MjModel, ix: ArmIndex):
-    """The compliant wrist's slide servo with its force limits in a frame of their own
-    (hot_core.arm.model.Wrist.limit_frame), or None where its actuators are MuJoCo's own
-    position servos. Each step: the spring-damper force -kp d - kv d' along the slides, seen
-    in the limits' frame, clipped per axis there and applied back along the slides (motor
-    actuators): the task drive's force law, whose slides do not roll with the flange."""
-    if ix.wrist_limit_site < 0 or ix.wrist_servo is None:
+    """The compliant wrist's slide servo (None where the model has no wrist): each step,
+    the spring-damper force -kp d - kv d' along the slides, clipped per axis in the frame
+    of the limits (the slides' own, or Wrist.limit_frame: the task drive's, whose slides
+    do not roll with the flange), then to the unit's magnitude cap (Wrist.force_cap: what
+    the arm's wrist joints hold, whichever way it pushes), applied along the slides."""
+    if ix.wrist_servo is None or ix.wrist_actuators is None or len(ix.wrist_actuators) < 3:
         return None
-    kp, kv, lim = (float(v) for v in ix.wrist_servo)
+    kp, kv, lim = (float(v) for v in ix.wrist_servo[:3])
+    cap = float(ix.wrist_servo[3]) if len(ix.wrist_servo) > 3 and ix.wrist_servo[3] > 0 else np.inf
     qa, va, joints = ix.wrist_qpos[:3], ix.wrist_qvel[:3], ix.wrist_joints[:3]
     acts, site = ix.wrist_actuators[:3], ix.wrist_limit_site
 
     def apply(data):
         f = -kp * data.qpos[qa] - kv * data.qvel[va]
-        axes = data.xaxis[joints]                       # rows: the slides' directions in the world
-        box = data.site_xmat[site].reshape(3, 3)         # columns: the limits' axes in the world
-        f_box = np.clip(box.T @ (axes.T @ f), -lim, lim)
-        data.ctrl[acts] = axes @ (box @ f_box)
+        if site >= 0:
+            axes = data.xaxis[joints]                       # rows: the slides' directions in the world
+            box = data.site_xmat[site].reshape(3, 3)         # columns: the limits' axes in the world
+            to_box = box.T @ axes.T                          # slide coordinates -> the limits' frame
+            f = to_box.T @ np.clip(to_box @ f, -lim, lim)
+        else:
+            f = np.clip(f, -lim, lim)
+        n = float(np.sqrt(f @ f))
+        if n > cap:
+            f = f * (cap / n)
+        data.ctrl[acts] = f
     return apply
 
 
@@ -393,5 +401,6 @@ def _wrist_figures(plan, rec) -> dict | None:
     return {"deflection_max_m": float(defl.max()), "deflection_rms_m": float(np.sqrt(np.mean(defl ** 2))),
             "turn_max_rad": float(turn.max()), "force_max_n": float(np.linalg.norm(f[:, :3], axis=1).max()),
             "torque_max_n_m": float(np.abs(f[:, 3]).max()),
-            "saturated_steps": int(np.sum(np.any(np.abs(f) >= lim * (1 - 1e-9), axis=1))),
+            "saturated_steps": int(np.sum(np.any(np.abs(f) >= lim * (1 - 1e-9), axis=1)
+                                          | (np.linalg.norm(f[:, :3], axis=1) >= (plan.wrist.force_cap or np.inf) * (1 - 1e-9)))),
             **plan.wrist.as_dict()}

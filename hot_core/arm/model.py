@@ -8,8 +8,11 @@ link 7; the handle frame of the tool (hot_core.geometry) is the site
 
 Compliant wrist (config/arm.yaml compliant_wrist): between the gripper and
 the tool sit three slides (along the handle frame's axes) and one hinge (about
-the axis the task's drive turns the tool), each on a position servo at zero
-with the stiffness, damping and force limit of hot_core/sim's tool drive, and
+the axis the task's drive turns the tool), each a servo at zero with the
+stiffness, damping and force limit of hot_core/sim's tool drive (the slides'
+force computed each step by hot_core.arm.execute.run_servo, so that their
+per-axis limits may lie in the drive's frame and their sum is capped as a
+magnitude, what the arm's wrist joints hold), and
 its reflected mass (the drive's slide armature) as a mass that moves with the
 tool, so that the tool meets the scene through the same compliance it met in
 stage 1 instead of through the stiff arm. The site `arm/handle_ref` is the
@@ -62,6 +65,9 @@ class Wrist:
     # not roll (the task's arm.wrist_limits: task_frame). The servo is then computed each step
     # (hot_core.arm.execute.run_servo): an actively controlled compliance unit
     limit_frame: tuple | None = None
+    # the most the slides push with together, a magnitude (N; None: no cap beyond the
+    # per-axis limits): compliant_wrist.force_limit_max, what the arm's wrist joints hold
+    force_cap: float | None = None
 
     @classmethod
     def from_config(cls, cfg: ArmConfig, drive: dict | None = None, hinge_axis=None) -> "Wrist | None":
@@ -83,12 +89,14 @@ class Wrist:
         hinge["force_limit"] = min(hinge["force_limit"], float(cap["hinge"]))
         axis = np.asarray(hinge_axis if hinge_axis is not None else w["hinge_axis_handle"], float)
         axis = axis / np.linalg.norm(axis)
-        return cls(slide, hinge, tuple(float(x) for x in axis), bool(w.get("gravity_compensated", True)))
+        return cls(slide, hinge, tuple(float(x) for x in axis), bool(w.get("gravity_compensated", True)),
+                   force_cap=float(cap["slide"]))
 
     def as_dict(self) -> dict:
         return {"slide": dict(self.slide), "hinge": dict(self.hinge), "hinge_axis_handle": list(self.hinge_axis),
                 "gravity_compensated": self.gravity_compensated,
-                "limit_frame": None if self.limit_frame is None else list(self.limit_frame)}
+                "limit_frame": None if self.limit_frame is None else list(self.limit_frame),
+                "force_cap": self.force_cap}
 
 
 
@@ -172,23 +180,22 @@ def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount
             j = body.add_joint(name=PREFIX + name, axis=list(ax), armature=d["armature"] if name == "wrist_rot" else 0.0,
                                type=mujoco.mjtJoint.mjJNT_HINGE if name == "wrist_rot" else mujoco.mjtJoint.mjJNT_SLIDE)
             act = spec.add_actuator(name=PREFIX + name, target=j.name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
-            if wrist.limit_frame is not None and name != "wrist_rot":
-                act.set_to_motor()          # run_servo computes the servo force, limited in limit_frame
+            if name != "wrist_rot":
+                act.set_to_motor()          # run_servo computes the slides' force (limits, cap)
             else:
                 act.set_to_position(kp=d["kp"], kv=d["kv"])
             act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-            act.forcerange = [-d["force_limit"], d["force_limit"]]
+            # a limit box in another frame projects onto each slide with up to sqrt(3) x its limit
+            bound = d["force_limit"] * (np.sqrt(3.0) if wrist.limit_frame is not None and name != "wrist_rot" else 1.0)
+            act.forcerange = [-bound, bound]
         _add_unit_mass(body, wrist)
         if wrist.limit_frame is not None:
-            # the limits' frame is fixed in the world (a site of it), the servo's numbers travel in the model
+            # the limits' frame is fixed in the world (a site of it)
             spec.worldbody.add_site(name=WRIST_LIMIT_SITE, quat=list(wrist.limit_frame), size=[0.001, 0, 0])
-            num = spec.add_numeric()
-            num.name = WRIST_SERVO_NUMERIC
-            num.data = [wrist.slide["kp"], wrist.slide["kv"], wrist.slide["force_limit"]]
-            # a motor's force is the box's projection, so each slide may need up to sqrt(3) x the limit
-            for name in WRIST_JOINTS[:3]:
-                a = spec.actuator(PREFIX + name)
-                a.forcerange = [-np.sqrt(3.0) * wrist.slide["force_limit"], np.sqrt(3.0) * wrist.slide["force_limit"]]
+        # the slides' servo numbers travel in the model: kp, kv, per-axis limit, magnitude cap (0: none)
+        num = spec.add_numeric()
+        num.name = WRIST_SERVO_NUMERIC
+        num.data = [wrist.slide["kp"], wrist.slide["kv"], wrist.slide["force_limit"], wrist.force_cap or 0.0]
     if tool is None:
         radius = float(cfg.tool_mount["default_handle_radius_m"])
         half = mount.handle_half_length
@@ -297,7 +304,7 @@ class ArmIndex:
     wrist_qvel: np.ndarray | None = None
     wrist_joints: np.ndarray | None = None
     wrist_limit_site: int = -1                   # Wrist.limit_frame's site (-1: the slides' own axes)
-    wrist_servo: np.ndarray | None = None        # (kp, kv, force limit) of the slides when run_servo computes them
+    wrist_servo: np.ndarray | None = None        # the slides' servo, computed by run_servo: kp, kv, per-axis limit, magnitude cap
     wrist_preload: bool = False                  # the wrist's joints carry the tool's weight (run_servo)
 
     @classmethod
