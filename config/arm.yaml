@@ -267,7 +267,8 @@ compliant_wrist:
   # of 13 lost to tracking), and at 25 N / 5 N m it kept 13 of 15 but a single cube then sweeps
   # both balls in (tests/test_degenerate_tools.py), so neither is taken; with the raw set-points
   # (setpoints) all 13 keep the task and 11 the tracking tolerance, 13 with force_limit_max
-  # above: SweepBalls now uses setpoints.
+  # above: SweepBalls used setpoints (ninth session; since the tenth the filtered set-points and,
+  # since the eleventh, its limits in the drive's frame: config/tasks/sweep_balls.yaml).
   # ScoopBalls keeps 15 of 15 with tool_path (15 with filtered_setpoints).
   # A task's YAML may also place the slides' force limits in its drive's frame (arm:
   # {wrist_limits: task_frame}; default wrist, along the slides, which roll with joint 7):
