@@ -146,8 +146,8 @@ def _wrist_servo(model: mujoco.MjModel, ix: ArmIndex):
     the arm's wrist joints hold, whichever way it pushes), applied along the slides."""
     if ix.wrist_servo is None or ix.wrist_actuators is None or len(ix.wrist_actuators) < 3:
         return None
-    kp, kv, lim = (float(v) for v in ix.wrist_servo[:3])
-    cap = float(ix.wrist_servo[3]) if len(ix.wrist_servo) > 3 and ix.wrist_servo[3] > 0 else np.inf
+    kp, kv, lim, cap = (float(v) for v in ix.wrist_servo)
+    cap = cap if cap > 0 else np.inf
     qa, va, joints = ix.wrist_qpos[:3], ix.wrist_qvel[:3], ix.wrist_joints[:3]
     acts, site = ix.wrist_actuators[:3], ix.wrist_limit_site
 
