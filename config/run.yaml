@@ -9,13 +9,15 @@ defaults:
                              # search.yaml's 9800 is the paper's 140-worker figure
   backend: local             # serial | local | ray
   workers: 0                 # 0: one per core (os.cpu_count())
-  seed: 0
+  seed: 0                    # seed of the search (its calibration draws and its choices)
   stop_on_success: true      # a design run's job is its first working tool
   evaluator: hot_core.evaluate:evaluate   # MODULE:FUNCTION(task, design, seed=..., **options)
 timeouts:
-  # A stage-1 evaluation spends at most the task's optimizer budget_s (a few
-  # core-seconds) plus model building; past this wall time a worker is killed.
-  evaluation_s: 120.0
+  # A crash guard, not a budget: an evaluation stops on counts (the task's
+  # optimizer.budget_steps), so it ends by itself in seconds; a worker still busy
+  # after this wall time has hung and is killed (its evaluation is invalid, and
+  # never stored as an outcome).
+  evaluation_s: 600.0
   worker_start_s: 120.0      # a local worker that is not ready by then failed to start
   kill_grace_s: 1.0          # SIGTERM first, SIGKILL after this
 local:
@@ -37,23 +39,34 @@ progress:
   status_interval_s: 1.0     # least time between two space-sweep statuses (hot/progress, phase "space")
 schedule:
   # in_order: results reach the searcher in proposal order, and proposal n is made right
-  # after the result of proposal n - window is observed. The same task, seed and worker count
-  # then give the same evaluations in the same order and the same first success, whichever
-  # worker finishes first, and after a resume. false: in arrival order (workers never wait for
-  # an older proposal; runs do not repeat themselves).
+  # after the result of proposal n - lag is observed. The same task and seed then give the
+  # same evaluations in the same order and the same first success with any number of
+  # workers, whichever worker finishes first, and after a resume. false: in arrival order
+  # (workers never wait for an older proposal; runs do not repeat themselves).
   in_order: true
-  window_per_worker: 3       # proposals outstanding per worker (the one it runs, one queued behind
-                             # it: local.prefetch, and one spare). Measured (README, issue 13), 2
-                             # workers, 0.1-0.6 s evaluations: utilization 93.9% with 2, 96.6% with 3,
-                             # 96.7% in arrival order
+  # proposals outstanding: a run setting (hot design --lag), stored with the run, not a
+  # function of the worker count. Each worker needs 1 + local.prefetch of them to stay busy,
+  # so 6 keeps up to 3 workers busy; a cluster needs a larger lag (140 workers: 280).
+  lag: 6
 plot:
   window: 100                # rolling window of Fig. 3 (evaluations)
   dpi: 120
   size_in: [9.5, 4.5]
 seeds:
-  # each evaluation's optimizer seed is derived from the run seed and the
-  # proposal id, so a resumed run re-evaluates a pending proposal identically
-  stride: 1000003
+  # every evaluation's stage-1 seed (the reference implementation's optimizer seed is 0 on
+  # every task): an evaluation is then a function of the structure alone, the same in every
+  # run and every method, which is what lets runs share outcomes (below)
+  evaluation: 0
+outcomes:
+  # The machine's outcome store (hot_core/run/outcomes.py): every real evaluation and the
+  # arm's verdict on it, keyed by the task config, the evaluation code, the structure and
+  # the seed; a run reads a stored result instead of evaluating the structure again.
+  enabled: true
+  path: null                 # null: outcomes.sqlite in the cache directory ($HOT_CACHE_DIR or ~/.cache/hot)
+  busy_timeout_s: 30
+  # evaluators whose results are reproducible evaluations (a test evaluator that sleeps,
+  # fails on purpose or hashes its input is not stored)
+  evaluators: [hot_core.evaluate:evaluate]
 arm_verification:
   # A stage-1 success counts only once the arm has executed it in its task scene
   # (hot_core.execution.execute_design: plan, checks, the MuJoCo RM75-B with its

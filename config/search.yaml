@@ -37,6 +37,13 @@ bench:
     calibration_budgets: [9800, 980, 0]
     lookahead: [2, 1]
     budget: 40000
+  design:                     # hot bench design TASK: real evaluations (hot_core/benchmarks/design.py)
+    methods: [random, pooled, bass2]
+    seeds: 5
+    budget: 2000              # evaluations per design run before it gives up
+    calibration: 100          # uniform random evaluations that open each run (the demo's)
+    density: 2000             # uniform draws that measure random search's success density
+    density_seed: 10007       # its own seed: the density sample is independent of the runs' calibrations
   proposal_cost:              # hot bench search TASK --proposal-cost
     proposals: 400            # guided proposals timed per method and pipeline depth
     pending: 140              # evaluations in flight (the paper ran 140 workers)

@@ -103,11 +103,14 @@ def certify(task: str, design, action_values, overrides: dict | None = None, edi
 
 
 def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, seed: int = 0,
-             budget_s: float | None = None, overrides: dict | None = None, start: str | None = None) -> Evaluation:
+             budget_steps: int | None = None, overrides: dict | None = None, start: str | None = None) -> Evaluation:
     """Optimize one structure and certify its success. Never raises for a bad simulation: a
     diverging or timed-out run is returned with valid=False, an impossible start with
     feasible=False. A stage-1 success counts only if it holds again when re-simulated at the
-    certification step (`certify`); `start` overrides the optimizer's start (kinematic or zero)."""
+    certification step (`certify`); `start` overrides the optimizer's start (kinematic or zero).
+    Deterministic: the work stops on counts (budget_steps simulation steps at most, default the
+    task's optimizer.budget_steps), so the same task, structure and seed give the same
+    Evaluation on any machine at any load; core_seconds is reported, never acted on."""
     from hot_core.optimize.stage1 import optimize
     from hot_core.sim.rollout import SimulationInvalid
     from hot_core.validate import check_tool
@@ -139,7 +142,7 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
     if why:
         return done(feasible=False, reason=why)
     try:
-        res = optimize(tk, sim, method=method, seed=seed, budget_s=budget_s, start=start)
+        res = optimize(tk, sim, method=method, seed=seed, budget_steps=budget_steps, start=start)
         tr = sim.rollout_action(res.action[None])
     except SimulationInvalid as exc:
         return done(valid=False, reason=str(exc))

@@ -47,7 +47,7 @@ def test_hot_export_bad_input(tmp_path, capsys):
 
 def test_hot_refine_json(tmp_path, capsys):
     out = tmp_path / "r.json"
-    assert main(["refine", "torque_bolt", "--out", str(out), "--json", "--budget", "1.5"]) == 0
+    assert main(["refine", "torque_bolt", "--out", str(out), "--json", "--budget", "144000"]) == 0
     rep = json.loads(capsys.readouterr().out)
     for key in ("loss_before", "loss_after", "success", "dr_percent", "dr_per_primitive"):
         assert key in rep

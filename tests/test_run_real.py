@@ -19,7 +19,7 @@ def test_real_torque_bolt_run_and_plot(tmp_path):
     run_dir = tmp_path / "tb"
     out = subprocess.run(
         [sys.executable, "-m", "hot_core.cli", "design", "torque_bolt", "--budget", "4", "--calibration", "2",
-         "--workers", "2", "--grammar", "max_head_links=1", "--evaluator-option", "budget_s=1.5",
+         "--workers", "2", "--grammar", "max_head_links=1", "--evaluator-option", "budget_steps=150000",
          "--out", str(run_dir), "--json"],
         cwd=tmp_path, env=repo_env(), capture_output=True, text=True, timeout=300)  # MuJoCo's warning log lands here
     assert out.returncode in (0, 1), out.stderr

@@ -1,7 +1,9 @@
-"""The same task, seed and worker count give the same run: the same structures evaluated in
-the same order with the same outcomes and the same first-success index, although two
-parallel workers finish in another order each time, and after a kill -9 and a resume
-(results are observed in proposal order: config/run.yaml schedule)."""
+"""The same task and seed give the same run with any number of workers: the same structures
+evaluated in the same order with the same outcomes and the same first-success index,
+although parallel workers finish in another order each time, and after a kill -9 and a
+resume (results are observed in proposal order and the lag is a run setting:
+config/run.yaml schedule). Real evaluations repeat bit for bit, and a run that reads them
+from the machine's outcome store sees exactly what evaluating them again gives."""
 import json
 import os
 import signal
@@ -43,10 +45,11 @@ def _finish(proc, timeout=240):
 
 @pytest.mark.timeout(300)
 def test_parallel_runs_and_a_resumed_run_repeat_themselves(tmp_path):
-    args = ["torque_bolt", "--grammar", "max_head_links=2", "--budget", "48", "--calibration", "8", "--workers", "2",
+    args = ["torque_bolt", "--grammar", "max_head_links=2", "--budget", "48", "--calibration", "8",
             "--seed", "6", "--keep-going", *SYNTH]
-    a = _finish(_design(*args, "--out", str(tmp_path / "a")))
-    b = _finish(_design(*args, "--out", str(tmp_path / "b")))
+    a = _finish(_design(*args, "--workers", "1", "--out", str(tmp_path / "a")))
+    b = _finish(_design(*args, "--workers", "2", "--out", str(tmp_path / "b")))
+    args += ["--workers", "2"]
     # the third is killed mid-run (coordinator and workers, no chance to clean up), then resumed
     c = _design(*args, "--out", str(tmp_path / "c"), start_new_session=True)
     end = time.monotonic() + 120
@@ -64,18 +67,33 @@ def test_parallel_runs_and_a_resumed_run_repeat_themselves(tmp_path):
     assert sum(r[5] for r in same["a"]) == 48 and {r[3] for r in same["a"]} >= {0, 1}   # valid, varied outcomes
     assert a["first_success_index"] == b["first_success_index"] == c["first_success_index"]
     # ... although results came back out of proposal order (the check above could fail)
-    inversions = sum(1 for k in "ab" for x, y in zip(seqs[k], seqs[k][1:]) if x[7] > y[7])
+    inversions = sum(1 for k in "bc" for x, y in zip(seqs[k], seqs[k][1:]) if x[7] > y[7])
     assert inversions > 0, "the workers finished in proposal order: nothing was reordered"
 
 
-@pytest.mark.timeout(300)
-def test_torque_bolt_seed_0_two_workers_twice(tmp_path):
-    """`hot design torque_bolt --seed 0 --workers 2` with real MuJoCo evaluations, twice (a small
-    budget and the 2-head grammar keep it to seconds)."""
-    args = ["torque_bolt", "--seed", "0", "--workers", "2", "--budget", "12", "--calibration", "6",
-            "--grammar", "max_head_links=2"]
-    runs = [_finish(_design(*args, "--out", str(tmp_path / k))) for k in "ab"]
-    seqs = [[r[:7] for r in _sequence(tmp_path / k)] for k in "ab"]
-    assert len(seqs[0]) == runs[0]["evaluations"] >= 6 and seqs[0] == seqs[1]
-    assert runs[0]["first_success_index"] == runs[1]["first_success_index"]
+@pytest.mark.timeout(400)
+def test_real_evaluations_repeat_with_one_or_two_workers_and_from_the_outcome_store(tmp_path):
+    """`hot design torque_bolt --seed 0` with real MuJoCo evaluations: with 1 worker and no
+    outcome store, with 2 workers filling a fresh store, and with 2 workers reading it back (a
+    small budget and the 2-head grammar keep it to seconds)."""
+    store = tmp_path / "outcomes.sqlite"
+    args = ["torque_bolt", "--seed", "0", "--budget", "12", "--calibration", "6", "--grammar", "max_head_links=2"]
+    runs = [_finish(_design(*args, "--workers", "1", "--outcome-store", "off", "--out", str(tmp_path / "a"))),
+            _finish(_design(*args, "--workers", "2", "--outcome-store", str(store), "--out", str(tmp_path / "b"))),
+            _finish(_design(*args, "--workers", "2", "--outcome-store", str(store), "--out", str(tmp_path / "c")))]
+    seqs = [[r[:7] for r in _sequence(tmp_path / k)] for k in "abc"]
+    assert len(seqs[0]) == runs[0]["evaluations"] >= 6 and seqs[0] == seqs[1] == seqs[2]
+    assert runs[0]["first_success_index"] == runs[1]["first_success_index"] == runs[2]["first_success_index"]
     assert any(r[3] > 0 for r in seqs[0]), "no evaluation reached a milestone: the comparison says little"
+    assert runs[0]["outcome_store"] is None and runs[1]["from_outcome_store"] == 0
+    assert runs[2]["from_outcome_store"] == runs[2]["evaluations"], runs[2]
+    # every stored result is the one a fresh evaluation gave, loss and all, bit for bit
+    def losses(k):
+        con = sqlite3.connect(f"file:{tmp_path / k / 'run.sqlite'}?mode=ro", uri=True)
+        try:
+            return con.execute("SELECT space_id, loss, core_s, reason FROM run_evaluations ORDER BY eval_index").fetchall()
+        finally:
+            con.close()
+    a, b, c = losses("a"), losses("b"), losses("c")
+    assert [(r[0], r[1], r[3]) for r in a] == [(r[0], r[1], r[3]) for r in b]
+    assert c == b        # read back: the same outcome, and the cost the evaluation had

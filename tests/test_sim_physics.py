@@ -11,7 +11,7 @@ from hot_core.geometry import Body, Group, ToolGeometry
 def test_exploding_model_is_reported_invalid():
     # a drive far too stiff for the step and without its force limit diverges within steps
     boom = {"drive": {"slide": {"armature": 1e-4, "kp": 1e9, "kv": 0.0}, "hinge": {"armature": 1e-9, "kp": 1e6, "kv": 0.0}}}
-    ev = evaluate("torque_bolt", reference_design("torque_bolt"), optimizer="cma", seed=0, budget_s=0.5, overrides=boom)
+    ev = evaluate("torque_bolt", reference_design("torque_bolt"), optimizer="cma", seed=0, budget_steps=48000, overrides=boom)
     assert ev.valid is False
     assert not ev.success
     assert ev.reason

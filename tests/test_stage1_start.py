@@ -20,6 +20,6 @@ def test_the_zero_start_holds_the_pose_where_the_kinematic_one_moves_to_the_targ
 
 
 def test_evaluate_records_its_start():
-    ev = evaluate("torque_bolt", reference_design("torque_bolt"), seed=0, start="zero", budget_s=1.0)
+    ev = evaluate("torque_bolt", reference_design("torque_bolt"), seed=0, start="zero", budget_steps=96000)
     assert ev.valid and ev.details["start"] == "zero"
-    assert evaluate("torque_bolt", reference_design("torque_bolt"), seed=0, budget_s=1.0).details["start"] == "kinematic"
+    assert evaluate("torque_bolt", reference_design("torque_bolt"), seed=0, budget_steps=96000).details["start"] == "kinematic"

@@ -141,7 +141,7 @@ def test_a_stage_guess_ramp_from_must_be_a_known_value():
     built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
     tk.cfg = dict(tk.cfg, optimizer=dict(tk.cfg["optimizer"], ramp_from="elsewhere"))
     with pytest.raises(ConfigError, match="optimizer.ramp_from"):
-        optimize(tk, sim, budget_s=0.1)
+        optimize(tk, sim, budget_steps=10000)
 
 
 def test_the_stored_hammer_success_pries_with_a_claw_that_straddles_the_shaft():

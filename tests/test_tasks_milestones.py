@@ -63,7 +63,7 @@ def test_turn_without_a_jaw_fails():
     handle = Body("handle", np.zeros(3), np.array([0.0045, 0.04, 0.0045]), np.eye(3), -1, None, False)
     cube = Body("cube", np.array([0.0, -0.0505, 0.0]), np.full(3, 0.0105), np.eye(3), 0, 0, True)
     g = ToolGeometry("roll", (handle, cube), (Group("torque", 1, (1,), np.array([0.0, -0.061, 0.0])),))
-    ev = evaluate("torque_bolt", g, optimizer="cma", seed=0, budget_s=2.0)
+    ev = evaluate("torque_bolt", g, optimizer="cma", seed=0, budget_steps=192000)
     assert ev.valid
     assert not ev.success
     assert ev.milestones < 3

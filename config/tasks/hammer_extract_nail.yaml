@@ -34,7 +34,6 @@ sim:
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   tool_friction: [0.8, 0.005, 0.0001]   # tool-scene mu (reference 0.8); tool geoms carry tool_priority
   tool_priority: 1
-  timeout_s: 120.0
   max_speed: 500.0
 scene:
   ground_z: -0.10
@@ -164,7 +163,6 @@ loss:
   pose_scale: 0.01
 optimizer:
   default: cma
-  budget_s: 20.0
   # the optimizer's gates want the claw 0.5 mm inside the hook zone, the nail 3 mm further out,
   # a 4 N (not 2 N) grip over 40 % (not 25 %) of the rise and the down-nail 1.5 mm deeper than the milestones do,
   # so that the 1 ms certification and the arm keep them; and before that: the nail 0.5 mm
@@ -172,7 +170,10 @@ optimizer:
   # Held penetration 0.3 mm under the limit: the press a strike ends in goes on into the next
   # knot interval, which the next stage cannot change (seeds 0-7: 3 certified against 2 without)
   gate_margin: {max_penetration: -0.0003, engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 2.0, pried_share: 0.15, down_depth: 0.0015}
-  stage_budget_s: [2.0, 5.0, 4.0, 4.0, 5.0]
+  # simulation steps per stage (the counts that stop stage 1; unused steps are not carried over).
+  # What the former 20 core-s (shares 2 : 5 : 4 : 4 : 5) bought on the 2-core development machine
+  # (medians of 50 random structures: 151k, 167k, 77k, 66k, 37k steps per core-s by stage)
+  stage_budget_steps: [270000, 360000, 320000, 475000, 600000]
   # each stage's first guess ramps from where the tool is, not from the last set-point: after a
   # strike the drive's set-point sits tens of mm inside the cap and board (hot_core.optimize.stage1)
   ramp_from: tool

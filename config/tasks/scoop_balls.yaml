@@ -24,7 +24,6 @@ sim:
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   tool_friction: [0.2, 0.005, 0.0001]     # reference tool-ball mu 0.2
   tool_priority: 1            # tool-scene contacts use tool_friction (scene geoms default to 1.0)
-  timeout_s: 60.0
   max_speed: 500.0
 water:
   # surface 0.5 mm below box A's wall tops (-0.066); balls float in it
@@ -116,8 +115,10 @@ loss:
   pose_scale: 0.005
 optimizer:
   default: cma
-  budget_s: 8.0
-  stage_budget_s: [1.0, 3.5, 3.5]
+  # simulation steps per stage (the counts that stop stage 1; unused steps are not carried over):
+  # each stage's generations (30, 50, 50 x 16 rollouts of its window), which stopped every stage
+  # before the former 8 core-s did
+  stage_budget_steps: [180000, 400000, 500000]
   cma: {popsize: 16, sigma: [0.15, 0.15, 0.2], max_generations: [30, 50, 50], patience: [8, 12, 12]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [15, 25, 25], growth_ratio: 0.75}
 render: {lookat: [0.13, 0.065, -0.06], distance: 0.26, azimuth: 130.0, elevation: -30.0}   # hot render's offscreen camera (metres, degrees)

@@ -23,7 +23,6 @@ sim:
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   tool_friction: [0.5, 0.005, 0.0001]
   tool_priority: 1            # tool-scene contacts use tool_friction (scene geoms default to 1.0)
-  timeout_s: 60.0
   max_speed: 500.0
 scene:
   ground_z: -0.05              # reference ground at -5
@@ -114,8 +113,11 @@ loss:
   lateral_slack: 0.01
 optimizer:
   default: cma
-  budget_s: 6.0
-  stage_budget_s: [3.0, 1.5, 1.5]
+  # simulation steps per stage (the counts that stop stage 1; unused steps are not carried over).
+  # What the former 6 core-s (shares 3 : 1.5 : 1.5) bought on the 2-core development machine: the
+  # sweep stops on its 40 generations (x 16 x 450 steps), the contain's restarts used about 360,000
+  # steps, a hold passes at once or within about 100,000
+  stage_budget_steps: [288000, 360000, 100000]
   # the optimizer's gates want the balls 3 mm further inside the pan than the milestones
   # do, so that the arm's execution (slightly other timing, sub-mm tracking) keeps them in
   gate_margin: {depth_min: 0.003, depth_max: -0.003, lateral_max: -0.003}

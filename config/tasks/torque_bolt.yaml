@@ -35,7 +35,6 @@ sim:
   # the arm's slower turn: 1.6 kN of pinch against 69 N in stage 1 (0.3: 177 N; README, issue 12).
   tool_friction: [0.4, 0.005, 0.0001]
   tool_priority: 1            # tool-scene contacts use tool_friction (scene geoms default to 1.0)
-  timeout_s: 60.0
   max_speed: 500.0            # any joint faster than this (m/s or rad/s): the run diverged
 scene:
   ground_z: -0.10              # reference ground at -10
@@ -137,8 +136,12 @@ optimizer:
   # the slides at 15 N the set-point ends the engage pressed 8 mm past the jaw and 28 deg behind
   # it, and a turn from there never reached 110 deg (seed 2; stage 1 14 -> 15 of 16 seeds)
   ramp_from: tool
-  budget_s: 10.0              # core-seconds per evaluation before giving up (the horizon is 2.5x the reference's)
-  stage_budget_s: [1.0, 3.4, 5.6]
+  # simulation steps per stage (the counts that stop stage 1; unused steps are not carried over).
+  # What the former 10 core-s (shares 1 : 3.4 : 5.6) bought on the 2-core development machine: align and
+  # engage stop on their generations first (20 x 16 x 375 steps; 40 x 16 x 375 with 2 restarts); the
+  # turn, up to 24x dearer a step (the noslip solver resolves the jaw on the head), got 6-10 core-s:
+  # 20 generations of 16 x 750 steps (the reference's seed 0 passes after 177 rollouts)
+  stage_budget_steps: [120000, 720000, 240000]
   # the optimizer's gates ask for 15 deg more turn than the milestone, and the jaw 0.5 mm
   # closer at align, engage and the end: the arm's tool follows its stage-1 path to 0.1-0.5 mm,
   # and without the distance margins 3 of 15 stage-1 successes lost engage under the arm.

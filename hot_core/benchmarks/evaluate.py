@@ -19,7 +19,8 @@ def register(sub):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--optimizer", choices=[*optimizer_names(), "all"], default=None,
                    help="stage-1 optimizer (default: the task's); 'all' runs each on the same structures")
-    p.add_argument("--budget", type=float, default=None, metavar="CORE_S")
+    p.add_argument("--budget", type=int, default=None, metavar="STEPS",
+                   help="simulation steps per stage-1 optimization (default: the task's optimizer.budget_steps)")
     p.add_argument("--sampler", choices=["uniform", "walk"], default="uniform",
                    help="uniform over terminals (the exact sweep first on the 3-head spaces, exact rejection draws on the 4-head ones: hot_core.space_uniform) or a uniform random walk over actions")
     p.add_argument("--reference", type=int, default=0, metavar="R", help="also evaluate the reference tool R times (seeds S..S+R-1)")
@@ -103,7 +104,7 @@ def bench_one(args, designs, optimizer, t_sample, start=None):
     from hot_core.evaluate import evaluate
     evs = []
     for i, d in enumerate(designs):
-        ev = evaluate(args.task, d, optimizer=optimizer, seed=args.seed + i, budget_s=args.budget, start=start)
+        ev = evaluate(args.task, d, optimizer=optimizer, seed=args.seed + i, budget_steps=args.budget, start=start)
         evs.append(ev)
         if not args.json:
             print(f"\r  {i + 1}/{len(designs)}  last: {ev.milestones}/{ev.milestones_total} {ev.core_seconds:.2f} core-s"
@@ -126,6 +127,6 @@ def bench_one(args, designs, optimizer, t_sample, start=None):
     if args.reference:
         import copy
         refs = [evaluate(args.task, copy.deepcopy(d), optimizer=optimizer, seed=args.seed + k,
-                         budget_s=args.budget, start=start) for k, d in enumerate(args.reference_designs)]
+                         budget_steps=args.budget, start=start) for k, d in enumerate(args.reference_designs)]
         out["reference"] = summarize(refs)
     return out

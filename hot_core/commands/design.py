@@ -18,13 +18,21 @@ def register(sub):
     p.add_argument("--budget", type=int, metavar="N", help="evaluations in all, calibration included (config/run.yaml)")
     p.add_argument("--workers", type=int, metavar="W", help="parallel evaluations (0 = one per core)")
     p.add_argument("--backend", choices=("serial", "local", "ray"), help="where evaluations run (default: local)")
-    p.add_argument("--seed", type=int, metavar="S", help="seed of the search and of every evaluation")
+    p.add_argument("--seed", type=int, metavar="S", help="seed of the search (every evaluation's stage-1 seed is "
+                                                          "config/run.yaml seeds.evaluation)")
     p.add_argument("--calibration", type=int, metavar="N", help="uniform random evaluations before guided search")
     from hot_core.search import METHODS
     p.add_argument("--method", choices=METHODS, help="searcher (default: config/run.yaml's, bass2)")
     p.add_argument("--out", metavar="DIR", help="run directory (default: runs/TASK-sSEED)")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR (after a crash or kill -9)")
-    p.add_argument("--timeout", type=float, metavar="SECONDS", help="wall time per evaluation before its worker is killed")
+    p.add_argument("--lag", type=int, metavar="N",
+                   help="proposals outstanding (config/run.yaml schedule.lag); a run setting: the same seed "
+                        "and lag give the same run with any number of workers")
+    p.add_argument("--outcome-store", metavar="PATH|off",
+                   help="the outcome store read and written (default: the machine's, in the cache directory); "
+                        "off: evaluate everything afresh")
+    p.add_argument("--timeout", type=float, metavar="SECONDS",
+                   help="crash guard: wall time after which a hung worker is killed (evaluations stop on counts)")
     p.add_argument("--keep-going", action="store_true", help="spend the whole budget instead of stopping at the first success")
     p.add_argument("--evaluator", metavar="MODULE:FUNCTION",
                    help="test hook: evaluate with this callable instead of hot_core.evaluate:evaluate "
@@ -60,11 +68,14 @@ def run(args):
             raise ValueError(f"--{name} must be {'at least 1' if name == 'budget' else 'non-negative'}, got {v}")
     if args.workers is not None and args.workers < 0:
         raise ValueError(f"--workers must be 0 (all cores) or positive, got {args.workers}")
+    if args.lag is not None and args.lag < 1:
+        raise ValueError(f"--lag must be at least 1, got {args.lag}")
+    store = None if args.outcome_store is None else (False if args.outcome_store == "off" else args.outcome_store)
     common = dict(budget=args.budget, workers=args.workers, backend=args.backend, timeout_s=args.timeout,
-                  progress=not args.no_progress)
+                  progress=not args.no_progress, outcome_store=store)
     if args.resume:
         if args.task or args.seed is not None or args.calibration is not None or args.evaluator or args.method \
-                or args.grammar or args.evaluator_option:
+                or args.grammar or args.evaluator_option or args.lag is not None:
             raise ValueError("--resume DIR continues a stored run: give no TASK, --seed, --calibration, --method "
                              "or --evaluator (they are read from the run)")
         dr = DesignRun.resume(args.resume, **common)
@@ -75,7 +86,7 @@ def run(args):
         dr = DesignRun.create(args.task, out, method=args.method, calibration=args.calibration, seed=args.seed,
                               evaluator=args.evaluator, evaluator_options=_options(args.evaluator_option),
                               stop_on_success=False if args.keep_going else None,
-                              grammar=_options(args.grammar, "--grammar"), **common)
+                              grammar=_options(args.grammar, "--grammar"), lag=args.lag, **common)
     t0 = time.monotonic()
     # SIGTERM (kill, a scheduler's stop) ends the run like Ctrl-C: workers stopped, summary written.
     signal.signal(signal.SIGTERM, _interrupt)

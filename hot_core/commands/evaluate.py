@@ -17,7 +17,8 @@ def register(sub):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--start", choices=["kinematic", "zero"], default=None,
                    help="where each stage's search starts: the task's kinematic guesses (default) or holding the pose")
-    p.add_argument("--budget", type=float, default=None, metavar="CORE_S", help="core-seconds for the optimizer")
+    p.add_argument("--budget", type=int, default=None, metavar="STEPS",
+                   help="simulation steps for the stage-1 optimizer (default: the task YAML's optimizer.budget_steps)")
     p.add_argument("--out", default=None, help="where to write the evaluated Design (default: ./<task>_<design>.design.json)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
@@ -46,7 +47,7 @@ def attach(design, ev) -> None:
 def run(args):
     from hot_core.evaluate import evaluate
     design, name = load_design(args.task, args.design)
-    ev = evaluate(args.task, design, optimizer=args.optimizer, seed=args.seed, budget_s=args.budget, start=args.start)
+    ev = evaluate(args.task, design, optimizer=args.optimizer, seed=args.seed, budget_steps=args.budget, start=args.start)
     attach(design, ev)
     design.provenance = {**(design.provenance or {}), "task": args.task, "seed": args.seed, "optimizer": ev.optimizer}
     out = Path(args.out or f"{args.task}_{name}.design.json")
@@ -70,6 +71,7 @@ def run(args):
             print(f"  certification at dt {cert['timestep_s'] * 1000:g} ms: {'held' if cert['success'] else 'FAILED'}"
                   f" ({cert['milestones']}/{ev.milestones_total} milestones)")
         for st in ev.details.get("stages", []):
-            print(f"  stage {st['name']:<15} {'passed' if st['passed'] else 'failed':<7} {st['rollouts']:>5} rollouts {st['seconds']:.2f} s")
+            print(f"  stage {st['name']:<15} {'passed' if st['passed'] else 'failed':<7} {st['rollouts']:>5} rollouts "
+                  f"{st['steps']:>8} steps {st['seconds']:.2f} core-s")
         print(f"  design written to {out}")
     return 0

@@ -8,8 +8,8 @@ def register(sub):
     p.add_argument("design", help="a Design JSON file, or a task name for its reference tool")
     p.add_argument("--out", metavar="FILE", help="write the refined Design here")
     p.add_argument("--seed", type=int, default=0, help="seed of the perturbation directions and the optimizer")
-    p.add_argument("--budget", type=float, default=None, metavar="SECONDS",
-                   help="core seconds per action re-optimization (default: the task's optimizer budget)")
+    p.add_argument("--budget", type=int, default=None, metavar="STEPS",
+                   help="simulation steps per action re-optimization (default: the task's optimizer.budget_steps)")
     p.add_argument("--json", action="store_true",
                    help="print loss_before, loss_after, success, dr_percent, dr_per_primitive, ... as JSON")
     p.set_defaults(func=run)
@@ -29,7 +29,7 @@ def run(args):
 
     from hot_core.validate import DesignInvalid
     try:
-        refined, _, report = refine_design(design, seed=args.seed, budget_s=args.budget, progress=progress)
+        refined, _, report = refine_design(design, seed=args.seed, budget_steps=args.budget, progress=progress)
     except DesignInvalid as exc:
         # refused before any simulation: an invalid evaluation, with its reason
         if args.json:

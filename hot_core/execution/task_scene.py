@@ -134,7 +134,7 @@ def _as_design(task: str | None, design):
     return task, design
 
 
-def _ideal(task, design, settings, budget_s, seed):
+def _ideal(task, design, settings, budget_steps, seed):
     """(trajectory, ideal outcome dict or None, Task, Simulator) from the sim layer.
 
     A design that carries an action is replayed (the ideal drive's outcome, and
@@ -145,7 +145,7 @@ def _ideal(task, design, settings, budget_s, seed):
     from hot_core.sim.scene import load_task_config
     trajectory, action, ideal = design.trajectory, design.action, None
     if action is None and trajectory is None:
-        ev = evaluate(task, design, seed=seed, budget_s=budget_s)
+        ev = evaluate(task, design, seed=seed, budget_steps=budget_steps)
         ideal = {"success": bool(ev.success), "milestones": int(ev.milestones), "valid": bool(ev.valid),
                  "reason": ev.reason, "source": "evaluate", "details": _jsonable(ev.details.get("outcome", {}))}
         if ev.action is None or ev.trajectory is None:
@@ -634,13 +634,13 @@ def _tool_deviation(report, plan, trajectory, s_pos, sim) -> dict:
 
 def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float | None = None,
                     cfg: ArmConfig | None = None, follow_timing: bool | None = None,
-                    budget_s: float | None = None, seed: int = 0, keep: bool = False) -> dict:
+                    budget_steps: int | None = None, seed: int = 0, keep: bool = False) -> dict:
     """Plan the design's handle trajectory for the RM75-B, execute it in the
     task scene and judge the task's milestones on the result.
 
     task: the task name (None: the design's). design: a Design (or its dict or
     JSON); without a trajectory its action is replayed, without either it is
-    optimized first (hot_core.evaluate.evaluate, budget_s, seed).
+    optimized first (hot_core.evaluate.evaluate, budget_steps, seed).
     base_pose: (position, yaw rad) or None for automatic placement; base_z:
     the surface the base stands on (default: the scene's ground).
     keep: also return the ExecutionReport under "report" and the TaskObserver
@@ -662,7 +662,7 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     geometry = design.geometry()
     total = len(load_task_config(task)["milestones"])
     base = {"task": task, "milestones_total": total}
-    trajectory, ideal, tk, sim, tr = _ideal(task, design, settings, budget_s, seed)
+    trajectory, ideal, tk, sim, tr = _ideal(task, design, settings, budget_steps, seed)
     base["ideal"] = ideal
     if trajectory is None:
         return {**base, "success": False, "refused": True, "reason": "no_trajectory", "task_success": False,

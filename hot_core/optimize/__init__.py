@@ -1,9 +1,9 @@
 """Stage-1 optimizers behind one registry.
 
 Every optimizer searches one stage's knot block (hot_core.optimize.stage1): it is
-called as search(problem, settings, seed, budget_s, max_steps) and returns
+called as search(problem, settings, seed, budget_steps, max_iterations) and returns
 (loss, z, passed). The registry names each one, the function, and the key of the
-task YAML's optimizer.<name> section that caps its steps per stage. The command
+task YAML's optimizer.<name> section that caps its generations or iterations per stage. The command
 line's choices come from here; the functions load on first use, so listing the
 names imports no simulator.
 """

@@ -8,6 +8,12 @@ as soon as a candidate passes its gate; if none does within its budget, the best
 candidate is kept, later motion stays frozen and the optimization ends (the
 reference's stop-motion rule), because a later milestone cannot count anyway.
 
+Every budget is a count, never a clock: stage s spends at most
+optimizer.stage_budget_steps[s] simulation steps, and each optimizer stops on its
+own counts too (generations, iterations, patience). The same
+structure and seed therefore give the same action, bit for bit, on an idle or a
+loaded machine, a fast or a slow one.
+
 Two optimizers over the same stage problem (registered in hot_core.optimize):
 - "cma": CMA-ES (package cma) on the stage's knots scaled to [-1, 1], each
   generation one batched mujoco.rollout.
@@ -17,7 +23,6 @@ Two optimizers over the same stage problem (registered in hot_core.optimize):
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass, field
 
 import cma
@@ -36,7 +41,8 @@ class StageReport:
     loss: float
     rollouts: int
     invalid: int
-    seconds: float
+    steps: int          # simulation steps the stage spent (its budget is in steps)
+    seconds: float      # CPU seconds, reported only: nothing stops on it
 
 
 @dataclass
@@ -63,6 +69,7 @@ class _Problem:
         self.n = self.shape[0] * 4
         self.invalid = 0
         self.rollouts = 0
+        self.steps = 0      # simulation steps spent by this stage's rollouts: its budget's unit
 
     def ramp_start(self) -> np.ndarray:
         """Where the stage's first guess starts (optimizer.ramp_from): the last set-point
@@ -94,6 +101,7 @@ class _Problem:
         bad = ~tr.valid | ~np.isfinite(loss)
         self.invalid += int(bad.sum())
         self.rollouts += len(X)
+        self.steps += len(X) * (self.step1 - self.step0)
         loss = np.where(bad, BIG, loss)
         return loss, gate & ~bad, X
 
@@ -104,9 +112,8 @@ def _per_stage(v, s: int, default):
     return v[min(s, len(v) - 1)] if isinstance(v, (list, tuple)) else v
 
 
-def cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: int):
+def cma_stage(prob: _Problem, cfg: dict, seed: int, budget_steps: int, max_gen: int):
     z0 = _ik_start(prob)
-    t0 = time.process_time()
     # the incumbent itself first: a held pose may already pass
     l0, g0, _ = prob(z0[None])
     best = (float(l0[0]), z0, bool(g0[0]))
@@ -121,7 +128,7 @@ def cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: in
                 "verbose": -9, "maxiter": max_gen, "tolfun": 1e-12, "tolx": 1e-8}
         es = cma.CMAEvolutionStrategy(z0, float(_per_stage(cfg.get("sigma"), prob.s, 0.3)), opts)
         history = []
-        while not es.stop() and time.process_time() - t0 < budget_s:
+        while not es.stop() and prob.steps < budget_steps:
             Z = np.array(es.ask())
             loss, gate, _ = prob(Z)
             es.tell(list(Z), list(np.minimum(loss, BIG)))
@@ -135,7 +142,7 @@ def cma_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_gen: in
             # a search that has not moved the stage's best loss by 1% for `patience` generations will not pass
             if len(history) > patience and history[-1] > 0.99 * history[-1 - patience]:
                 break
-        if time.process_time() - t0 >= budget_s:
+        if prob.steps >= budget_steps:
             break
     return best
 
@@ -196,7 +203,7 @@ def _rms_step(g: np.ndarray, radius: float, nk: int) -> np.ndarray:
     return -g * (radius / norm) if norm > 0 else np.zeros_like(g)
 
 
-def trust_region_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, max_it: int):
+def trust_region_stage(prob: _Problem, cfg: dict, seed: int, budget_steps: int, max_it: int):
     rng = np.random.default_rng(seed)
     h = float(cfg.get("fd_step", 0.01))
     r = float(cfg.get("radius", 0.05))
@@ -208,10 +215,9 @@ def trust_region_stage(prob: _Problem, cfg: dict, seed: int, budget_s: float, ma
         return fz, z, True
     n = z.size
     nk = prob.shape[0]
-    t0 = time.process_time()
     stall = 0
     for it in range(max_it):
-        if time.process_time() - t0 > budget_s:
+        if prob.steps >= budget_steps:
             break
         # forward differences away from the bound (a clipped probe would read as zero slope)
         sign = np.where(z + h > 1.0, -1.0, 1.0)
@@ -253,10 +259,14 @@ STARTS = ("kinematic", "zero")
 RAMP_FROM = ("setpoint", "tool")
 
 
-def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, budget_s: float | None = None,
+def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, budget_steps: int | None = None,
              x0: np.ndarray | None = None, start: str | None = None) -> Stage1Result:
     """`start`: where each stage's search begins: "kinematic" (the task's IK target or scripted
-    guess, the default: optimizer.start in the task YAML) or "zero" (holding the previous pose)."""
+    guess, the default: optimizer.start in the task YAML) or "zero" (holding the previous pose).
+    `budget_steps`: simulation steps for the whole optimization, split as the task's
+    optimizer.stage_budget_steps (default: those steps themselves)."""
+    import time
+
     from hot_core.optimize import stage_optimizer
     ocfg = task.cfg["optimizer"]
     start = start or ocfg.get("start", "kinematic")
@@ -270,22 +280,23 @@ def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, bud
     registered = stage_optimizer(method)
     search = registered.load()
     mcfg = ocfg.get(method, {})
-    total = float(budget_s if budget_s is not None else ocfg.get("budget_s", 10.0))
-    shares = np.asarray(ocfg.get("stage_budget_s", [1.0] * len(task.stages)), dtype=float)
-    shares = shares / shares.sum() * total
+    stage_steps = np.asarray(ocfg["stage_budget_steps"], dtype=float)
+    if budget_steps is not None:
+        if budget_steps < 1:
+            raise ValueError(f"the stage-1 budget must be at least 1 simulation step, got {budget_steps}")
+        stage_steps = stage_steps / stage_steps.sum() * int(budget_steps)   # the same split, another total
     gens = mcfg.get(registered.steps_key, [50] * len(task.stages))
     x = np.zeros((sim.K, 4)) if x0 is None else np.array(x0, dtype=float)
     res = Stage1Result(action=x, start=start)
-    carry = 0.0
     for s, st in enumerate(task.stages):
-        t0 = time.process_time()
+        c0 = time.process_time()
         prob = _Problem(task, sim, x, s, start)
-        budget = shares[s] + carry
-        loss, z, ok = search(prob, mcfg, seed + 101 * s, budget, int(gens[s]))
+        # no carry-over: a step of one stage can cost 24x one of another (the noslip solver on a
+        # contact), so steps a stage leaves are not a fair budget for the next
+        loss, z, ok = search(prob, mcfg, seed + 101 * s, max(1, int(stage_steps[s])), int(gens[s]))
         x = prob.expand(z)[0]
-        spent = time.process_time() - t0
-        carry = max(budget - spent, 0.0)    # a stage that passes early leaves time to the next
-        res.stages.append(StageReport(st.name, ok, loss, prob.rollouts, prob.invalid, spent))
+        res.stages.append(StageReport(st.name, ok, loss, prob.rollouts, prob.invalid, prob.steps,
+                                      round(time.process_time() - c0, 4)))
         res.invalid_rollouts += prob.invalid
         res.action = x
         if not ok:

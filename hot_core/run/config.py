@@ -27,9 +27,12 @@ def run_config(path: str | Path | None = None) -> dict:
     t = data["timeouts"].get("evaluation_s")
     if not isinstance(t, (int, float)) or t <= 0:
         raise ConfigError(p, "timeouts.evaluation_s", f"must be a positive number of seconds, got {t!r}")
-    w = data["schedule"].get("window_per_worker")
+    w = data["schedule"].get("lag")
     if isinstance(w, bool) or not isinstance(w, int) or w < 1:
-        raise ConfigError(p, "schedule.window_per_worker", f"must be a positive integer, got {w!r}")
+        raise ConfigError(p, "schedule.lag", f"must be a positive integer (proposals outstanding), got {w!r}")
+    e = data["seeds"].get("evaluation")
+    if isinstance(e, bool) or not isinstance(e, int) or e < 0:
+        raise ConfigError(p, "seeds.evaluation", f"must be a non-negative integer, got {e!r}")
     if not isinstance(data["schedule"].get("in_order"), bool):
         raise ConfigError(p, "schedule.in_order", f"must be true or false, got {data['schedule'].get('in_order')!r}")
     iv = data["progress"].get("status_interval_s")

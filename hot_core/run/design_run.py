@@ -5,9 +5,13 @@
     run = DesignRun.resume("runs/tb")   # after a crash or kill -9: same settings, nothing re-run
 
 The coordinator (this process) proposes, the backend evaluates, the coordinator
-stores and observes. Proposals are batched by the number of free workers and
-the searcher counts the ones in flight (pending-aware), so every worker gets
-a new job the moment it finishes one.
+stores and observes. The searcher keeps `lag` proposals outstanding (a run
+setting, not the worker count) and counts them as pending, so every worker gets
+a new job the moment it finishes one, and the same seed gives the same run with
+1 or 2 workers. Every evaluation's stage-1 seed is the run's `evaluation_seed`,
+so an evaluation is a function of the structure alone, and a real outcome read
+from the machine's outcome store (hot_core.run.outcomes) stands in for one
+evaluated again.
 """
 from __future__ import annotations
 
@@ -28,7 +32,8 @@ from hot_core.run.worker import invalid_result, load_evaluator
 BEST_NAME = "best_design.json"
 SUMMARY_NAME = "summary.json"
 LOCK_NAME = "run.lock"
-PERSISTED = ("task", "method", "calibration", "seed", "evaluator", "evaluator_options", "stop_on_success", "grammar")
+PERSISTED = ("task", "method", "calibration", "seed", "evaluator", "evaluator_options", "stop_on_success", "grammar",
+             "lag", "evaluation_seed")
 
 
 def _write_atomic(path: Path, text: str):
@@ -96,11 +101,16 @@ def _rank(row: dict):
 
 class DesignRun:
     def __init__(self, out_dir, settings: dict, *, workers=None, backend=None, timeout_s=None,
-                 budget=None, progress: bool = True, on_evaluation=None, on_status=None, config=None):
+                 budget=None, progress: bool = True, on_evaluation=None, on_status=None, config=None,
+                 outcome_store=None):
         self.cfg = run_config(config)
         d = self.cfg["defaults"]
         self.out_dir = Path(out_dir)
         self.settings = dict(settings)
+        # runs stored before the lag and the evaluation seed were settings keep what they meant
+        self.settings["lag"] = int(self.settings.get("lag") or self.cfg["schedule"]["lag"])
+        if self.settings.get("evaluation_seed") is None:
+            self.settings["evaluation_seed"] = int(self.cfg["seeds"]["evaluation"])
         self.budget = int(budget if budget is not None else self.settings.get("budget", d["budget"]))
         if self.budget < 1:
             raise ValueError(f"budget must be at least 1 evaluation, got {self.budget}")
@@ -123,13 +133,18 @@ class DesignRun:
         av = self.cfg.get("arm_verification") or {}
         self.arm_verify = bool(av.get("enabled", False)) and self.settings["evaluator"] in list(av.get("evaluators", []))
         self.arm_stats = {"verified": 0, "lost": 0, "seconds": 0.0, "cpu_seconds": 0.0}
+        self._outcome_store_arg = outcome_store
+        self.outcomes = None          # the OutcomeStore, opened by run()
+        self.replayed = 0             # evaluations this session read from it instead of running
 
     # -- construction ---------------------------------------------------------
     @classmethod
     def create(cls, task: str, out_dir, *, method=None, calibration=None, seed=None, evaluator=None,
-               evaluator_options=None, stop_on_success=None, grammar=None, config=None, **kw) -> "DesignRun":
+               evaluator_options=None, stop_on_success=None, grammar=None, config=None, lag=None,
+               evaluation_seed=None, **kw) -> "DesignRun":
         """A new run. grammar: overrides of the task grammar's limits (e.g. {"max_head_links": 2})
-        for a smaller space, as Space.for_task takes them."""
+        for a smaller space, as Space.for_task takes them. lag: proposals outstanding
+        (config/run.yaml schedule.lag); evaluation_seed: every evaluation's stage-1 seed."""
         cfg = run_config(config)
         d = cfg["defaults"]
         from hot_core import task_yaml_path
@@ -141,9 +156,14 @@ class DesignRun:
                     "seed": int(seed if seed is not None else d["seed"]),
                     "evaluator": evaluator or d["evaluator"], "evaluator_options": dict(evaluator_options or {}),
                     "stop_on_success": bool(d["stop_on_success"] if stop_on_success is None else stop_on_success),
-                    "grammar": dict(grammar or {})}
+                    "grammar": dict(grammar or {}),
+                    "lag": int(lag if lag is not None else cfg["schedule"]["lag"]),
+                    "evaluation_seed": int(evaluation_seed if evaluation_seed is not None
+                                           else cfg["seeds"]["evaluation"])}
         if settings["calibration"] < 0:
             raise ValueError(f"calibration must be a non-negative integer, got {settings['calibration']}")
+        if settings["lag"] < 1:
+            raise ValueError(f"lag must be at least 1 proposal, got {settings['lag']}")
         return cls(out_dir, settings, config=config, **kw)
 
     @classmethod
@@ -247,10 +267,16 @@ class DesignRun:
                 recovered += 1
         sched = self.cfg["schedule"]
         self.in_order = bool(sched["in_order"])
-        self.window = max(1, self.workers * int(sched["window_per_worker"]))
+        self.window = int(s["lag"])
+        if self.window < self.workers:
+            self._status("workers", f"{self.workers} workers but a lag of {self.window} proposals: "
+                                    f"{self.workers - self.window} will idle (hot design --lag)")
+        self._open_outcomes()
         session = store.begin_session(self.backend_name, self.workers, searcher.evaluations)
         backend = make_backend(self.backend_name, self.workers, self.timeout_s, self.cfg, s["evaluator"])
         self._designs: dict[int, dict] = {}
+        self._cached_arm: dict[int, dict | None] = {}
+        self._keys: dict[int, str] = {}
         self._t_run0, self._t_success = t_run0, None
         self._phase = searcher.phase
         busy = 0.0
@@ -264,7 +290,10 @@ class DesignRun:
             bar = self._bar(searcher)
             self._status(searcher.phase, self._phase_text(searcher))
             # Proposals still pending from a killed session go first, in id order.
-            self._queue = [p for pid, p in sorted(searcher.pending.items()) if pid not in self._arrived]
+            self._queue = []
+            for pid, p in sorted(searcher.pending.items()):
+                if pid not in self._arrived:
+                    self._dispatch(p)
             self._blocked = False
             while True:
                 self._advance(session, bar)
@@ -274,7 +303,7 @@ class DesignRun:
                     status = "stopped"
                     break
                 while self._queue and backend.free() > 0:
-                    backend.submit(self._job(self._queue.pop(0)))
+                    backend.submit(self._queue.pop(0))
                 if not searcher.pending:
                     status = "exhausted"  # the searcher has nothing left to propose
                     break
@@ -299,6 +328,8 @@ class DesignRun:
             store.end_session(session, searcher.evaluations, loop_s, busy, status)
             if status == "error":
                 store.close()
+            if self.outcomes is not None:
+                self.outcomes.close()
         summary = self.summary(status=status, wall_seconds=time.monotonic() - t_run0, loop_seconds=loop_s,
                                startup_seconds=t_loop0 - t_run0, first_success_seconds=self._t_success,
                                busy_seconds=busy, replaced_workers=backend.replaced, recovered=recovered)
@@ -338,7 +369,8 @@ class DesignRun:
                 if not new:   # the last calibration outcomes are outstanding, or the space is spent
                     self._blocked = True
                     break
-                self._queue += new
+                for p in new:
+                    self._dispatch(p)
             pid = self._next_ready()
             if pid is None:
                 return
@@ -417,12 +449,56 @@ class DesignRun:
 
     def _job(self, p) -> dict:
         s = self.settings
-        seed = (s["seed"] * int(self.cfg["seeds"]["stride"]) + p.id) % (2 ** 31 - 1)
+        seed = int(s["evaluation_seed"])
         design = self.space.design(p.terminal, proposal_id=p.id, phase=p.phase, run_seed=s["seed"],
                                    method=s["method"], seed=seed)
         self._designs[p.id] = design.to_dict()
         return {"proposal_id": p.id, "phase": p.phase, "task": s["task"], "design": self._designs[p.id],
                 "seed": seed, "evaluator": s["evaluator"], "options": s["evaluator_options"]}
+
+    # -- the machine's outcome store -----------------------------------------------------
+    def _open_outcomes(self):
+        """Open the outcome store this run reads and writes (hot_core.run.outcomes), unless the
+        run says off or its evaluator's results are not reproducible evaluations."""
+        from hot_core.run.outcomes import OutcomeStore, default_path, evaluation_digest
+        oc = self.cfg.get("outcomes") or {}
+        arg = self._outcome_store_arg
+        if arg is None:
+            arg = oc.get("path") if oc.get("enabled", False) else False
+        s = self.settings
+        if arg is False or s["evaluator"] not in list(oc.get("evaluators") or []):
+            return
+        path = default_path() if arg in (None, True) else Path(arg)
+        self.outcomes = OutcomeStore(path, float(oc.get("busy_timeout_s", 30.0)))
+        self._digest = evaluation_digest(s["task"], s["evaluator"], json.dumps(s["evaluator_options"], sort_keys=True))
+
+    def _dispatch(self, p):
+        """A proposal's job to the queue, or, where the outcome store holds its result, the
+        stored result straight to the results in hand (no worker runs it)."""
+        job = self._job(p)
+        if self.outcomes is not None:
+            from hot_core.run.outcomes import replayed
+            hit = self.outcomes.get(self._key(p.id, job["design"]))
+            if hit is not None:
+                self._cached_arm[p.id] = hit["arm"]
+                self.replayed += 1
+                self._arrive(replayed(hit, p.id))
+                return
+        self._queue.append(job)
+
+    def _key(self, pid: int, design: dict) -> str | None:
+        """The outcome-store key of a proposal's evaluation (None: no store)."""
+        if self.outcomes is None:
+            return None
+        if pid not in self._keys:
+            from hot_core.run.outcomes import outcome_key
+            self._keys[pid] = outcome_key(self._digest, design, int(self.settings["evaluation_seed"]))
+        return self._keys[pid]
+
+    def _remember(self, key: str | None, res: dict):
+        """A result the evaluator itself produced goes into the outcome store."""
+        if key is not None and res.get("evaluated") and not res.get("cached"):
+            self.outcomes.put(key, self.settings["task"], self._digest, res)
 
     def _outcome(self, r: dict):
         """(Outcome for the searcher, reason it is invalid or '')."""
@@ -459,7 +535,9 @@ class DesignRun:
         index = searcher.evaluations + 1
         design = self._designs.pop(pid, None) or self.space.design(p.terminal).to_dict()
         design = json.loads(json.dumps(design))  # the stored copy must not share lists with the job
-        job_seed = (s["seed"] * int(self.cfg["seeds"]["stride"]) + pid) % (2 ** 31 - 1)
+        job_seed = int(s["evaluation_seed"])
+        key = self._key(pid, design)
+        self._remember(key, res)
         evaluation = {k: res.get(k) for k in ("valid", "feasible", "success", "milestones", "milestones_total",
                                               "progress", "loss", "reason", "core_seconds", "optimizer", "certified")}
         details = res.get("details") or {}
@@ -480,7 +558,9 @@ class DesignRun:
                "started_at": float(res.get("started_at") or time.time()),
                "finished_at": float(res.get("finished_at") or time.time()), "session": session}
         if row["success"] and self.arm_verify:
-            outcome = self._arm_verify(design, row, outcome)
+            outcome = self._arm_verify(design, row, outcome, self._cached_arm.get(pid), key)
+        self._cached_arm.pop(pid, None)
+        self._keys.pop(pid, None)
         store.add(row, design)             # first the full record ...
         searcher.observe(pid, outcome)     # ... then the searcher's evidence (see store.py: crash order)
         if not row["valid"]:
@@ -507,10 +587,15 @@ class DesignRun:
             self._phase = searcher.phase
             self._status(searcher.phase, self._phase_text(searcher), evaluations=searcher.evaluations)
 
-    def _arm_verify(self, design: dict, row: dict, outcome):
+    def _arm_verify(self, design: dict, row: dict, outcome, stored=None, key=None):
         """A stage-1 success counts once the arm executed it in its task scene: the
-        verdict goes into the Design; a loss keeps its milestones but not its success."""
-        verdict = arm_verification(self.settings["task"], design)
+        verdict goes into the Design; a loss keeps its milestones but not its success.
+        stored: the verdict the outcome store holds for this evaluation (none is run again)."""
+        verdict = stored
+        if verdict is None:
+            verdict = arm_verification(self.settings["task"], design)
+            if key is not None and self.outcomes is not None:
+                self.outcomes.put_arm(key, verdict)
         design["evaluation"]["arm"] = verdict
         a = self.arm_stats
         a["seconds"] += verdict["wall_s"]
@@ -584,6 +669,9 @@ class DesignRun:
                "loop_seconds": round(extra.get("loop_seconds") or 0.0, 3),
                "busy_seconds": round(extra.get("busy_seconds") or 0.0, 3),
                "replaced_workers": extra.get("replaced_workers", 0), "recovered_results": extra.get("recovered", 0),
+               "lag": self.settings["lag"], "evaluation_seed": self.settings["evaluation_seed"],
+               "outcome_store": None if self.outcomes is None else str(self.outcomes.path),
+               "from_outcome_store": self.replayed,
                "sessions": len(sessions), "all_sessions_wall_seconds": round(total_wall, 3),
                "run_dir": str(self.out_dir), "store": str(self.store.path),
                "arm_verification": {"enabled": self.arm_verify, "verified": self.arm_stats["verified"],

@@ -88,6 +88,7 @@ def normalize(job: dict, raw, wall_s: float, started: float) -> dict:
         return invalid_result(job, f"evaluator returned milestones {d['milestones']!r}", wall_s, who, started)
     out["core_seconds"] = float(d.get("core_seconds") or 0.0)
     out["reason"] = str(d.get("reason") or "")
+    out["evaluated"] = True   # the evaluator's own verdict (hot_core.run.outcomes keeps only these)
     return out
 
 
@@ -102,8 +103,8 @@ def run_job(job: dict) -> dict:
             design = Design.from_dict(job["design"], "design")
         except ValueError as exc:   # a structure no dock sequence builds, as the space marked it
             msg = str(exc)
-            return invalid_result(job, msg[len("design: "):] if msg.startswith("design: ") else msg,
-                                  time.perf_counter() - t0, worker_name(), started)
+            return dict(invalid_result(job, msg[len("design: "):] if msg.startswith("design: ") else msg,
+                                       time.perf_counter() - t0, worker_name(), started), evaluated=True)
         raw = fn(job["task"], design, seed=int(job["seed"]), **(job.get("options") or {}))
     except Exception as exc:  # any evaluator failure is an invalid evaluation, never a dead run
         tb = traceback.format_exc(limit=4)

@@ -105,7 +105,7 @@ def score_action(tk, sim, action) -> tuple[bool, float]:
     return ok, total
 
 
-def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_s: float | None = None,
+def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_steps: int | None = None,
                  optimizer: str | None = None):
     """A rollout callable for hot_core.shape.refine.refine on one task.
 
@@ -136,7 +136,7 @@ def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_s: flo
                 results.append((loss, x0))
         else:
             x0 = None
-        res = optimize(tk, sim, method=method, seed=seed, budget_s=budget_s, x0=x0)
+        res = optimize(tk, sim, method=method, seed=seed, budget_steps=budget_steps, x0=x0)
         tr = sim.rollout_action(res.action[None])
         if tr.valid[0] and tk.outcome(tr).success:
             ok, loss = score_action(tk, sim, res.action)
@@ -150,7 +150,7 @@ def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_s: flo
     return rollout
 
 
-def refine_design(design, seed: int = 0, budget_s: float | None = None, progress=None):
+def refine_design(design, seed: int = 0, budget_steps: int | None = None, progress=None):
     """Stage 2 on a Design: returns (refined Design, RefineResult, report dict).
 
     An illegal design (hot_core.validate) raises DesignInvalid before any simulation.
@@ -182,7 +182,7 @@ def refine_design(design, seed: int = 0, budget_s: float | None = None, progress
             raise ValueError(f"stage 1 does not succeed on this design ({ev.reason or 'no success'}); nothing to refine")
         action, evaluation, ran_stage1 = ev.action, ev.to_dict(), True
     x0 = np.asarray(action["values"], dtype=float)
-    rollout = task_rollout(design.task, geometry, seed=seed, budget_s=budget_s)
+    rollout = task_rollout(design.task, geometry, seed=seed, budget_steps=budget_steps)
     ground = design.task not in load_shape_settings().validity_ground_exempt
     boxes, poses = start_obstacles(design.task, shape0, ground=ground)
     res = refine(shape0, x0, rollout, seed=seed, scene_boxes=boxes, poses=poses, progress=progress)

@@ -14,7 +14,6 @@ at the design's own timing.
 """
 from __future__ import annotations
 
-import time
 from dataclasses import dataclass
 
 import mujoco
@@ -29,7 +28,7 @@ BAD_WARNINGS = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQV
 
 
 class SimulationInvalid(RuntimeError):
-    """The simulation diverged or ran past its time limit: the evaluation is invalid."""
+    """The simulation diverged: the evaluation is invalid."""
 
 
 @dataclass
@@ -49,7 +48,7 @@ class Trace:
 
 class Simulator:
     def __init__(self, built: BuiltModel, horizon_s: float, knots: int, bounds, nthread: int = 0,
-                 max_speed: float = 50.0, timeout_s: float = 60.0, envelope=None):
+                 max_speed: float = 50.0, envelope=None):
         self.b = built
         self.m = built.model
         self.d = mujoco.MjData(self.m)
@@ -61,8 +60,6 @@ class Simulator:
         self.envelope = envelope      # hot_core.sim.envelope.DriveEnvelope or None
         self.nthread = nthread
         self.max_speed = max_speed
-        self.timeout_s = timeout_s
-        self.t_start = time.monotonic()
         self._roll = mujoco.rollout.Rollout(nthread=nthread)
         self._datas = [mujoco.MjData(self.m) for _ in range(max(1, nthread))]
         mujoco.mj_resetData(self.m, self.d)
@@ -83,8 +80,7 @@ class Simulator:
         dt = float(built.model.opt.timestep)
         envelope = DriveEnvelope.from_config(a, task_path(cfg["name"]), float(a["horizon_s"]) / int(a["knots"]), dt)
         return cls(built, float(a["horizon_s"]), int(a["knots"]), a["bounds"], nthread=nthread,
-                   max_speed=float(sm.get("max_speed", 500.0)), timeout_s=float(sm.get("timeout_s", 60.0)),
-                   envelope=envelope)
+                   max_speed=float(sm.get("max_speed", 500.0)), envelope=envelope)
 
     # ---- action -> per-step set-points ----
     def knots(self, action: np.ndarray) -> np.ndarray:
@@ -116,8 +112,6 @@ class Simulator:
 
     # ---- batched rollout ----
     def run(self, init_state: np.ndarray, ctrl: np.ndarray) -> Trace:
-        if time.monotonic() - self.t_start > self.timeout_s:
-            raise SimulationInvalid(f"timeout: evaluation exceeded {self.timeout_s:.0f} s")
         init_state = np.atleast_2d(init_state)
         B, N = ctrl.shape[0], ctrl.shape[1]
         for dd in self._datas:
@@ -185,7 +179,6 @@ class Simulator:
         tool = self.b.tool_body
         for w in BAD_WARNINGS:
             d.warning[w].number = 0
-        t0 = time.monotonic()
         for i in range(N):
             d.ctrl[:] = ctrl[i]
             mujoco.mj_step(m, d)
@@ -198,8 +191,6 @@ class Simulator:
                     other = b2 if b1 == tool else b1
                     j = bid.get(int(other), len(names) - 1)
                     pen[i, j] = max(pen[i, j], -c.dist)
-            if i % 200 == 0 and time.monotonic() - t0 > self.timeout_s:
-                raise SimulationInvalid("timeout during certification")
         self.rollouts += 1
         self.steps += N
         valid = bool(np.isfinite(qpos).all() and np.isfinite(qvel).all() and np.abs(qvel).max() < self.max_speed)
