@@ -113,6 +113,21 @@ class Design:
         return structure_geometry(self.structure, self.grammar().lib)
 
 
+def verification(doc: dict) -> tuple[bool, str]:
+    """(verified, why not) of a Design dict: a success of stage 1 (or stage 2) that held when
+    re-simulated at the certification step and that the arm executed in its task scene. What
+    the executor acts on by default, and what a design run keeps and refines."""
+    ev = (doc.get("evaluation") if isinstance(doc, dict) else None) or {}
+    if not isinstance(ev, dict) or not ev.get("success"):
+        return False, "not a success" + (f" ({ev.get('reason')})" if isinstance(ev, dict) and ev.get("reason") else "")
+    if ev.get("certified") is not True:
+        return False, "not certified (re-simulated at the certification step)"
+    arm = ev.get("arm")
+    if not isinstance(arm, dict) or arm.get("success") is not True:
+        return False, "not verified by the arm in its task scene"
+    return True, ""
+
+
 def _jsonable(x):
     if isinstance(x, np.ndarray):
         return x.tolist()
