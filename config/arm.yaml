@@ -199,7 +199,7 @@ task_scene:
   # contact for one step and came back at twice its force the next (0, then 40.5 N, about
   # 22 N before and after), the impulse unchanged; the single-step peak is reported as well.
   force_window_s: 0.01
-  # The step the arm executes at: `certify` (the task's sim.certify_timestep, the step a
+  # The step the arm executes at: `certify` (the first of the task's sim.certify_timesteps, the step a
   # stage-1 success must hold at), `sim` (its optimization step) or seconds (a finer step,
   # at most sim.timestep: `hot bench arm-tasks --also-at` probes a verdict with it). At 2 ms TorqueBolt's seed 1
   # kept its engage under the arm, at 1 ms and 0.5 ms it did not (1.48 / 2.29 / 2.46 mm of 2).

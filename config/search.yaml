@@ -11,7 +11,6 @@ calibration_sample_tries: 128  # uniform draws for an unseen terminal before dra
 # BASS stages of a task = the milestone count of its YAML (hot_core.search.config.stages_for);
 # this is for a search without a task (toy spaces). Bins may be fixed per task.
 default_stages: 3
-bins_per_stage: {sweep_balls: [2, 0, 0]}
 pending:
   concentration_floor: 1.0e-12
   concentration_degenerate: 1.0e15

@@ -28,10 +28,6 @@ validity:
   # Alternating projections that make connected faces planar again.
   planarity_sweeps: 60
 
-# Tasks whose tool may start below the ground plane's level (the reference
-# skips its ground check for Scoop, whose tool starts in a basin).
-ground_exempt_tasks: [scoop_balls]
-
 refine:
   # Acceptance: success and loss <= stage1 + epsilon * max(1, |stage1|) (paper: 2 %).
   epsilon: 0.02

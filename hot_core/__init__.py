@@ -58,6 +58,7 @@ def task_yaml_path(task: str, must_exist: bool = True) -> Path:
     path = task_dirs()[0] / f"{task}.yaml"
     if must_exist:
         from hot_core.errors import UnknownTask
-        from hot_core.tasks import TASKS
-        raise UnknownTask(f"unknown task {task!r}: no {path.name} in config/tasks; known tasks: {', '.join(sorted(TASKS))}")
+        from hot_core.tasks import task_names
+        where = ", ".join(str(d) for d in task_dirs())
+        raise UnknownTask(f"unknown task {task!r}: no {path.name} in {where}; known tasks: {', '.join(task_names())}")
     return path

@@ -92,25 +92,9 @@ class Design:
 
     # -- derived ---------------------------------------------------------------------
 
-    def grammar(self):
-        from hot_core.grammar import grammar_for
-        return grammar_for(self.task)
-
-    def validate(self):
-        """Every check of hot_core.validate (grammar replay, groups, geometry); DesignInvalid
-        (a ValueError) names the first broken rule."""
-        from hot_core.validate import validated_geometry
-        validated_geometry(self.task, self)
-        return self
-
-    def space_key(self) -> str:
-        """Process-independent canonical id of the terminal: equal for physically equal tools."""
-        g = self.grammar()
-        _, _, state = g.actions_from_structure(self.structure)
-        return g.stable_key(state)
-
     def geometry(self) -> ToolGeometry:
-        return structure_geometry(self.structure, self.grammar().lib)
+        from hot_core.library import load_library
+        return structure_geometry(self.structure, load_library())
 
 
 def verification(doc: dict) -> tuple[bool, str]:
@@ -218,30 +202,3 @@ def structure_geometry(structure: dict, lib) -> ToolGeometry:
         groups.append(Group(label=str(grp["label"]), root=int(grp["root"]), leaves=leaves, marker=marker))
     return ToolGeometry(rotation_mode=structure["rotation_mode"], bodies=tuple(bodies), groups=tuple(groups),
                         handle_radius=(handle.radius or handle.half[0]) * q)
-
-
-# ----------------------------------------------------------------------------
-# The paper's reference tools (hot_facts.md section 4): each task YAML's `reference_tool`.
-
-
-def reference_design(task: str, check: bool = True) -> Design:
-    """The task's reference tool, read from config/tasks/<task>.yaml `reference_tool`
-    (rotation_mode, links, groups: the Design structure format). check: refuse one that
-    hot_core.validate does not pass, naming the file and the key."""
-    import copy
-
-    from hot_core.errors import ConfigError
-    from hot_core.grammar import load_task_yaml
-    path, raw = load_task_yaml(task)
-    structure = raw.get("reference_tool")
-    if structure is None:
-        raise ValueError(f"no reference tool for task {task!r}: {path} has no reference_tool section")
-    check_structure(structure, str(path), key="reference_tool")
-    d = Design(task=task, structure=copy.deepcopy(structure),
-               provenance={"source": "reference tool of the paper's implementation"})
-    if check:
-        from hot_core.validate import check_tool
-        _, why = check_tool(task, d)
-        if why:
-            raise ConfigError(path, "reference_tool", why)
-    return d

@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from hot_core.geometry import ToolGeometry
+from hot_core.tasks import load_task
 
 
 @dataclass
@@ -38,28 +39,20 @@ class Evaluation:
         return d
 
 
-def _setup(task: str, geometry: ToolGeometry, timestep=None, overrides=None, edit_spec=None):
-    """(BuiltModel, Simulator, Task) of the task scene holding `geometry`: the one model
+def _setup(task, geometry: ToolGeometry, timestep=None, overrides=None, edit_spec=None):
+    """(BuiltModel, Simulator, Rules) of the task scene holding `geometry`: the one model
     builder of stage 1 and stage 2 (edit_spec(spec) swaps in stage 2's deformed heads).
     Refuses (DesignInvalid) a geometry that hot_core.validate does not pass."""
     from hot_core.sim.rollout import Simulator
     from hot_core.sim.scene import build_model
-    from hot_core.tasks import task_class
     from hot_core.validate import validated_geometry
+    task = load_task(task)
     validated_geometry(task, geometry)
+    rules = task.rules
     built = build_model(task, geometry, timestep=timestep, overrides=overrides, edit_spec=edit_spec)
-    cfg_action = built_cfg(task, overrides)
-    sim = Simulator.from_config(built, cfg_action)
-    tk = task_class(task)(cfg_action, built, sim, geometry)
-    return built, sim, tk
-
-
-def built_cfg(task, overrides=None):
-    from hot_core.sim.scene import load_task_config
-    cfg = load_task_config(task)
-    for sec, vals in (overrides or {}).items():
-        cfg.setdefault(sec, {}).update(vals)
-    return cfg
+    cfg = task.config(overrides)
+    sim = Simulator.from_config(built, cfg, task.path)
+    return built, sim, rules(task, cfg, built, sim, geometry)
 
 
 def action_doc(sim, action: np.ndarray) -> dict:
@@ -71,38 +64,50 @@ def action_doc(sim, action: np.ndarray) -> dict:
             "envelope": None if sim.envelope is None else sim.envelope.as_dict()}
 
 
-def replay(task: str, design, action_values, timestep=None, overrides=None, edit_spec=None):
-    """Re-simulate a stored action (no optimization): (Outcome, Trace, Simulator, Task).
-    edit_spec: stage 2's deformed heads (hot_core.shape.simulate)."""
+def replay(task, design, action_values, timestep=None, overrides=None, edit_spec=None):
+    """Re-simulate a stored action (no optimization): (Outcome, Trace, Simulator, Rules).
+    task: a hot_core.tasks.Task or its name; edit_spec: stage 2's deformed heads (hot_core.shape.simulate)."""
     from hot_core.validate import validated_geometry
+    task = load_task(task)
     geometry = validated_geometry(task, design)
     built, sim, tk = _setup(task, geometry, timestep, overrides, edit_spec=edit_spec)
     a = np.asarray(action_values["values"] if isinstance(action_values, dict) else action_values, dtype=float)
     if a.shape != (sim.K, 4):
-        raise ValueError(f"action must have shape ({sim.K}, 4) for {task}, got {a.shape}")
+        raise ValueError(f"action must have shape ({sim.K}, 4) for {task.name}, got {a.shape}")
     tr = sim.rollout_action(a[None])
     return tk.outcome(tr), tr, sim, tk
 
 
-def certify(task: str, design, action_values, overrides: dict | None = None, edit_spec=None) -> dict:
-    """Re-simulate an action from scratch at the task's certification step (sim.certify_timestep,
-    half the optimization step) and judge it again: a success there is a certified one. The
-    same knots at their same times; only the physics' step changes. Stage 1 and stage 2
-    (with edit_spec, the deformed heads) both certify here."""
+def certify(task, design, action_values, overrides: dict | None = None, edit_spec=None) -> dict:
+    """Re-simulate an action from scratch at each of the task's certification steps
+    (sim.certify_timesteps: half and a quarter of the optimization step) and judge it again:
+    a success that holds at every one is a certified one. The same knots at their same
+    times; only the physics' step changes. Stage 1 and stage 2 (with edit_spec, the deformed
+    heads) both certify here. Returns the verdict at the first step that fails (or the last),
+    with `runs`, one verdict per step tried."""
     from hot_core.sim.rollout import SimulationInvalid
-    dt = float(built_cfg(task, overrides)["sim"].get("certify_timestep", 0.001))
-    try:
-        out, tr, _, _ = replay(task, design, action_values, timestep=dt, overrides=overrides, edit_spec=edit_spec)
-    except SimulationInvalid as exc:
-        return {"timestep_s": dt, "success": False, "milestones": 0, "reason": f"certification run invalid: {exc}"}
-    if not tr.valid[0]:
-        return {"timestep_s": dt, "success": False, "milestones": 0,
-                "reason": "certification run diverged (non-finite or runaway state)"}
-    return {"timestep_s": dt, "success": bool(out.success), "milestones": int(out.milestones),
-            "reason": out.reason, "max_penetration_m": out.details.get("max_penetration_m")}
+    task = load_task(task)
+    sim_cfg = task.config(overrides)["sim"]
+    runs = []
+    for dt in [float(x) for x in sim_cfg.get("certify_timesteps") or [sim_cfg["timestep"]]]:
+        try:
+            out, tr, _, tk = replay(task, design, action_values, timestep=dt, overrides=overrides, edit_spec=edit_spec)
+        except SimulationInvalid as exc:
+            runs.append({"timestep_s": dt, "success": False, "milestones": 0, "reason": f"certification run invalid: {exc}"})
+            break
+        if not tr.valid[0]:
+            runs.append({"timestep_s": dt, "success": False, "milestones": 0,
+                         "reason": "certification run diverged (non-finite or runaway state)"})
+            break
+        runs.append({"timestep_s": dt, "success": bool(out.success), "milestones": int(out.milestones),
+                     "reason": out.reason, "max_penetration_m": out.details.get("max_penetration_m"),
+                     "failed": out.details.get("failed")})
+        if not out.success:
+            break
+    return dict(runs[-1], runs=runs)
 
 
-def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, seed: int = 0,
+def evaluate(task, design_or_geometry, optimizer: str | None = None, seed: int = 0,
              budget_steps: int | None = None, overrides: dict | None = None, start: str | None = None) -> Evaluation:
     """Optimize one structure and certify its success. Never raises for a bad simulation: a
     diverging or timed-out run is returned with valid=False, an impossible start with
@@ -115,9 +120,11 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
     from hot_core.sim.rollout import SimulationInvalid
     from hot_core.validate import check_tool
     t0 = time.process_time()
-    cfg = built_cfg(task_name, overrides)
+    task = load_task(task)
+    task_name = task.name
+    cfg = task.config(overrides)
     # an illegal tool is refused before any simulation: no evidence, and it must not stop a run
-    geometry, refused = check_tool(task_name, design_or_geometry)
+    geometry, refused = check_tool(task, design_or_geometry)
     if refused:
         return Evaluation(task=task_name, valid=False, feasible=False, success=False, milestones=0,
                           milestones_total=len(cfg["milestones"]), progress=0.0, loss=float("inf"),
@@ -135,7 +142,7 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
         return Evaluation(**base)
 
     try:
-        built, sim, tk = _setup(task_name, geometry, overrides=overrides)
+        built, sim, tk = _setup(task, geometry, overrides=overrides)
     except ValueError as exc:
         return done(valid=False, feasible=False, reason=f"model: {exc}")
     why = tk.feasibility()
@@ -157,7 +164,7 @@ def evaluate(task_name: str, design_or_geometry, optimizer: str | None = None, s
                "start": res.start}
     success, milestones, reason, certified = out.success, out.milestones if out.feasible else 0, out.reason, None
     if out.success:
-        cert = certify(task_name, geometry, res.action, overrides)
+        cert = certify(task, geometry, res.action, overrides)
         details["certification"] = cert
         certified = cert["success"]
         if not certified:

@@ -14,21 +14,18 @@ stack), ignoring asset ids, tree topology and dock ids.
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
-from functools import lru_cache
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
-from hot_core import task_yaml_path
 from hot_core.errors import ConfigError
 from hot_core.library import Asset, Library, Port, face_frame, load_library
 
 ROTATION_MODES = ("roll", "pitch", "yaw")
 # Bump with any change to legality, placement or canonical keys: cached sweeps of the
 # design space (hot_core.space) are keyed by it.
-RULES_VERSION = 2
+RULES_VERSION = 3
 
 # ----------------------------------------------------------------------------
 # Rotations: the 24 proper signed permutation matrices, indexed.
@@ -79,53 +76,36 @@ class TaskGrammar:
     rotation_modes: tuple[str, ...]
     rollout: dict
     library: Library
+    source: object = field(default=None, compare=False, repr=False)   # the hot_core.tasks.Task it came from
 
     @property
     def n_groups(self) -> int:
         return len(self.functions)
 
 
-def load_task_yaml(task_or_path: str | Path) -> tuple[Path, dict]:
-    path = Path(task_or_path)
-    if not (path.suffix in (".yaml", ".yml") and path.is_file()):
-        path = task_yaml_path(str(task_or_path))
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        raise ConfigError(path, "(file)", f"invalid YAML: {exc}") from None
-    if not isinstance(raw, dict):
-        raise ConfigError(path, "(file)", "must be a mapping")
-    return path, raw
-
-
-def load_grammar(task_or_path: str | Path, library: Library | None = None, **overrides) -> TaskGrammar:
-    """The grammar of a task; `overrides` replace keys of its `grammar` section (tests, ablations)."""
-    path, raw = load_task_yaml(task_or_path)
-    g = raw.get("grammar")
-    if not isinstance(g, dict):
-        raise ConfigError(path, "grammar", "missing or not a mapping")
-    g = {**g, **overrides}
+def task_grammar(task, library: Library | None = None, **overrides) -> TaskGrammar:
+    """The grammar section of a loaded task (hot_core.tasks.Task; the schema checked its
+    types); `overrides` replace its keys (tests, ablations, smaller spaces)."""
+    path = task.path
+    g = {**task.cfg["grammar"], **overrides}
     library = library or load_library()
-
-    def need(key, kind):
+    for key in ("assets", "max_head_links", "functions", "leaf_depth_delta"):
         if key not in g:
             raise ConfigError(path, f"grammar.{key}", "missing")
-        value = g[key]
-        if kind is int and not (isinstance(value, int) and not isinstance(value, bool)):
-            raise ConfigError(path, f"grammar.{key}", f"must be an integer, got {value!r}")
-        if kind is list and not (isinstance(value, list) and value):
-            raise ConfigError(path, f"grammar.{key}", f"must be a non-empty list, got {value!r}")
-        return value
-
-    assets = need("assets", list)
+    for key in ("max_head_links", "leaf_depth_delta"):
+        if not (isinstance(g[key], int) and not isinstance(g[key], bool)):
+            raise ConfigError(path, f"grammar.{key}", f"must be an integer, got {g[key]!r}")
+    for key in ("assets", "functions"):
+        if not (isinstance(g[key], (list, tuple)) and g[key]):
+            raise ConfigError(path, f"grammar.{key}", f"must be a non-empty list, got {g[key]!r}")
+    assets = list(g["assets"])
     for a in assets:
         if a not in library.assets or library.assets[a].role != "head":
             raise ConfigError(path, "grammar.assets", f"{a!r} is not a head primitive of {library.path}")
-    max_links = need("max_head_links", int)
+    max_links = g["max_head_links"]
     if max_links < 1:
         raise ConfigError(path, "grammar.max_head_links", "must be at least 1")
-    functions = need("functions", list)
-    delta = need("leaf_depth_delta", int)
+    delta = g["leaf_depth_delta"]
     if delta < 0:
         raise ConfigError(path, "grammar.leaf_depth_delta", "must be >= 0")
     modes = g.get("rotation_modes", list(ROTATION_MODES))
@@ -134,9 +114,10 @@ def load_grammar(task_or_path: str | Path, library: Library | None = None, **ove
     rollout = g.get("rollout", {"policy": "uniform"}) or {"policy": "uniform"}
     if not isinstance(rollout, dict) or rollout.get("policy") not in ("uniform", "depth_biased", "factorized"):
         raise ConfigError(path, "grammar.rollout.policy", "must be uniform, depth_biased or factorized")
-    return TaskGrammar(task=str(raw.get("name", path.stem)), path=str(path), assets=tuple(assets),
-                       max_head_links=max_links, functions=tuple(str(f) for f in functions),
-                       leaf_depth_delta=delta, rotation_modes=tuple(modes), rollout=rollout, library=library)
+    return TaskGrammar(task=task.name, path=str(path), assets=tuple(assets),
+                       max_head_links=max_links, functions=tuple(str(f) for f in g["functions"]),
+                       leaf_depth_delta=delta, rotation_modes=tuple(modes), rollout=rollout, library=library,
+                       source=task)
 
 
 # ----------------------------------------------------------------------------
@@ -196,6 +177,19 @@ def _place(parent: Asset, pport: Port, child: Asset, cport: Port, facing: int):
         anchor_c = anchor_p
     centre = anchor_c - rot @ np.array(cport.anchor)
     return rotation_index(rot), tuple(int(x) for x in centre)
+
+
+def _face_contact(a: tuple, b: tuple) -> bool:
+    """Two boxes (x0, y0, z0, x1, y1, z1 in integer quanta) share a face with positive area:
+    they touch along exactly one axis and overlap along the other two."""
+    touch = 0
+    for k in range(3):
+        lo, hi = max(a[k], b[k]), min(a[k + 3], b[k + 3])
+        if hi < lo:
+            return False
+        if hi == lo:
+            touch += 1
+    return touch == 1
 
 
 def _joint_family(pport: Port, cport: Port) -> bool:
@@ -458,7 +452,7 @@ class Grammar:
 
     def add_flags(self, cgroup: int, g_min, cdepth: int, remaining: int, missing: int) -> tuple:
         """The starts_group flags an AddLink below the cursor may take (empty: none is legal).
-        The rule reads no boxes, so hot_core.space_uniform counts with it too."""
+        The rule reads no boxes, so hot_core.space.uniform counts with it too."""
         if cgroup >= 0:
             depth_ok = g_min is None or cdepth + 1 <= g_min + self.delta
             return (False,) if depth_ok and remaining - 1 >= missing else ()
@@ -480,6 +474,8 @@ class Grammar:
         if len(stack) == 1:
             if len(groups) == self.n_groups and n_links > 0:
                 heads = tuple(b >> 4 for b in bodies)  # sorted, since records sort by box first
+                if not self.one_piece(cbox, heads):
+                    return None
                 leaves = tuple(tuple(b >> 4 for b in bodies if (b >> 1) & 7 == i + 1 and b & 1)
                                for i in range(len(groups)))
                 return ("T", mode, heads, leaves)
@@ -494,6 +490,28 @@ class Grammar:
                 return None
             groups = groups[:cgroup] + ((root, lo, hi),) + groups[cgroup + 1:]
         return (mode, n_links, bodies, stack[:-1], groups)
+
+    def one_piece(self, handle: int, heads) -> bool:
+        """Do the handle and the head boxes form one piece, joined wherever two share a face
+        with positive area (the weld a printed tool needs)? A panel butt-joined on a panel's
+        edge meets it along a seam line only: it is part of the piece only where another part
+        holds it by a face (the reference scoop's side walls stand on its floor). The one rule
+        of End that reads boxes besides the overlap test; hot_core.validate checks the same."""
+        boxes = [self.boxes[handle]] + [self.boxes[b] for b in heads]
+        n = len(boxes)
+        piece, stack = {0}, [0]
+        while stack:
+            a = boxes[stack.pop()]
+            for j in range(n):
+                if j not in piece and _face_contact(a, boxes[j]):
+                    piece.add(j)
+                    stack.append(j)
+        return len(piece) == n
+
+    def structure_key(self, structure: dict) -> str:
+        """The stable key of the terminal a Design structure builds: equal for physically equal tools."""
+        _, _, state = self.actions_from_structure(structure)
+        return self.stable_key(state)
 
     def stable_key(self, state) -> str:
         """A process-independent name of a state (box ids replaced by coordinates), as hex."""
@@ -599,12 +617,14 @@ class Grammar:
                 groups[group]["leaves"].append(body)
         return {"rotation_mode": mode, "links": links, "groups": groups}
 
-    def realize(self, target, prefer=()) -> dict:
+    def realize(self, target, prefer=(), max_steps: int = 4000) -> dict:
         """A structure whose actual bodies build the terminal `target` (a terminal key-state).
 
         Tries the action path `prefer` first; where a merged state's representative has no
         actual counterpart (rare: merged ports that differ only in a dock's in-plane turn),
-        searches the other construction orders of the same boxes.
+        searches the other construction orders of the same boxes, at most `max_steps`
+        transitions of them (the orders of four panels run to hundreds of thousands; a
+        terminal none of the first few thousand builds is taken as unrealizable).
         """
         mode = target[1]
         if prefer:
@@ -621,8 +641,12 @@ class Grammar:
                 pass
         boxes = set(target[2])
         found = []
+        steps = [0]
 
         def dfs(state, actions):
+            steps[0] += 1
+            if steps[0] > max_steps:
+                return False
             if state == target:
                 try:
                     found.append(self.structure(mode, actions))
@@ -721,13 +745,3 @@ class Grammar:
         c_idx = self._asset_idx[want.asset]
         return (offset == cand.offset and _abs_half(rot, child.half) == _abs_half(cand.rot, child.half)
                 and self.port_descriptor(c_idx, rot, occ) == self.port_descriptor(c_idx, cand.rot, cand.occupied_own))
-
-
-def grammar_for(task: str, **overrides) -> Grammar:
-    """One shared Grammar per (task, overrides) in a process: its tables and interned ids are reused."""
-    return _grammar_for(str(task), tuple(sorted((k, tuple(v) if isinstance(v, list) else v) for k, v in overrides.items())))
-
-
-@lru_cache(maxsize=32)
-def _grammar_for(task: str, overrides: tuple) -> Grammar:
-    return Grammar(load_grammar(task, **{k: list(v) if isinstance(v, tuple) else v for k, v in overrides}))

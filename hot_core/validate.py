@@ -40,11 +40,12 @@ class DesignInvalid(ValueError):
     """A Design or tool geometry that the task's grammar could not build; str() starts with 'design: '."""
 
 
-def check_tool(task: str, tool) -> tuple[ToolGeometry | None, str]:
+def check_tool(task, tool) -> tuple[ToolGeometry | None, str]:
     """(geometry, "") for a legal tool; (None, "design: <why>") for an illegal one.
 
-    `tool` is a hot_core.design.Design, a ToolGeometry or "reference". Never raises for
-    a bad tool; a TypeError is a caller passing something that is not a tool at all.
+    `task` is the loaded hot_core.tasks.Task; `tool` a hot_core.design.Design, a ToolGeometry
+    or "reference". Never raises for a bad tool; a TypeError is a caller passing something
+    that is not a tool at all.
     """
     try:
         return validated_geometry(task, tool), ""
@@ -52,17 +53,19 @@ def check_tool(task: str, tool) -> tuple[ToolGeometry | None, str]:
         return None, str(exc)
 
 
-def validated_geometry(task: str, tool) -> ToolGeometry:
-    """The tool's geometry once every check holds; DesignInvalid names the first broken rule."""
-    from hot_core.design import Design, reference_design
-    from hot_core.grammar import grammar_for
+def validated_geometry(task, tool) -> ToolGeometry:
+    """The tool's geometry once every check holds; DesignInvalid names the first broken rule.
+    `task`: the loaded hot_core.tasks.Task."""
+    from hot_core.design import Design
+    if isinstance(task, str):
+        raise TypeError(f"validated_geometry takes a loaded task (hot_core.tasks.load_task({task!r}))")
     try:
-        grammar = grammar_for(task)
+        grammar = task.grammar()
     except ValueError as exc:
         raise DesignInvalid(f"{PREFIX}task: {exc}") from None
     if isinstance(tool, str) and tool == "reference":
         try:
-            tool = reference_design(task, check=False)
+            tool = task.reference_design(check=False)
         except ValueError as exc:
             raise DesignInvalid(f"{PREFIX}{exc}") from None
     if isinstance(tool, Design):
@@ -77,10 +80,10 @@ def validated_geometry(task: str, tool) -> ToolGeometry:
     return geometry
 
 
-def _design_geometry(task: str, design, grammar) -> ToolGeometry:
+def _design_geometry(task, design, grammar) -> ToolGeometry:
     from hot_core.design import check_structure
-    if design.task != task:
-        raise DesignInvalid(f"{PREFIX}task: the design is for {design.task!r}, not {task!r}")
+    if design.task != task.name:
+        raise DesignInvalid(f"{PREFIX}task: the design is for {design.task!r}, not {task.name!r}")
     try:
         check_structure(design.structure, "design")
     except ValueError as exc:

@@ -261,12 +261,13 @@ class DesignerNode(Node):
                                    + (" (success)" if event["success"] else ""))
 
     def _publish_one(self):
-        from hot_core.design import Design, reference_design
+        from hot_core.design import Design
+        from hot_core.tasks import load_task
         from hot_core.evaluate import evaluate
         task = self.param("task")
-        design = Design.from_json(self.param("design_file")) if self.param("design_file") else reference_design(task)
+        design = Design.from_json(self.param("design_file")) if self.param("design_file") else load_task(task).reference_design()
         from hot_core.validate import check_tool
-        _, refused = check_tool(design.task, design)
+        _, refused = check_tool(load_task(design.task), design)
         if refused:  # an illegal tool is published as nothing but its reason
             self.get_logger().error(f"refused the {design.task} design: {refused}")
             st = progress_msg({"task": design.task, "phase": "design_file", "evaluations": 0, "success": False,

@@ -14,7 +14,7 @@ OUT = Path(__file__).with_name("test_tasks_reference_actions.json")
 
 def main(argv=None):
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from hot_core.design import reference_design
+    from hot_core.tasks import reference_design
     from hot_core.evaluate import evaluate
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("tasks", nargs="*", default=["torque_bolt", "sweep_balls", "scoop_balls", "hammer_extract_nail"])

@@ -5,7 +5,7 @@ import pytest
 
 from hot_core.arm import synthetic
 from hot_core.cli import main
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 
 KEYS = ("success", "tracking_rms_m", "limit_violations", "plan_seconds", "duration_s")
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from hot_core.arm import execute_plan, plan_and_execute, plan_trajectory, synthetic
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 
 
 @pytest.fixture(scope="module")

@@ -5,7 +5,7 @@ import pytest
 
 from hot_core.arm import ArmIndex, ToolMount, build_arm_spec, load_arm_config
 from hot_core.rotations import quat_mul, quat_to_mat
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 
 
 def mdh_fk(cfg, q):

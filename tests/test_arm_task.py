@@ -9,9 +9,9 @@ import pytest
 
 from hot_core.execution.task_scene import drive_coordinates, execute_in_task
 from hot_core.cli import main
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import replay
-from hot_core.sim.scene import load_task_config
+from hot_core.tasks import load_task
 
 STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
 
@@ -26,7 +26,7 @@ def stored_design(task):
 def still_design(task):
     """The reference tool held at its start pose for the task's horizon."""
     d = reference_design(task)
-    knots = int(load_task_config(task)["action"]["knots"])
+    knots = int(load_task(task).config()["action"]["knots"])
     _, tr, sim, _ = replay(task, d, np.zeros((knots, 4)))
     path = sim.handle_path(tr, 0, 5)
     n = len(path["t"])
@@ -40,7 +40,7 @@ def colliding_design():
     through the table to hold it there, from any base placement."""
     task = "torque_bolt"
     d = reference_design(task)
-    cfg = load_task_config(task)
+    cfg = load_task(task).config()
     gz, x0, q0 = float(cfg["scene"]["ground_z"]), cfg["mount"]["root_pos"], cfg["mount"]["handle_quat"]
     n = 20
     d.trajectory = {"t": np.linspace(0.0, 1.0, n).tolist(), "position": [[x0[0], x0[1], gz + 0.01]] * n,
@@ -75,7 +75,7 @@ def test_torque_reference_succeeds_under_arm_execution(torque):
         assert r["clearance"][key]["pairs_checked"] > 0 and r["clearance"][key]["min_distance_m"] > 0
     assert r["under_arm"]["peak_contact_force_n"] > 0
     # the arm executes at the step a stage-1 success is certified at (task_scene.timestep)
-    assert r["timestep_s"] == load_task_config("torque_bolt")["sim"]["certify_timestep"] == 0.001
+    assert r["timestep_s"] == load_task("torque_bolt").config()["sim"]["certify_timesteps"][0] == 0.001
     # TorqueBolt's drive envelope is the arm's: the arm follows the design at its own timing
     # (it was 3.4-4.2x slower before the envelope and the timing fix); the milestones are
     # checked at the executed knot times
@@ -187,7 +187,7 @@ def test_the_bolt_is_turned_by_the_arm_held_tool_in_one_model(torque):
     # as a MuJoCo position servo, the slides as motors whose servo (kp, kv, force limit) runs in
     # the drive's frame (arm.wrist_limits: task_frame; hot_core.arm.execute._wrist_servo)
     from hot_core.arm.model import WRIST_SERVO_NUMERIC
-    drive = load_task_config("torque_bolt")["drive"]
+    drive = load_task("torque_bolt").config()["drive"]
     hinge = m.actuator("arm/wrist_rot")
     assert np.isclose(hinge.gainprm[0], drive["hinge"]["kp"]) and np.isclose(-hinge.biasprm[2], drive["hinge"]["kv"])
     assert np.isclose(hinge.forcerange[1], drive["hinge"]["force_limit"])
@@ -204,14 +204,14 @@ def test_the_bolt_is_turned_by_the_arm_held_tool_in_one_model(torque):
     assert j >= 0
     # the contact physics of the sim: the heads carry the task's friction and solref
     head = m.geom("arm/tool/head0")
-    cfg = load_task_config("torque_bolt")["sim"]
+    cfg = load_task("torque_bolt").config()["sim"]
     assert np.allclose(head.friction, cfg["tool_friction"])
     assert np.allclose(head.solref, cfg["contact_solref"])
     assert m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
     # read straight from the recorded combined-model state, not through the task
     k = obs.q_dst.index(obs.tk.b.scene_qpos["bolt"])
     bolt = np.asarray(obs.qpos)[:, k]
-    assert np.degrees(bolt[-1]) >= load_task_config("torque_bolt")["thresholds"]["turn_angle_deg"]
+    assert np.degrees(bolt[-1]) >= load_task("torque_bolt").config()["thresholds"]["turn_angle_deg"]
 
 
 def test_a_tool_that_stays_put_reaches_no_milestone():
@@ -225,7 +225,7 @@ def test_water_holds_the_balls_up_in_the_combined_model():
     r = execute_in_task("scoop_balls", still_design("scoop_balls"), keep=True)
     tr, _, _ = r["observer"].trace()
     b = r["observer"].tk.b
-    z0 = load_task_config("scoop_balls")["scene"]["bodies"][0]["pos"][2]
+    z0 = load_task("scoop_balls").config()["scene"]["bodies"][0]["pos"][2]
     for ball in ("ball3", "ball4"):
         z = tr.qpos[0, :, b.scene_qpos[ball] + 2]
         # without buoyancy a ball would sink 6 mm to the pool's floor within the run
@@ -344,7 +344,7 @@ def test_the_wrist_moved_along_the_filtered_set_points_exerts_the_drives_force()
     task = "torque_bolt"
     d = stored_design(task)
     _, tr, sim, tk = replay(task, d, d.action["values"])
-    wrist = task_wrist(load_arm_config(), sim.m, load_task_config(task))
+    wrist = task_wrist(load_arm_config(), sim.m, load_task(task).config())
     s, w = setpoint_series(tr, wrist, sim.dt, True)
     x = np.vstack([s[:1], tr.qpos[0][:, tk.b.tool_qpos]])
     dt = sim.dt
@@ -375,7 +375,7 @@ def test_the_wrist_never_pushes_harder_than_the_arm_holds():
     from hot_core.execution.task_scene import task_wrist
     cfg = load_arm_config()
     cap = cfg.raw["compliant_wrist"]["force_limit_max"]
-    task_cfg = load_task_config("hammer_extract_nail")
+    task_cfg = load_task("hammer_extract_nail").config()
     _, _, sim, _ = replay("hammer_extract_nail", reference_design("hammer_extract_nail"), np.zeros((24, 4)))
     wrist = task_wrist(cfg, sim.m, task_cfg)
     drive = task_cfg["drive"]
@@ -396,7 +396,7 @@ def test_stage_1_pushes_no_harder_than_the_arm_wrist(task):
     these tasks' drives stay within the wrist's cap, so the wrist exerts exactly the drive's force."""
     from hot_core.arm.config import load_arm_config
     cap = load_arm_config().raw["compliant_wrist"]["force_limit_max"]
-    drive = load_task_config(task)["drive"]
+    drive = load_task(task).config()["drive"]
     assert drive["slide"]["force_limit"] <= cap["slide"] and drive["hinge"]["force_limit"] <= cap["hinge"]
 
 
@@ -406,8 +406,8 @@ def test_the_execution_step_is_the_certification_step_unless_configured_otherwis
     from hot_core.errors import ConfigError
     from hot_core.execution.task_scene import execution_timestep
     cfg = load_arm_config()
-    task_cfg = load_task_config("torque_bolt")
-    assert execution_timestep(cfg, task_cfg) == task_cfg["sim"]["certify_timestep"]
+    task_cfg = load_task("torque_bolt").config()
+    assert execution_timestep(cfg, task_cfg) == task_cfg["sim"]["certify_timesteps"][0]
     other = copy.copy(cfg)
     other.raw = copy.deepcopy(cfg.raw)
     other.raw["task_scene"]["timestep"] = "sim"

@@ -15,10 +15,11 @@ import dataclasses
 
 import pytest
 
-from hot_core.design import Design, reference_design
+from hot_core.design import Design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import evaluate
 from hot_core.geometry import ToolGeometry
-from hot_core.grammar import grammar_for
+from hot_core.tasks import load_task
 from hot_core.validate import check_tool, grammar_groups
 
 TASKS = ("torque_bolt", "sweep_balls", "scoop_balls", "hammer_extract_nail")
@@ -33,7 +34,7 @@ def link(asset, parent, parent_face, facing=0, starts=False, parent_dock=0):
 def design(task, links, mode=None):
     """A Design whose groups are what the grammar builds from the links."""
     s = {"rotation_mode": mode or reference_design(task).structure["rotation_mode"], "links": links, "groups": []}
-    s["groups"] = grammar_groups(s, grammar_for(task).tg.functions)
+    s["groups"] = grammar_groups(s, load_task(task).grammar().tg.functions)
     return Design(task=task, structure=s)
 
 
@@ -85,7 +86,7 @@ def one_panel(task) -> Design:
 
 def one_per_function(task, asset) -> Design:
     """For a two-function task, 'one cube' is one part per function: two separate blocks."""
-    n = len(grammar_for(task).tg.functions)
+    n = len(load_task(task).grammar().tg.functions)
     faces = (MINUS_X, PLUS_X)
     return design(task, [link(asset, 0, faces[k], 0, True) for k in range(n)])
 
@@ -108,7 +109,7 @@ REFUSED = [
 @pytest.mark.parametrize("task,what,build,reason", REFUSED, ids=[f"{t}-{w}" for t, w, _, _ in REFUSED])
 def test_degenerate_tool_is_refused_before_simulation(task, what, build, reason):
     tool = build()
-    _, why = check_tool(task, tool)
+    _, why = check_tool(load_task(task), tool)
     assert why.startswith("design: ") and reason in why, why
     ev = evaluate(task, tool, seed=0)
     assert not ev.valid and not ev.success and ev.reason == why
@@ -132,7 +133,7 @@ SIMULATED = [
 @pytest.mark.parametrize("task,what,build", SIMULATED, ids=[f"{t}-{w}" for t, w, _ in SIMULATED])
 def test_degenerate_tool_fails_in_simulation(task, what, build):
     tool = build()
-    assert check_tool(task, tool)[1] == ""      # legal: the grammar builds it
+    assert check_tool(load_task(task), tool)[1] == ""      # legal: the grammar builds it
     ev = evaluate(task, tool, seed=0)
     assert ev.valid, ev.reason
     assert not ev.success, f"{what} succeeds on {task}: {ev.milestones}/{ev.milestones_total} milestones"
@@ -143,7 +144,7 @@ def test_degenerate_tool_fails_in_simulation(task, what, build):
 @pytest.mark.parametrize("task", TASKS)
 def test_reference_tool_is_refused_by_nothing(task):
     ref = reference_design(task)
-    g, why = check_tool(task, ref)
+    g, why = check_tool(load_task(task), ref)
     assert why == "" and len(g.bodies) == len(ref.structure["links"]) + 1
-    assert check_tool(task, ref.geometry())[1] == ""
-    assert check_tool(task, "reference")[1] == ""
+    assert check_tool(load_task(task), ref.geometry())[1] == ""
+    assert check_tool(load_task(task), "reference")[1] == ""

@@ -10,7 +10,7 @@ import yaml
 from hot_core import config_dir
 from hot_core.evaluate import Evaluation, replay
 from hot_core.run.design_run import DesignRun, arm_verification
-from hot_core.sim.scene import load_task_config
+from hot_core.tasks import load_task
 from test_arm_task import colliding_design, stored_design
 
 TASK = "torque_bolt"
@@ -19,7 +19,7 @@ TASK = "torque_bolt"
 def still_success(task, design, seed=0, **_):
     """A stage-1 result that claims success for a tool held still: every milestone, and
     the (real) rest action and its handle path. The arm will find it achieves nothing."""
-    knots = int(load_task_config(task)["action"]["knots"])
+    knots = int(load_task(task).config()["action"]["knots"])
     action = np.zeros((knots, 4))
     _, tr, sim, tk = replay(task, design, action)
     ev = Evaluation(task=task, valid=True, feasible=True, success=True, milestones=tk.milestones_total,

@@ -21,7 +21,7 @@ from std_msgs.msg import String  # noqa: E402
 from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint  # noqa: E402
 
 from hot_core.arm import synthetic  # noqa: E402
-from hot_core.design import reference_design  # noqa: E402
+from hot_core.tasks import reference_design  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 

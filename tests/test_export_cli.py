@@ -5,7 +5,7 @@ import numpy as np
 import trimesh
 
 from hot_core.cli import main
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.shape import ToolShape
 from hot_core.shape.cage import face_corners
 

@@ -7,9 +7,11 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hot_core.design import Design, reference_design
+from hot_core.design import Design
+from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError
-from hot_core.grammar import Grammar, grammar_for, load_grammar
+from hot_core.grammar import Grammar
+from hot_core.tasks import load_task
 from hot_core.library import load_library
 from hot_core.space import Space, count_space
 
@@ -38,14 +40,14 @@ def end(g, state):
 
 @pytest.fixture(scope="module")
 def g3():
-    return grammar_for("torque_bolt")
+    return load_task("torque_bolt").grammar()
 
 
 def test_published_small_grammar_counts():
     # hot_facts.md section 10: 1 and 2 head links, one group, full library, three modes.
-    one = count_space(grammar_for("holding")).summary()
+    one = count_space(load_task("holding").grammar()).summary()
     assert (one["terminals"], one["nodes"], one["edges"]) == (120, 364, 363)
-    two = count_space(grammar_for("holding", max_head_links=2)).summary()
+    two = count_space(load_task("holding").grammar(max_head_links=2)).summary()
     assert (two["terminals"], two["nodes"], two["edges"]) == (10992, 93436, 112731)
     assert two["dead_nodes"] == 0
 
@@ -104,7 +106,7 @@ def test_group_rules(g3):
     inner = add_by_label(g3, plain, "small_cuboid", 4, 0, starts=False)
     assert not [a for a, _ in g3.transitions(inner) if a[0] == "end"]      # a leaf outside every group
     # With one link left, a plain connector may only carry a group root.
-    g2 = grammar_for("torque_bolt", max_head_links=2)
+    g2 = load_task("torque_bolt").grammar(max_head_links=2)
     plain2 = add_by_label(g2, g2.initial_state("roll"), "cube", 5, 0, starts=False)
     assert adds(g2, plain2) and all(a[3] for a, _ in adds(g2, plain2))
     # Once the only group exists, no plain connector is offered outside it.
@@ -113,7 +115,7 @@ def test_group_rules(g3):
 
 
 def test_link_count_bound():
-    g = grammar_for("holding")
+    g = load_task("holding").grammar()
     s = add_by_label(g, g.initial_state("roll"), "cube", 5, 0, starts=True)
     assert not adds(g, s)                  # max_head_links 1
 
@@ -123,12 +125,12 @@ def test_leaf_depth_delta():
         s = add_by_label(g, g.initial_state("roll"), "cube", 5, 0, starts=True)
         s = end(g, add_by_label(g, s, "small_cuboid", 4, 1))     # a group leaf at depth 2
         return add_by_label(g, s, "cube", 1, 0)                   # a group body at depth 2
-    g0 = grammar_for("torque_bolt", max_head_links=4)
+    g0 = load_task("torque_bolt").grammar(max_head_links=4)
     u = cube_with_one_prong(g0)
     # delta 0: a child at depth 3 could only give leaves deeper than the recorded depth 2.
     assert not adds(g0, u)
     assert [a for a, _ in g0.transitions(u) if a[0] == "end"]   # a second leaf at depth 2 is fine
-    g1 = grammar_for("torque_bolt", max_head_links=4, leaf_depth_delta=1)
+    g1 = load_task("torque_bolt").grammar(max_head_links=4, leaf_depth_delta=1)
     assert adds(g1, cube_with_one_prong(g1))                  # ScoopBalls' delta 1 allows depth 3
 
 
@@ -151,7 +153,8 @@ def test_reference_wrench_key_is_order_free():
     swapped = json.loads(json.dumps(d.structure))
     swapped["links"][1], swapped["links"][2] = swapped["links"][2], swapped["links"][1]
     swapped["groups"][0]["leaves"] = [2, 3]
-    assert Design(task="torque_bolt", structure=swapped).space_key() == d.space_key()
+    g = load_task("torque_bolt").grammar()
+    assert g.structure_key(swapped) == g.structure_key(d.structure)
 
 
 def _brute_force(g, mode="roll"):
@@ -175,7 +178,7 @@ def _brute_force(g, mode="roll"):
 @pytest.mark.parametrize("overrides", [{}, {"max_head_links": 2, "assets": ["cube", "small_cuboid"]},
                                        {"max_head_links": 2, "assets": ["panel", "small_cuboid"]}])
 def test_lazy_count_equals_brute_force(overrides):
-    g = grammar_for("holding", **overrides)
+    g = load_task("holding").grammar(**overrides)
     t, n, e = _brute_force(g)
     c = count_space(g).per_mode
     assert (c["terminals"], c["nodes"], c["edges"]) == (t, n, e)
@@ -205,7 +208,8 @@ def test_design_round_trip(tmp_path):
     d.to_json(path)
     back = Design.from_json(path)
     assert back.to_dict() == d.to_dict()
-    assert back.space_key() == d.space_key()
+    g = load_task("hammer_extract_nail").grammar()
+    assert g.structure_key(back.structure) == g.structure_key(d.structure)
     geo = back.geometry()
     assert [b.asset for b in geo.bodies] == ["handle", "cube", "cube", "small_cuboid", "small_cuboid"]
     with pytest.raises(ValueError, match="version"):
@@ -219,8 +223,9 @@ def test_design_round_trip(tmp_path):
 def test_illegal_structure_is_named():
     d = reference_design("torque_bolt")
     d.structure["links"][2]["parent_dock"] = 1   # both prongs on one dock
+    from hot_core.validate import validated_geometry
     with pytest.raises(ValueError, match="link 3"):
-        d.validate()
+        validated_geometry(load_task("torque_bolt"), d)
 
 
 def test_malformed_assets_yaml_names_file_and_key(tmp_path):
@@ -241,14 +246,16 @@ def test_malformed_assets_yaml_names_file_and_key(tmp_path):
 def test_malformed_task_yaml_names_file_and_key(tmp_path):
     p = tmp_path / "bad.yaml"
     p.write_text(yaml.safe_dump({"name": "bad", "grammar": {"assets": ["cube", "anvil"], "max_head_links": 2,
-                                                            "functions": ["x"], "leaf_depth_delta": 0}}))
+                                                            "functions": ["x"], "leaf_depth_delta": 0},
+                                 "milestones": [{"name": "m", "end_knot": 1}]}))
     with pytest.raises(ConfigError) as exc:
-        load_grammar(p)
+        load_task(p).grammar()
     assert str(p) in str(exc.value) and "grammar.assets" in str(exc.value)
     p.write_text(yaml.safe_dump({"name": "bad", "grammar": {"assets": ["cube"], "max_head_links": "three",
-                                                            "functions": ["x"], "leaf_depth_delta": 0}}))
+                                                            "functions": ["x"], "leaf_depth_delta": 0},
+                                 "milestones": [{"name": "m", "end_knot": 1}]}))
     with pytest.raises(ConfigError, match="grammar.max_head_links"):
-        load_grammar(p)
+        load_task(p).grammar()
 
 
 def test_hot_space_cli_json():
@@ -279,7 +286,7 @@ def test_sampled_designs_rebuild_their_terminal():
                 Design.from_dict(d.to_dict())
             continue
         realized += 1
-        # (Design.space_key() would use the task's own grammar; this space has overrides.)
+        # (the task's own grammar has other limits than this space's: its key is the space's)
         _, _, state = space.grammar.actions_from_structure(Design.from_dict(d.to_dict()).structure)
         assert space.grammar.stable_key(state) == space.stable_id(t)
         geo = d.geometry()
@@ -296,7 +303,8 @@ def test_sampled_designs_rebuild_their_terminal():
 def test_a_terminal_reached_without_a_path_realizes_its_own_boxes():
     """A searcher's mode twin (hot_core.search.pooled) is a node made from a key, with no root
     path of its own: its structure must still build its boxes (it once came out with no links)."""
-    from hot_core.design import Design, reference_design
+    from hot_core.design import Design
+    from hot_core.tasks import reference_design
     from hot_core.space import Space
     space = Space.for_task("torque_bolt")
     ref = reference_design("torque_bolt")

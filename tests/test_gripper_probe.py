@@ -7,11 +7,12 @@ import numpy as np
 import pytest
 
 from hot_core.arm.config import load_arm_config
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError
 from hot_core.evaluate import _setup
 from hot_core.execution.task_scene import setpoint_series, task_wrist
-from hot_core.sim.scene import build_model, drive_filtered, load_task_config
+from hot_core.sim.scene import build_model, drive_filtered
+from hot_core.tasks import load_task
 
 TASK = "hammer_extract_nail"
 AT_SETPOINTS = {"mount": {"gripper_housing": "setpoint"}, "arm": {"follow": "filtered_setpoints"}}
@@ -35,7 +36,7 @@ def test_the_probe_follows_the_path_the_arm_is_commanded():
     built, sim, tk = _hammer()
     x = _descent(sim, 0.08)
     tr = sim.rollout_action(x)
-    wrist = task_wrist(load_arm_config(), sim.m, load_task_config(TASK))   # its kv / kp is the drive's
+    wrist = task_wrist(load_arm_config(), sim.m, load_task(TASK).config())   # its kv / kp is the drive's
     _, w = setpoint_series(tr, wrist, sim.dt, prefilter=True)
     assert np.abs(tr.followed[0] - w[1:]).max() < 1e-12
     # the fixed-step filter (scipy's lfilter) is the recursion the arm's own pacing uses
@@ -66,10 +67,10 @@ def test_a_set_point_below_the_ground_is_the_grippers_penetration():
 def test_the_set_point_probe_needs_an_arm_that_follows_the_set_points():
     geometry = reference_design(TASK).geometry()
     with pytest.raises(ConfigError, match="mount.gripper_housing"):
-        build_model(TASK, geometry, overrides={"mount": {"gripper_housing": "setpoint"}, "arm": {"follow": "tool_path"}})
+        build_model(load_task(TASK), geometry, overrides={"mount": {"gripper_housing": "setpoint"}, "arm": {"follow": "tool_path"}})
     with pytest.raises(ConfigError, match="mount.gripper_housing"):
-        build_model(TASK, geometry, overrides={"mount": {"gripper_housing": "flange"}})
+        build_model(load_task(TASK), geometry, overrides={"mount": {"gripper_housing": "flange"}})
     # the shipped Hammer: the housing rides on the tool and collides there
-    built = build_model(TASK, geometry)
+    built = build_model(load_task(TASK), geometry)
     assert built.gripper_probe is None
     assert any(built.model.geom(i).name == "gripper_housing" for i in range(built.model.ngeom))

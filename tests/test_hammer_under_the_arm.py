@@ -19,9 +19,9 @@ import numpy as np
 import pytest
 
 from hot_core.arm.config import load_arm_config
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import replay
-from hot_core.sim.scene import load_task_config
+from hot_core.tasks import load_task
 
 TASK = "hammer_extract_nail"
 STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())[TASK]
@@ -91,7 +91,7 @@ def strike(scene, press_n: float, nail_n: float):
 
 
 def test_the_ideal_drive_press_lets_an_arm_paced_strike_drive_the_nail(scene):
-    need = load_task_config(TASK)["thresholds"]["down_depth"]
+    need = load_task(TASK).config()["thresholds"]["down_depth"]
     speed, depth, _ = strike(scene, 40.0, 45.0)
     assert 0.5 < speed < 1.0, speed
     assert depth >= need, depth
@@ -99,8 +99,8 @@ def test_the_ideal_drive_press_lets_an_arm_paced_strike_drive_the_nail(scene):
 
 def test_the_arm_wrist_press_does_not(scene):
     cap = load_arm_config().raw["compliant_wrist"]["force_limit_max"]["slide"]
-    need = load_task_config(TASK)["thresholds"]["down_depth"]
-    friction = float(load_task_config(TASK)["scene"]["bodies"][0]["joint"]["frictionloss"])
+    need = load_task(TASK).config()["thresholds"]["down_depth"]
+    friction = float(load_task(TASK).config()["scene"]["bodies"][0]["joint"]["frictionloss"])
     speed, depth, _ = strike(scene, cap, friction)
     assert depth < 0.75 * need, (speed, depth)
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 from processes import ROOT, repo_env
 
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 
 STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
 

@@ -3,7 +3,11 @@ import numpy as np
 import pytest
 
 from hot_core.search.config import oracle_config
-from hot_core.search.geometric import GeometricOracle, TerminalGeometry, census, sweep_balls, torque_bolt
+from hot_core.search.geometric import GeometricOracle, census, task_oracle, terminal_geometry
+from hot_core.tasks import load_task
+from hot_core.tasks.boxes import TerminalGeometry
+from hot_core.tasks.sweep_balls import geometric_outcome as sweep_balls
+from hot_core.tasks.torque_bolt import geometric_outcome as torque_bolt
 from hot_core.grammar import Grammar
 from hot_core.space import Node, Space
 
@@ -19,7 +23,7 @@ JAW_P = (0.0035, -0.085, -0.005, 0.010, -0.078, 0.005)
 
 
 def test_torque_jaw_slot_is_the_feature():
-    c = oracle_config()["tasks"]["torque_bolt"]
+    c = load_task("torque_bolt").cfg["oracle"]
     assert torque_bolt(_geom("roll", [JAW_M, JAW_P], [True, True]), c) == (3, 1.0)
     # the right jaws on the wrong axis engage but cannot turn the bolt
     assert torque_bolt(_geom("pitch", [JAW_M, JAW_P], [True, True]), c) == (2, 0.999)
@@ -40,7 +44,7 @@ def test_torque_jaw_slot_is_the_feature():
 
 
 def test_sweep_needs_a_wide_face_with_two_lips():
-    c = oracle_config()["tasks"]["sweep_balls"]
+    c = load_task("sweep_balls").cfg["oracle"]
     face = (-0.001, -0.080, -0.020, 0.001, -0.040, 0.020)       # a panel across both balls
     lip_m = (-0.041, -0.080, -0.022, -0.001, -0.040, -0.020)
     lip_p = (-0.041, -0.080, 0.020, -0.001, -0.040, 0.022)
@@ -83,7 +87,7 @@ def test_census_counts_every_terminal(small):
     o = GeometricOracle(small, 0, 3, task="torque_bolt")
     hist = [0] * 4
     for i in range(small.terminal_count()):
-        ms, _ = o.geometry_outcome(TerminalGeometry.of(small, small.terminal_at(i)))
+        ms, _ = o.geometry_outcome(terminal_geometry(small, small.terminal_at(i)))
         hist[ms] += 1
     assert got["milestone_histogram"] == hist and got["terminals"] == small.terminal_count()
     assert got["successes"] == hist[3] and o.successes == hist[3]
@@ -101,7 +105,7 @@ def test_noise_rates_and_successes_never_hidden(small):
     # the seed moves the noise, not the geometry
     o2 = GeometricOracle(small, 6, 3, task="torque_bolt")
     t = small.terminal_at(17)
-    assert o.geometry_outcome(TerminalGeometry.of(small, t)) == o2.geometry_outcome(TerminalGeometry.of(small, t))
+    assert o.geometry_outcome(terminal_geometry(small, t)) == o2.geometry_outcome(terminal_geometry(small, t))
 
 
 # -- the 4-head oracles ----------------------------------------------------------------------
@@ -115,8 +119,8 @@ SCOOP = [S_BACK, S_SIDE_M, S_SIDE_P, S_FLOOR]
 
 
 def test_scoop_cavity_is_the_feature():
-    from hot_core.search.geometric import scoop_balls
-    c = oracle_config()["tasks"]["scoop_balls"]
+    from hot_core.tasks.scoop_balls import geometric_outcome as scoop_balls
+    c = load_task("scoop_balls").cfg["oracle"]
     leaves = [False, True, True, True]
     assert scoop_balls(_geom("pitch", SCOOP, leaves), c) == (3, 1.0)
     assert scoop_balls(_geom("roll", SCOOP, leaves), c) == (2, 0.999)      # the mode gates the lift
@@ -149,8 +153,8 @@ def _hammer_geom(mode, boxes, hammer, extract):
 
 
 def test_hammer_needs_a_face_and_a_claw():
-    from hot_core.search.geometric import hammer_extract_nail
-    c = oracle_config()["tasks"]["hammer_extract_nail"]
+    from hot_core.tasks.hammer_extract_nail import geometric_outcome as hammer_extract_nail
+    c = load_task("hammer_extract_nail").cfg["oracle"]
     tool = [H_CUBE, C_ROOT, PRONG_1, PRONG_2]
     hammer, extract = [True, False, False, False], [False, False, True, True]
     assert hammer_extract_nail(_hammer_geom("roll", tool, hammer, extract), c) == (5, 1.0)
@@ -180,18 +184,18 @@ def test_hammer_needs_a_face_and_a_claw():
 def test_4head_outcome_reads_geometry_only(task):
     """Box order and construction order do not matter: permuted boxes, and the same tool
     built by two action orders in the DAG (one terminal key), get one outcome."""
-    from hot_core.search.geometric import FEATURES
-    c = oracle_config()["tasks"][task]
+    feature = task_oracle(task)[0]
+    c = load_task(task).cfg["oracle"]
     if task == "scoop_balls":
         boxes, leaves, mode = SCOOP, [[False, True, True, True]], "pitch"
     else:
         boxes, leaves, mode = [H_CUBE, C_ROOT, PRONG_1, PRONG_2], [[True, False, False, False], [False, False, True, True]], "roll"
     b, lv = np.asarray(boxes, float), np.asarray(leaves, bool)
-    want = FEATURES[task](TerminalGeometry(mode, b[:, :3], b[:, 3:], lv), c)
+    want = feature(TerminalGeometry(mode, b[:, :3], b[:, 3:], lv), c)
     for perm in ([3, 2, 1, 0], [1, 3, 0, 2]):
-        assert FEATURES[task](TerminalGeometry(mode, b[perm, :3], b[perm, 3:], lv[:, perm]), c) == want
+        assert feature(TerminalGeometry(mode, b[perm, :3], b[perm, 3:], lv[:, perm]), c) == want
     # two construction orders in the DAG: the claw's prongs (or the scoop's walls) added the other way round
-    from hot_core.design import reference_design
+    from hot_core.tasks import reference_design
     sp = Space.for_task(task)
     st = reference_design(task, check=False).structure
     other = dict(st, links=list(st["links"]))
@@ -199,9 +203,9 @@ def test_4head_outcome_reads_geometry_only(task):
     n1, n2 = sp.node_for_structure(st), sp.node_for_structure(other)
     assert sp.grammar.actions_from_structure(st)[1] != sp.grammar.actions_from_structure(other)[1]
     assert n1.key == n2.key                    # two action orders, one canonical terminal
-    o = GeometricOracle(sp, 0, c["stages"], task=task)
-    assert o.geometry_outcome(TerminalGeometry.of(sp, n1)) == o.geometry_outcome(TerminalGeometry.of(sp, n2))
-    assert o.geometry_outcome(TerminalGeometry.of(sp, n1))[0] == c["stages"]   # both build a success
+    o = GeometricOracle(sp, 0, len(load_task(task).milestones), task=task)
+    assert o.geometry_outcome(terminal_geometry(sp, n1)) == o.geometry_outcome(terminal_geometry(sp, n2))
+    assert o.geometry_outcome(terminal_geometry(sp, n1))[0] == len(load_task(task).milestones)   # both build a success
 
 
 def test_pruned_census_finds_every_success():
@@ -214,7 +218,7 @@ def test_pruned_census_finds_every_success():
     full, pruned = dfs_census(sp, "scoop_balls", prune=False), dfs_census(sp, "scoop_balls")
     assert full["successes"] == pruned["successes"] > 0
     assert pruned["terminals_scored"] < full["terminals_scored"] / 10
-    from hot_core.design import reference_design
+    from hot_core.tasks import reference_design
     hs = Space.for_task("hammer_extract_nail", rotation_modes=["roll"])
     g = hs.grammar
     st = reference_design("hammer_extract_nail", check=False).structure

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.shape import ToolShape
 from hot_core.shape.cage import face_corners
 from hot_core.shape.simulate import build_shaped, start_obstacles

@@ -5,7 +5,8 @@ import json
 import numpy as np
 
 from hot_core.commands.evaluate import attach
-from hot_core.design import Design, reference_design
+from hot_core.design import Design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import evaluate, replay
 
 

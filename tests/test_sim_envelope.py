@@ -5,11 +5,11 @@ import copy
 import numpy as np
 import pytest
 
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError
 from hot_core.evaluate import _setup
 from hot_core.sim.envelope import DriveEnvelope
-from hot_core.sim.scene import load_task_config
+from hot_core.tasks import load_task
 
 
 @pytest.fixture(scope="module")
@@ -99,7 +99,7 @@ def test_a_speed_only_envelope_caps_the_speed_and_keeps_feasible_knots():
     ("speeed", [1.0, 1.0, 1.0, 1.0], "action.envelope.speeed"),
 ])
 def test_a_malformed_envelope_names_its_key(key, value, needle):
-    action = copy.deepcopy(load_task_config("sweep_balls")["action"])
+    action = copy.deepcopy(load_task("sweep_balls").config()["action"])
     action["envelope"][key] = value
     with pytest.raises(ConfigError) as exc:
         DriveEnvelope.from_config(action, "sweep_balls.yaml", 0.15, 0.002)
@@ -122,14 +122,14 @@ def test_gate_margin_makes_the_optimizer_gate_stricter_than_the_milestone(sweep)
     ok, _ = tk._gate(tr, 0, 0)
     assert ok[0]                                           # the milestone itself is reached
     assert not tk.stage_gate(0, tr, 0)[0]                  # the optimizer wants 3 mm
-    assert tk.thr("depth_min") == load_task_config("sweep_balls")["thresholds"]["depth_min"]
+    assert tk.thr("depth_min") == load_task("sweep_balls").config()["thresholds"]["depth_min"]
 
 
 def test_gate_margin_on_an_unknown_threshold_is_a_config_error():
-    from hot_core.tasks import task_class
-    built, sim, tk = _setup("sweep_balls", reference_design("sweep_balls").geometry())
+    task = load_task("sweep_balls")
+    built, sim, tk = _setup(task, reference_design(task).geometry())
     cfg = copy.deepcopy(tk.cfg)
     cfg["optimizer"]["gate_margin"] = {"no_such_threshold": 0.001}
     with pytest.raises(ConfigError) as exc:
-        task_class("sweep_balls")(cfg, built, sim, tk.geometry)
+        task.rules(task, cfg, built, sim, tk.geometry)
     assert "optimizer.gate_margin.no_such_threshold" in str(exc.value)

@@ -3,7 +3,8 @@ scene is infeasible, a self-overlapping tool is refused before simulation, conta
 import mujoco
 import numpy as np
 
-from hot_core.design import Design, reference_design
+from hot_core.design import Design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import _setup, evaluate, replay
 from hot_core.geometry import Body, Group, ToolGeometry
 

@@ -23,7 +23,7 @@ def test_invalid_reasons_are_counted_by_the_key_they_name():
 def test_one_list_of_known_tasks_and_fixtures_outside_config():
     with pytest.raises(ValueError) as ei:
         task_yaml_path("no_such_task")
-    assert str(ei.value).endswith("known tasks: hammer_extract_nail, scoop_balls, sweep_balls, torque_bolt")
+    assert str(ei.value).endswith("known tasks: hammer_extract_nail, scoop_balls, sweep_balls, torque_bolt, holding")
     # the test-only grammar fixture lives in tests/fixtures/tasks (HOT_TASK_PATH, tests/conftest.py)
     assert task_yaml_path("holding").parent.name == "tasks" and task_yaml_path("holding").parents[1].name == "fixtures"
 

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import hot_core.execution.task_scene as task_scene
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import replay
 from hot_core.execution.task_scene import drive_poses, execute_in_task, stage1_figures
 

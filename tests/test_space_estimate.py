@@ -1,8 +1,8 @@
 """The size estimator for spaces too large to sweep, checked where the exact answer is known."""
-from hot_core.design import reference_design
-from hot_core.grammar import grammar_for
+from hot_core.tasks import reference_design
+from hot_core.tasks import load_task
 from hot_core.space import Space, count_space
-from hot_core.space_estimate import count_paths_to, estimate_space
+from hot_core.space.estimate import count_paths_to, estimate_space
 
 
 def test_path_multiplicity_of_the_wrench():
@@ -14,7 +14,7 @@ def test_path_multiplicity_of_the_wrench():
 
 
 def test_estimate_brackets_the_exact_count():
-    g = grammar_for("holding", max_head_links=2)
+    g = load_task("holding").grammar(max_head_links=2)
     exact = count_space(g).summary()
     est = estimate_space(g, samples=300, seed=3)
     for key in ("terminals", "nodes", "edges"):

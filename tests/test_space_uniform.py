@@ -1,4 +1,4 @@
-"""Exact uniform draws for spaces too large to sweep (hot_core.space_uniform): the
+"""Exact uniform draws for spaces too large to sweep (hot_core.space.uniform): the
 superset's path counts, the abstraction they rest on, uniformity against an exact
 enumeration (a 4-head grammar small enough to sweep), the size estimate, and the wiring
 into Space.sample_terminal and Dag.sample_unseen."""
@@ -10,8 +10,8 @@ from scipy.stats import chi2
 
 from hot_core.search.dag import Dag
 from hot_core.space import Space
-from hot_core.space_estimate import count_paths_to
-from hot_core.space_uniform import UniformSampler, estimate_terminals
+from hot_core.space.estimate import count_paths_to
+from hot_core.space.uniform import UniformSampler, estimate_terminals
 
 ALPHA = 1e-3
 # A 4-head grammar whose exact sweep takes seconds (48,074 terminals per mode): panels and

@@ -3,15 +3,15 @@ TorqueBolt's reference seed 12 stalled in its engage stage after 0.5 s and gave 
 again from the stage's first guess with another seed it passes and the action succeeds."""
 import copy
 
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import evaluate
-from hot_core.sim.scene import load_task_config
+from hot_core.tasks import load_task
 
 TASK, SEED = "torque_bolt", 12
 
 
 def _without_restarts():
-    opt = copy.deepcopy(load_task_config(TASK)["optimizer"])
+    opt = copy.deepcopy(load_task(TASK).config()["optimizer"])
     assert max(opt["cma"]["restarts"]) > 0
     opt["cma"]["restarts"] = 0
     return {"optimizer": opt}

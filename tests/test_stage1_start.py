@@ -3,7 +3,7 @@ or scripted guess, 'zero' at holding the previous pose; the Design records which
 import numpy as np
 import pytest
 
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import _setup, evaluate
 from hot_core.optimize.stage1 import _ik_start, _Problem, optimize
 

@@ -9,11 +9,11 @@ import yaml
 
 import hot_core
 from hot_core import task_yaml_path
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError, UnknownTask
 from hot_core.optimize import OPTIMIZERS, optimizer_names, stage_optimizer
 from hot_core.search.config import stages_for
-from hot_core.sim.scene import load_task_config
+from hot_core.tasks import load_task
 
 TASKS = ("torque_bolt", "sweep_balls", "scoop_balls", "hammer_extract_nail")
 
@@ -27,7 +27,7 @@ def test_reference_tool_is_the_task_yamls(task):
 def _task_copy(tmp_path, task, edit):
     raw = yaml.safe_load(task_yaml_path(task).read_text())
     edit(raw)
-    p = tmp_path / f"{task}_edited.yaml"
+    p = tmp_path / f"{task}.yaml"   # a task file is named after its task
     p.write_text(yaml.safe_dump(raw))
     return p
 
@@ -46,20 +46,20 @@ def test_a_malformed_or_illegal_reference_tool_names_the_key(tmp_path):
 
 @pytest.mark.parametrize("task", TASKS)
 def test_search_stages_are_the_milestone_count(task):
-    assert stages_for(task) == len(load_task_config(task)["milestones"])
+    assert stages_for(load_task(task)) == len(load_task(task).config()["milestones"])
 
 
 def test_a_new_task_gets_its_milestone_count_without_a_search_yaml_entry(tmp_path, monkeypatch):
     (tmp_path / "tasks").mkdir()
-    four = copy.deepcopy(load_task_config("torque_bolt"))
+    four = copy.deepcopy(load_task("torque_bolt").config())
     four["name"] = "four_steps"
     four["milestones"] = [{"name": f"m{i}", "end_knot": 3 * (i + 1)} for i in range(4)]
     (tmp_path / "tasks" / "four_steps.yaml").write_text(yaml.safe_dump(four))
     (tmp_path / "tasks" / "no_milestones.yaml").write_text(yaml.safe_dump({"name": "no_milestones"}))
     monkeypatch.setattr(hot_core, "config_dir", lambda: tmp_path)
-    assert stages_for("four_steps") == 4
-    with pytest.raises(ConfigError, match=r"no_milestones\.yaml: milestones: missing or empty"):
-        stages_for("no_milestones")
+    assert stages_for(load_task("four_steps")) == 4
+    with pytest.raises(ConfigError, match=r"no_milestones\.yaml: grammar: missing"):
+        load_task("no_milestones")
 
 
 def test_unknown_task_names_the_known_ones():
@@ -81,6 +81,6 @@ def test_optimizers_come_from_one_registry():
     for name in optimizer_names():
         assert callable(stage_optimizer(name).load())
         for task in TASKS:   # every task YAML configures every registered optimizer
-            assert stage_optimizer(name).steps_key in load_task_config(task)["optimizer"][name]
+            assert stage_optimizer(name).steps_key in load_task(task).config()["optimizer"][name]
     with pytest.raises(ValueError, match="optimizer must be one of cma, trust_region, got 'sgd'"):
         stage_optimizer("sgd")

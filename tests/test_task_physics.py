@@ -8,14 +8,15 @@ import mujoco
 import numpy as np
 import pytest
 
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import _setup, replay
-from hot_core.sim.scene import build_model, load_task_config
+from hot_core.sim.scene import build_model
+from hot_core.tasks import load_task
 
 
 def _push(task, body, force=None, torque=None, seconds=1.0, dt=None):
     """Hold a constant world force (z) or torque (x) on a scene body; return each scene joint's travel."""
-    built = build_model(task, reference_design(task).geometry(), timestep=dt)
+    built = build_model(load_task(task), reference_design(task).geometry(), timestep=dt)
     m = built.model
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -33,7 +34,7 @@ def _push(task, body, force=None, torque=None, seconds=1.0, dt=None):
 
 @pytest.mark.parametrize("dt", [0.002, 0.001])
 def test_nails_hold_a_dry_friction_threshold(dt):
-    cfg = {b["name"]: b["joint"]["frictionloss"] for b in load_task_config("hammer_extract_nail")["scene"]["bodies"]}
+    cfg = {b["name"]: b["joint"]["frictionloss"] for b in load_task("hammer_extract_nail").config()["scene"]["bodies"]}
     assert max(abs(v) for v in _push("hammer_extract_nail", "nail_up", force=0.0, dt=dt).values()) < 1e-6  # gravity
     # a steady 5 N pull for 1 s: under 0.5 mm (a damper-like friction pulled it fully out)
     assert abs(_push("hammer_extract_nail", "nail_up", force=5.0, dt=dt)["nail_up"]) < 0.0005
@@ -41,19 +42,19 @@ def test_nails_hold_a_dry_friction_threshold(dt):
     assert abs(_push("hammer_extract_nail", "nail_up", force=cfg["nail_up"] - 1.0, dt=dt)["nail_up"]) < 1e-5
     assert _push("hammer_extract_nail", "nail_up", force=cfg["nail_up"] + 1.0, dt=dt)["nail_up"] > 0.015
     # the down-nail: the drive's hardest press does nothing, more than its friction drives it
-    press = load_task_config("hammer_extract_nail")["drive"]["slide"]["force_limit"]
+    press = load_task("hammer_extract_nail").config()["drive"]["slide"]["force_limit"]
     assert press < cfg["nail_down"]
     assert abs(_push("hammer_extract_nail", "nail_down", force=-press, dt=dt)["nail_down"]) < 1e-5
     assert _push("hammer_extract_nail", "nail_down", force=-(cfg["nail_down"] + 2.0), dt=dt)["nail_down"] > 0.015
 
 
 def test_the_bolt_turns_only_under_torque_and_does_not_coast():
-    bolt = next(b for b in load_task_config("torque_bolt")["scene"]["bodies"] if b["name"] == "bolt")
+    bolt = next(b for b in load_task("torque_bolt").config()["scene"]["bodies"] if b["name"] == "bolt")
     friction = bolt["joint"]["frictionloss"]
     assert abs(_push("torque_bolt", "bolt", torque=0.8 * friction, seconds=0.5)["bolt"]) < 1e-6
     assert _push("torque_bolt", "bolt", torque=1.5 * friction, seconds=0.5)["bolt"] > 0.5
     # a spinning bolt left alone stops within a few degrees
-    built = build_model("torque_bolt", reference_design("torque_bolt").geometry())
+    built = build_model(load_task("torque_bolt"), reference_design("torque_bolt").geometry())
     m = built.model
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
@@ -68,9 +69,9 @@ def test_the_bolt_turns_only_under_torque_and_does_not_coast():
 
 @pytest.mark.parametrize("task", ["torque_bolt", "hammer_extract_nail", "sweep_balls", "scoop_balls"])
 def test_tool_scene_contacts_use_the_configured_tool_friction(task):
-    built = build_model(task, reference_design(task).geometry())
+    built = build_model(load_task(task), reference_design(task).geometry())
     m = built.model
-    tool_mu = float(load_task_config(task)["sim"]["tool_friction"][0])
+    tool_mu = float(load_task(task).config()["sim"]["tool_friction"][0])
     for g in range(m.ngeom):
         if m.geom_bodyid[g] == built.tool_body:
             assert m.geom_contype[g] != 0, "every part of the tool collides, the handle included"

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.evaluate import evaluate, replay
 
 TASKS = ["torque_bolt", "sweep_balls", "scoop_balls", "hammer_extract_nail"]
@@ -31,8 +31,8 @@ def test_tool_that_never_moves_reaches_no_real_milestone(task):
 
 
 def sim_knots(task):
-    from hot_core.sim.scene import load_task_config
-    return int(load_task_config(task)["action"]["knots"])
+    from hot_core.tasks import load_task
+    return int(load_task(task).config()["action"]["knots"])
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -92,8 +92,8 @@ def test_a_held_gate_looks_back_over_its_window():
 def test_a_malformed_gate_hold_names_its_key(hold, msg):
     from hot_core.errors import ConfigError
     from hot_core.evaluate import _setup
-    from hot_core.sim.scene import load_task_config
+    from hot_core.tasks import load_task
     from hot_core.validate import validated_geometry
-    opt = dict(load_task_config("torque_bolt")["optimizer"], gate_hold_s=hold)
+    opt = dict(load_task("torque_bolt").config()["optimizer"], gate_hold_s=hold)
     with pytest.raises(ConfigError, match=f"optimizer.gate_hold_s.{list(hold)[0]}.*{msg}"):
-        _setup("torque_bolt", validated_geometry("torque_bolt", reference_design("torque_bolt")), overrides={"optimizer": opt})
+        _setup("torque_bolt", validated_geometry(load_task("torque_bolt"), reference_design("torque_bolt")), overrides={"optimizer": opt})

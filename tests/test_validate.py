@@ -12,7 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hot_core.design import Design, reference_design
+from hot_core.design import Design
+from hot_core.tasks import load_task, reference_design
 from hot_core.evaluate import evaluate, replay
 from hot_core.geometry import ToolGeometry
 from hot_core.validate import DesignInvalid, check_tool, validated_geometry
@@ -37,7 +38,7 @@ def with_body(g: ToolGeometry, i: int, **changes) -> ToolGeometry:
 
 
 def refused(task, tool) -> str:
-    geometry, why = check_tool(task, tool)
+    geometry, why = check_tool(load_task(task), tool)
     assert geometry is None and why.startswith("design: "), why
     return why
 
@@ -124,11 +125,11 @@ def test_function_groups_of_a_geometry_are_checked():
 
 def test_legal_tools_pass_and_the_raising_form_names_the_rule():
     for task in ("torque_bolt", "sweep_balls", "scoop_balls", HAMMER):
-        assert check_tool(task, reference_design(task))[1] == ""
+        assert check_tool(load_task(task), reference_design(task))[1] == ""
     with pytest.raises(DesignInvalid, match="^design: "):
-        validated_geometry(HAMMER, cube_in_both_groups())
+        validated_geometry(load_task(HAMMER), cube_in_both_groups())
     with pytest.raises(TypeError):
-        check_tool(HAMMER, 42)
+        check_tool(load_task(HAMMER), 42)
 
 
 # ---- every path --------------------------------------------------------------------------------
@@ -187,7 +188,7 @@ def test_a_panel_held_by_a_seam_alone_is_refused():
     """The scoop's side walls touch their base panel along a seam line (the grammar's edge
     butt joint) and are held by the floor's faces; without the floor they hang by lines."""
     g = reference_design("scoop_balls").geometry()
-    assert check_tool("scoop_balls", g)[1] == ""
+    assert check_tool(load_task("scoop_balls"), g)[1] == ""
     walls = dataclasses.replace(g, bodies=g.bodies[:4], groups=(dataclasses.replace(
         g.groups[0], leaves=(2, 3), marker=np.mean([g.bodies[2].center, g.bodies[3].center], axis=0)),))
     assert ("body 2 (panel): touches the rest of the tool only along edges or at corners"

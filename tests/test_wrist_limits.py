@@ -10,10 +10,11 @@ import pytest
 from hot_core.arm.config import load_arm_config
 from hot_core.arm.execute import _wrist_servo
 from hot_core.arm.model import ArmIndex, Wrist, build_arm_spec
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError
 from hot_core.execution.task_scene import task_wrist
-from hot_core.sim.scene import build_model, load_task_config
+from hot_core.sim.scene import build_model
+from hot_core.tasks import load_task
 
 
 def _pressed(limit_frame, roll):
@@ -54,8 +55,8 @@ def test_a_task_frame_limit_presses_like_the_drive_whatever_the_roll():
 
 def test_hammer_can_ask_for_the_drive_frame_and_a_bad_value_names_the_key():
     task = "hammer_extract_nail"
-    built = build_model(task, reference_design(task).geometry())
-    cfg = load_task_config(task)
+    built = build_model(load_task(task), reference_design(task).geometry())
+    cfg = load_task(task).config()
     assert task_wrist(load_arm_config(), built.model, cfg).limit_frame is None   # shipped: the wrist's own
     w = task_wrist(load_arm_config(), built.model, dict(cfg, arm={"wrist_limits": "task_frame"}))
     assert np.allclose(w.limit_frame, cfg["mount"]["root_quat"])

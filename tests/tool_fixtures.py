@@ -11,7 +11,8 @@ import copy
 
 import numpy as np
 
-from hot_core.design import Design, reference_design
+from hot_core.design import Design
+from hot_core.tasks import reference_design
 from hot_core.geometry import Body, Group, ToolGeometry
 
 HANDLE_HALF = np.array([0.0045, 0.04, 0.0045])

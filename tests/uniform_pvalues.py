@@ -1,4 +1,4 @@
-"""Chi-square p-values of the exact uniform sampler (hot_core.space_uniform) against exact
+"""Chi-square p-values of the exact uniform sampler (hot_core.space.uniform) against exact
 enumerations, with more draws than the tests take (the README's figures):
 
     .venv/bin/python tests/uniform_pvalues.py [--skip-3head]
@@ -31,7 +31,7 @@ def main(argv=None):
     import numpy as np
     import test_space_uniform as T
     from hot_core.space import Space
-    from hot_core.space_uniform import UniformSampler
+    from hot_core.space.uniform import UniformSampler
 
     out = {}
     sp = Space.for_task("holding", **T.SMALL4)

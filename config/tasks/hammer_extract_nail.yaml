@@ -19,7 +19,8 @@ grammar:
 # shank is low-friction steel, so squeezing it lifts nothing.
 sim:
   timestep: 0.002             # optimization step (s)
-  certify_timestep: 0.001     # a stage-1 success is re-simulated from scratch at this step and must hold
+  # a stage-1 success is re-simulated from scratch at each of these steps and must hold at both
+  certify_timesteps: [0.001, 0.0005]
   integrator: implicitfast
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
@@ -111,7 +112,8 @@ action:
   # reference scales x 30, y 15, z 30 (cm), roll 2.0625 rad; x and z trimmed to the
   # reachable workspace above the board (10 cm), y keeps room for the 15 cm transfer
   bounds: [0.10, 0.18, 0.10, 2.0625]
-functions: [hammer, extract]
+# `hot bench arm` times the planner on this synthetic motion with the reference tool
+arm: {bench_trajectory: strike}
 milestones:
   - {name: hammer_contact, end_knot: 5}
   - {name: nail_down, end_knot: 8}
@@ -179,6 +181,41 @@ optimizer:
   ramp_from: tool
   cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}
+# ---- the geometric oracle (hot_core/search/geometric.py, the rules module's geometric_outcome):
+# what a terminal's boxes must show for each milestone, metres in the handle frame ----
+oracle:
+  # Handle frame under the task's mount (root (0.123, 0, 0) flipped 180 deg about x, handle_quat
+  # +90 deg about z): world (x, y, z) = root + (-y, -x, -z). At roll 0 world down is +z; the roll
+  # axis is the handle's own (y), so a roll turns any face across the handle (normal x or z) down
+  # and stands a shank direction x or z up, never y. Nails (world x 0.185: y = -0.062): the
+  # down-nail's cap top at x = -0.03, z = +0.014, the up-nail's cap (18 x 18 x 4 mm, its
+  # underside world z -0.021) over a 4 x 4 mm shank at x = +0.12.
+  mode: roll              # the reference's auxiliary joint; the claw's shank direction needs it
+  # Under roll (about the handle's y, world x), within the action bound 2.0625 rad (118 deg),
+  # local +z (world down at roll 0) and +-x (at -+90 deg) can face down, -z cannot (180 deg):
+  # world(roll t) = Rx(t) (-y, -x, -z). A strike needs its face turned down; a pry needs the
+  # prongs' cap-side ends turned up (-z at roll 0, +x at -90 deg, -x at +90 deg), and the slot
+  # opening toward the transfer's motion, world -y (pre_engage_offset: the claw comes from +y),
+  # which is local +x, +z, -z at those rolls. The slot straddles the shank across world x
+  # (the cap's left and right parts), which a roll keeps: the handle's y.
+  strike_normals: ["+z", "+x", "-x"]
+  cap_sides: {"-z": "+x", "+x": "+z", "-x": "-z"}   # cap side up -> the slot's open end
+  claw_across: y
+  strike_width_min: 0.009   # hammer_contact: a striking face at least half the cap wide
+  cap_width: 0.018          # nail_down: the face covers the down-nail's 18 mm cap
+  strike_clearance: 0.010   # nothing of the tool within 10 mm in front of the face
+  shank_width: 0.004        # transfer: the prongs face each other along at least this
+  gap_min: 0.0045           # the slot takes the 4 mm shank with 0.25 mm clearance a side
+  gap_max: 0.0075           # and at most 1.75 mm play a side (the hook zone's 1.5 mm, plus rounding of the library's 7.07 mm)
+  hook_depth: 0.006         # engage: the claw's marker (the prongs' mean centre) at most 6 mm under the cap (the task's hook zone)
+  hook_reach: 0.0075        # and the shank's axis at most 7.5 mm beyond it along the slot (hook zone)
+  flush_tolerance: 0.001    # their cap-side ends level within 1 mm: both push the cap at once
+  cap_half: 0.009           # the cap's half-width: room over the prongs and open slot beyond the tip
+  cap_thickness: 0.004
+  handle_half: [0.0045, 0.04, 0.0045]
+search:
+  # the 4-head space is too large to sweep: its terminal count, estimated (hot space --estimate)
+  terminal_estimate: {terminals: 92415514, stderr: 912533, source: "hot space hammer_extract_nail --estimate 150000 --estimator superset --seed 1 --json"}
 render: {lookat: [0.17, -0.04, -0.04], distance: 0.38, azimuth: 150.0, elevation: -25.0}   # hot render's offscreen camera (metres, degrees)
 
 # ---- reference tool (hot_facts.md section 4), in the Design structure format ----

@@ -15,7 +15,8 @@ grammar:
 # surface, hot_core/sim/water.py), and the tool collides with the box.
 sim:
   timestep: 0.002             # optimization step (s)
-  certify_timestep: 0.001     # a stage-1 success is re-simulated from scratch at this step and must hold
+  # a stage-1 success is re-simulated from scratch at each of these steps and must hold at both
+  certify_timesteps: [0.001, 0.0005]
   integrator: implicitfast
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
@@ -80,7 +81,6 @@ action:
   # successes kept under the arm; with it 7 of 7 at 1.05-1.37x (`hot bench arm-tasks`, README).
   # smoothing_s is the knot interval (0.25 s), so the slope may change by accel x 0.25 s per knot.
   envelope: {speed: [0.3, 0.3, 0.3, 2.0], accel: [1.5, 1.5, 1.5, 5.0], jerk: [30.0, 30.0, 30.0, 100.0], smoothing_s: 0.25}
-functions: [scoop]
 milestones:
   - {name: approach, end_knot: 3}
   - {name: sweep, end_knot: 7}
@@ -121,6 +121,27 @@ optimizer:
   stage_budget_steps: [180000, 400000, 500000]
   cma: {popsize: 16, sigma: [0.15, 0.15, 0.2], max_generations: [30, 50, 50], patience: [8, 12, 12]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [15, 25, 25], growth_ratio: 0.75}
+# stage 2: the reference skips its ground check for Scoop, whose tool starts in a basin
+shape: {ground_check: false}
+# ---- the geometric oracle (hot_core/search/geometric.py, the rules module's geometric_outcome):
+# what a terminal's boxes must show for each milestone, metres in the handle frame ----
+oracle:
+  # Handle frame under the task's mount (handle_quat +90 deg about x, root (0.19778, 0.065, 0.006)):
+  # world (x, y, z) = root + (x, -z, y): the head hangs down (-y is world down), the sweep runs
+  # toward world -x = -x, and the two floating balls (centres world y 0.0575 / 0.0725, z -0.06515)
+  # lie side by side along z at z = -/+0.0075, their bottoms at y = -0.07615, 5.85 mm above
+  # box A's floor (world z -0.076, y = -0.082).
+  mode: pitch             # the lift tips the scoop 15 deg about the pitch axis
+  ball_radius: 0.005
+  floor_thickness_max: 0.00585   # approach: a floor that slides between a floating ball's bottom and the pool's floor
+  cavity_width: 0.025     # sweep/lift: across (z) both balls as they float, 15 mm apart, radius 5 mm
+  cavity_depth: 0.010     # along the sweep (x): one ball diameter
+  wall_height: 0.005      # walls stand a ball radius proud of the floor's top: above a resting ball's centre
+  wall_gap: 0.002         # a wall may stand this far off the floor's edge (a 10 mm ball cannot pass)
+  handle_half: [0.0045, 0.04, 0.0045]   # the handle's box: the cavity's mouth must be free of it too
+search:
+  # the 4-head space is too large to sweep: its terminal count, estimated (hot space --estimate)
+  terminal_estimate: {terminals: 167118755, stderr: 1125580, source: "hot space scoop_balls --estimate 400000 --estimator superset --seed 1 --json"}
 render: {lookat: [0.13, 0.065, -0.06], distance: 0.26, azimuth: 130.0, elevation: -30.0}   # hot render's offscreen camera (metres, degrees)
 
 # ---- reference tool (hot_facts.md section 4), in the Design structure format ----

@@ -14,7 +14,8 @@ grammar:
 # roll on the table with rolling friction.
 sim:
   timestep: 0.002             # optimization step (s)
-  certify_timestep: 0.001     # a stage-1 success is re-simulated from scratch at this step and must hold
+  # a stage-1 success is re-simulated from scratch at each of these steps and must hold at both
+  certify_timesteps: [0.001, 0.0005]
   integrator: implicitfast
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
@@ -85,8 +86,7 @@ action:
 # limits lie in the drive's frame (wrist_limits: task_frame, as TorqueBolt's): the drive's own
 # force law, capped at what the arm's wrist joints hold (config/arm.yaml
 # compliant_wrist.force_limit_max, a magnitude).
-arm: {follow: filtered_setpoints, wrist_limits: task_frame}
-functions: [sweep]
+arm: {follow: filtered_setpoints, wrist_limits: task_frame, bench_trajectory: sweep}
 milestones:
   - {name: sweep, end_knot: 6}
   - {name: contain, end_knot: 9}
@@ -126,6 +126,19 @@ optimizer:
   # after 0.5 s; seed 2's needed 4 restarts to keep 1 mm off the ball); hot_core.optimize.stage1.cma_stage
   cma: {popsize: 16, sigma: 0.3, max_generations: [40, 30, 30], restarts: [0, 4, 4]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [25, 15, 15], growth_ratio: 0.75}
+# ---- the geometric oracle (hot_core/search/geometric.py, the rules module's geometric_outcome):
+# what a terminal's boxes must show for each milestone, metres in the handle frame ----
+oracle:
+  mode: pitch             # the sweeping swing is about the pitch axis
+  ball_height_y: -0.0742  # the balls' centres (world z -0.044 under the task's mount)
+  ground_y: -0.0802       # the table: no box may reach below it
+  face_width_min: 0.012   # sweep: a face at ball height at least one ball wide
+  face_width: 0.024       # contain: a face across both balls (z in +-0.012: balls at +-0.005, radius 0.006, 1 mm margin), centred
+  lip_depth: 0.010        # hold: a lip at each end standing this far proud of the face
+  lip_tolerance: 0.0      # a lip lies wholly beyond the face's span
+  progress_scale: 0.02
+search:
+  bins_per_stage: [2, 0, 0]    # the reference implementation's fixed progress bins for SweepBalls
 render: {lookat: [0.08, 0.0, -0.04], distance: 0.32, azimuth: 120.0, elevation: -35.0}   # hot render's offscreen camera (metres, degrees)
 
 # ---- reference tool (hot_facts.md section 4), in the Design structure format ----

@@ -14,7 +14,8 @@ grammar:
 # constraints, the tool held (gravity-compensated) by a stiff drive.
 sim:
   timestep: 0.002             # optimization step (s)
-  certify_timestep: 0.001     # a stage-1 success is re-simulated from scratch at this step and must hold
+  # a stage-1 success is re-simulated from scratch at each of these steps and must hold at both
+  certify_timesteps: [0.001, 0.0005]
   integrator: implicitfast    # implicit in the drive's damping, which keeps the stiff drive stable
   gravity: [0.0, 0.0, -9.81]
   cone: elliptic
@@ -98,8 +99,7 @@ action:
 # drive's force (hot_core.execution.task_scene.setpoint_series). The wrist's force limits lie
 # in the drive's frame, not in the flange's, which rolls with the turn: rolled, the wrist's
 # box let the arm press 2x harder than the drive after the path (seed 10: 51 against 26 N).
-arm: {follow: filtered_setpoints, wrist_limits: task_frame}
-functions: [torque]            # marker groups the task reads
+arm: {follow: filtered_setpoints, wrist_limits: task_frame, bench_trajectory: twist}
 milestones:
   # (name, knot window end); the gates are in hot_core/tasks/torque_bolt.py, thresholds here
   - {name: align, end_knot: 3}
@@ -161,6 +161,17 @@ optimizer:
   # after 0.5 s); hot_core.optimize.stage1.cma_stage
   cma: {popsize: 16, sigma: [0.3, 0.1, 0.15], max_generations: [20, 40, 60], patience: [8, 8, 15], restarts: [0, 2, 2]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [10, 25, 30], accept_ratio: 1.0e-4, growth_ratio: 0.75}
+# ---- the geometric oracle (hot_core/search/geometric.py, the rules module's geometric_outcome):
+# what a terminal's boxes must show for each milestone, metres in the handle frame ----
+oracle:
+  mode: roll              # the turn needs the roll axis
+  bolt_centre: [0.0, -0.081035, 0.0]   # world (0.23, 0, 0) under the task's mount
+  bolt_half: 0.003        # 6 mm head
+  wall_y: -0.098035       # the wall's near face: no box may reach past it
+  align_distance: 0.005   # a box within this of the head: aligned
+  jaw_clearance: 0.002    # a jaw's face at most this far from the head's side
+  jaw_depth: 0.003        # and overlapping the head this much along the axis
+  progress_scale: 0.02    # progress falls from 1 to 0 over this distance
 render: {lookat: [0.215, 0.0, 0.0], distance: 0.14, azimuth: 150.0, elevation: -20.0}   # hot render's offscreen camera (metres, degrees)
 
 # ---- reference tool (hot_facts.md section 4), in the Design structure format ----

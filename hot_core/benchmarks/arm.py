@@ -1,6 +1,8 @@
 """`hot bench arm`: plan time and tracking of the RM75-B executor on
-representative synthetic handle trajectories (each with the reference tool of
-the task it imitates), and on Design files given with --design.
+representative synthetic handle trajectories: two with the bare handle, and one
+per task that names the synthetic motion it imitates (its YAML's
+arm.bench_trajectory) with the task's reference tool; and on Design files given
+with --design.
 
 Plan time is the median wall time over --repeat plans; the CPU time of the
 planning process is shown beside it because on a shared machine the wall time
@@ -8,9 +10,25 @@ also counts other processes' turns on the cores (`uptime` shows the load)."""
 import json
 import statistics
 
-# trajectory name -> the reference tool it is run with (None: the bare handle)
-CASES = {"line": None, "circle": None, "twist": "torque_bolt", "sweep": "sweep_balls",
-         "strike": "hammer_extract_nail"}
+# synthetic trajectories run with the bare handle; the tasks add their own cases
+BARE = ("line", "circle")
+
+
+def cases() -> list[tuple[str, str | None]]:
+    """(synthetic trajectory, task whose reference tool it carries, or None for the bare handle)."""
+    from hot_core.arm import synthetic
+    from hot_core.errors import ConfigError
+    from hot_core.tasks import load_task, task_names
+    out = [(name, None) for name in BARE]
+    for n in task_names():
+        t = load_task(n)
+        traj = (t.cfg.get("arm") or {}).get("bench_trajectory")
+        if traj is None:
+            continue
+        if traj not in synthetic.CATALOG:
+            raise ConfigError(t.path, "arm.bench_trajectory", f"must be one of {', '.join(synthetic.CATALOG)}, got {traj!r}")
+        out.append((traj, n))
+    return out
 
 
 def register(sub):
@@ -28,15 +46,15 @@ def register(sub):
 def bench(repeat: int = 3, designs=(), base_z=None) -> list:
     from hot_core.arm import TrajectoryRefused, execute_plan, plan_trajectory, synthetic
     from hot_core.arm.design_io import design_from_file
-    from hot_core.design import reference_design
+    from hot_core.tasks import load_task
 
-    cases = [(name, synthetic.CATALOG[name](), reference_design(task).geometry() if task else None,
-              task or "handle", None) for name, task in CASES.items()]
+    runs = [(name, synthetic.CATALOG[name](), load_task(task).reference_design().geometry() if task else None,
+             task or "handle", None) for name, task in cases()]
     for path in designs:
         traj, tool, task = design_from_file(path)
-        cases.append(("design", traj, tool, task or "?", base_z))
+        runs.append(("design", traj, tool, task or "?", base_z))
     rows = []
-    for name, traj, tool, tool_name, bz in cases:
+    for name, traj, tool, tool_name, bz in runs:
         times, cpu = [], []
         try:
             for _ in range(max(1, repeat)):

@@ -19,12 +19,10 @@ import sys
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 
-TASKS = ("torque_bolt", "sweep_balls", "scoop_balls", "hammer_extract_nail")
-
-
 def register(sub):
     p = sub.add_parser("arm-tasks", help="success kept under RM75-B execution in the task scene, over seeds")
-    p.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS, metavar="TASK")
+    p.add_argument("--tasks", nargs="+", default=None, metavar="TASK",
+                   help="tasks to run (default: every task with a reference tool on the task path)")
     p.add_argument("--seeds", type=int, default=6, help="stage-1 seeds per task (0 .. N-1)")
     p.add_argument("--workers", type=int, default=2, help="processes (one case each)")
     p.add_argument("--also-at", nargs="+", default=[], metavar="STEP", type=_step,
@@ -45,14 +43,15 @@ def _step(text: str):
 
 
 def one_case(task: str, seed: int, also_at: tuple = ()) -> dict:
-    from hot_core.execution.task_scene import execute_in_task
-    from hot_core.design import reference_design
     from hot_core.evaluate import evaluate
-    ev = evaluate(task, reference_design(task), seed=seed)
+    from hot_core.execution.task_scene import execute_in_task
+    from hot_core.tasks import load_task
+    reference = load_task(task).reference_design
+    ev = evaluate(task, reference(), seed=seed)
     row = {"task": task, "seed": seed, "ideal_success": bool(ev.success), "stage1_core_s": ev.core_seconds}
     if not ev.success:
         return row
-    d = reference_design(task)
+    d = reference()
     d.action = {"values": ev.action["values"]}
     r = execute_in_task(task, d)
     row.update({k: r.get(k) for k in ("success", "refused", "task_success", "milestones", "milestones_total",
@@ -136,15 +135,19 @@ def _summary(task: str, rows: list) -> dict:
 
 
 def run(args):
+    from hot_core.tasks import load_task, task_names
+    if args.tasks is None:
+        args.tasks = [n for n in task_names() if load_task(n).simulated and load_task(n).cfg.get("reference_tool")]
+    for t in args.tasks:
+        load_task(t)   # an unknown task names the known ones; a malformed file its key
     if args.also_at:
         # a step no task can execute at is refused before any stage 1 runs
         from hot_core.arm.config import load_arm_config
         from hot_core.execution.task_scene import execution_timestep
-        from hot_core.sim.scene import load_task_config
         base = load_arm_config()
         for step in args.also_at:
             for t in args.tasks:
-                execution_timestep(base.with_overrides({"task_scene": {"timestep": step}}), load_task_config(t))
+                execution_timestep(base.with_overrides({"task_scene": {"timestep": step}}), load_task(t).cfg)
     cases = [(t, s) for t in args.tasks for s in range(args.seeds)]
     rows = []
     # never fork: the parent may hold rclpy or MuJoCo threads (a forked child then crashed importing matplotlib)

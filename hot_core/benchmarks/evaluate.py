@@ -22,7 +22,7 @@ def register(sub):
     p.add_argument("--budget", type=int, default=None, metavar="STEPS",
                    help="simulation steps per stage-1 optimization (default: the task's optimizer.budget_steps)")
     p.add_argument("--sampler", choices=["uniform", "walk"], default="uniform",
-                   help="uniform over terminals (the exact sweep first on the 3-head spaces, exact rejection draws on the 4-head ones: hot_core.space_uniform) or a uniform random walk over actions")
+                   help="uniform over terminals (the exact sweep first on the 3-head spaces, exact rejection draws on the 4-head ones: hot_core.space.uniform) or a uniform random walk over actions")
     p.add_argument("--reference", type=int, default=0, metavar="R", help="also evaluate the reference tool R times (seeds S..S+R-1)")
     p.add_argument("--start", choices=["kinematic", "zero", "both"], default=None,
                    help="where stage 1 starts each stage: the kinematic guesses (default), zero (hold the pose), or both side by side")
@@ -81,10 +81,10 @@ def summarize(evs):
 
 
 def run(args):
-    from hot_core.design import reference_design
+    from hot_core.tasks import load_task
     # built before sampling: a reference rebuilt late in a long process has failed validation
     # (grammar state; reported), and the reference numbers must not depend on the random set
-    args.reference_designs = [reference_design(args.task) for _ in range(args.reference)]
+    args.reference_designs = [load_task(args.task).reference_design() for _ in range(args.reference)]
     t0 = time.time()
     designs = sample_designs(args.task, args.random, args.seed, args.sampler)
     t_sample = time.time() - t0

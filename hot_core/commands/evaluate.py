@@ -25,9 +25,10 @@ def register(sub):
 
 
 def load_design(task: str, spec: str):
-    from hot_core.design import Design, reference_design
+    from hot_core.design import Design
+    from hot_core.tasks import load_task
     if spec == "reference":
-        return reference_design(task), "reference"
+        return load_task(task).reference_design(), "reference"
     d = Design.from_json(spec)
     if d.task != task:
         raise ValueError(f"{spec}: task: the design is for {d.task!r}, not {task!r}")

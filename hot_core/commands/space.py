@@ -11,7 +11,7 @@ def register(sub):
                    help="estimate the counts from SAMPLES random construction paths instead of sweeping")
     p.add_argument("--estimator", choices=["superset", "knuth"], default="knuth",
                    help="with --estimate: 'superset' counts terminals from the exact uniform sampler's "
-                        "acceptance rate (hot_core.space_uniform; binomial error, terminals only), 'knuth' "
+                        "acceptance rate (hot_core.space.uniform; binomial error, terminals only), 'knuth' "
                         "estimates terminals, nodes and edges from random walks (heavy-tailed)")
     p.add_argument("--sweep", action="store_true",
                    help="sweep exactly even where config/space.yaml says the space is too large")
@@ -21,25 +21,25 @@ def register(sub):
 
 
 def run(args):
-    from hot_core.grammar import grammar_for
     from hot_core.space import count_space
+    from hot_core.tasks import load_task
 
     overrides = {"max_head_links": args.max_head_links} if args.max_head_links else {}
-    g = grammar_for(args.task, **overrides)
+    g = load_task(args.task).grammar(**overrides)
     from hot_core.space import Space
     if not args.estimate and not args.sweep and not Space(g).sweepable:
         raise ValueError(f"{args.task}: {g.tg.max_head_links} head links is beyond config/space.yaml's "
                          "sweep_max_head_links (an exact sweep would need hours and far more memory than "
                          "this machine has); use --estimate N, or --sweep to try anyway")
     if args.estimate and args.estimator == "superset":
-        from hot_core.space_uniform import estimate_terminals
+        from hot_core.space.uniform import estimate_terminals
 
         def tick(done, total):
             if not args.json:
                 print(f"  {done:,} / {total:,} samples", file=sys.stderr, flush=True)
         out = estimate_terminals(Space(g), samples=args.estimate, seed=args.seed, progress=tick)
     elif args.estimate:
-        from hot_core.space_estimate import estimate_space
+        from hot_core.space.estimate import estimate_space
         out = estimate_space(g, samples=args.estimate, seed=args.seed)
     else:
         def progress(layer, n, nxt, terms):

@@ -30,9 +30,9 @@ def _document(design) -> dict:
 def wants_task_scene(doc: dict, task_scene: bool = True) -> bool:
     """The one rule: a Design of a known task, with its tool, runs in its task scene
     unless task_scene is False; anything else (a bare trajectory) in free space."""
-    from hot_core.tasks import TASKS
+    from hot_core.tasks import task_names
     return bool(task_scene and isinstance(doc, dict) and doc.get("schema") == "hot.design"
-                and doc.get("task") in TASKS and doc.get("structure") is not None)
+                and doc.get("task") in task_names() and doc.get("structure") is not None)
 
 
 def safety_refusal(out: dict) -> dict | None:

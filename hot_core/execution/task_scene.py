@@ -120,17 +120,20 @@ def _settings(cfg: ArmConfig) -> dict:
 
 # ---------------------------------------------------------------- the design's motion
 
-def _as_design(task: str | None, design):
+def _as_design(task, design):
+    """(the loaded task, the Design) from a task (or None: the design's own) and a Design,
+    its dict or JSON."""
     from hot_core.design import Design
+    from hot_core.tasks import load_task
     if isinstance(design, dict):
         design = Design.from_dict(design)
     elif isinstance(design, str):
         design = Design.from_json(design)
     if not isinstance(design, Design):
         raise TypeError(f"design must be a Design, its dict or JSON, got {type(design).__name__}")
-    task = task or design.task
-    if task != design.task:
-        raise ValueError(f"design is for task {design.task!r}, not {task!r}")
+    task = load_task(task or design.task)
+    if task.name != design.task:
+        raise ValueError(f"design is for task {design.task!r}, not {task.name!r}")
     return task, design
 
 
@@ -142,7 +145,6 @@ def _ideal(task, design, settings, budget_steps, seed):
     optimized first with hot_core.evaluate.evaluate. The Task and Simulator are
     the sim layer's own, reused to judge the arm's execution."""
     from hot_core.evaluate import evaluate, replay
-    from hot_core.sim.scene import load_task_config
     trajectory, action, ideal = design.trajectory, design.action, None
     if action is None and trajectory is None:
         ev = evaluate(task, design, seed=seed, budget_steps=budget_steps)
@@ -154,7 +156,7 @@ def _ideal(task, design, settings, budget_steps, seed):
     if action is None:
         # a trajectory without its action: the ideal outcome is unknown; a rest
         # action only builds the Task and Simulator the outcome is judged with
-        knots = int(load_task_config(task)["action"]["knots"])
+        knots = int(task.cfg["action"]["knots"])
         _, _, sim, tk = replay(task, design, np.zeros((knots, 4)))
         return trajectory, ideal, tk, sim, None
     out, tr, sim, tk = replay(task, design, action)
@@ -169,18 +171,17 @@ def _ideal(task, design, settings, budget_steps, seed):
 
 # ---------------------------------------------------------------- the wrist: the drive's compliance on the arm
 
-def task_wrist(cfg: ArmConfig, sim_model: mujoco.MjModel, task_cfg: dict) -> Wrist | None:
+def task_wrist(cfg: ArmConfig, sim_model: mujoco.MjModel, task_cfg: dict, path=None) -> Wrist | None:
     """The compliant wrist for a task: config/arm.yaml compliant_wrist, with the
     task drive's numbers (match_task_drive) and its hinge axis, which the sim
-    drive holds fixed in the tool's (handle) frame."""
+    drive holds fixed in the tool's (handle) frame. path: the task file, for errors."""
     tool = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_BODY, "tool")
     hinge = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_JOINT, TOOL_JOINTS[3])
     axis = quat_rotate_inv(sim_model.body_quat[tool], sim_model.jnt_axis[hinge])
     wrist = Wrist.from_config(cfg, drive=task_cfg.get("drive"), hinge_axis=axis)
     limits = (task_cfg.get("arm") or {}).get("wrist_limits", "wrist")
     if limits not in WRIST_LIMITS:
-        from hot_core.sim.scene import task_path
-        raise ConfigError(task_path(task_cfg.get("name", "")), "arm.wrist_limits",
+        raise ConfigError(path or task_cfg.get("name", "task"), "arm.wrist_limits",
                           f"must be one of {', '.join(WRIST_LIMITS)}, got {limits!r}")
     if wrist is not None and limits == "task_frame":
         # the drive's slides hang in the task's root frame: the wrist's force limits lie there too
@@ -250,14 +251,13 @@ def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool, tool_qp
 FOLLOW_MODES = ("tool_path", "filtered_setpoints", "clipped_setpoints", "drive_force", "setpoints")
 
 
-def follow_mode(cfg: ArmConfig, task: str, task_cfg: dict) -> str:
+def follow_mode(cfg: ArmConfig, task, task_cfg: dict) -> str:
     """What the arm moves the wrist along (setpoint_series): the task's own choice
     (its YAML's arm.follow), else config/arm.yaml compliant_wrist.follow."""
-    from hot_core.sim.scene import task_path
     own = (task_cfg.get("arm") or {}).get("follow")
     mode = str(own if own is not None else (cfg.raw.get("compliant_wrist") or {}).get("follow", "tool_path"))
     if mode not in FOLLOW_MODES:
-        where = (task_path(task), "arm.follow") if own is not None else (cfg.path, "compliant_wrist.follow")
+        where = (task.path, "arm.follow") if own is not None else (cfg.path, "compliant_wrist.follow")
         raise ConfigError(where[0], where[1], f"must be one of {', '.join(FOLLOW_MODES)}, got {mode!r}")
     return mode
 
@@ -267,7 +267,7 @@ TIMESTEPS = ("certify", "sim")
 
 def execution_timestep(cfg: ArmConfig, task_cfg: dict) -> float:
     """The step the arm executes a design in its task scene at (config/arm.yaml
-    task_scene.timestep): the task's certification step (sim.certify_timestep), at which a
+    task_scene.timestep): the task's first certification step (sim.certify_timesteps), at which a
     stage-1 success is re-simulated before it counts, its optimization step (sim.timestep),
     or a number of seconds (a finer step to probe a verdict with, `hot bench arm-tasks
     --also-at`). A success the arm keeps only at the coarser step is not one: TorqueBolt's
@@ -276,7 +276,7 @@ def execution_timestep(cfg: ArmConfig, task_cfg: dict) -> float:
     which = cfg.raw["task_scene"].get("timestep", "certify")
     sim = task_cfg["sim"]
     if which in TIMESTEPS:
-        return float(sim.get("certify_timestep", sim["timestep"]) if which == "certify" else sim["timestep"])
+        return float((sim.get("certify_timesteps") or [sim["timestep"]])[0] if which == "certify" else sim["timestep"])
     if isinstance(which, (int, float)) and not isinstance(which, bool) and 1e-5 <= which <= float(sim["timestep"]):
         return float(which)
     raise ConfigError(cfg.path, "task_scene.timestep",
@@ -364,7 +364,7 @@ def stage1_figures(sim, tr, s_pos: np.ndarray, window_s: float) -> dict:
 class SceneMerge:
     """scene_hook for execute_plan: the task scene (sim layer), tool drive removed, into the arm's spec."""
 
-    def __init__(self, task: str, geometry, timestep: float | None = None):
+    def __init__(self, task, geometry, timestep: float | None = None):
         self.task, self.geometry, self.timestep = task, geometry, timestep
         self.scene_joints: list[str] = []
 
@@ -654,23 +654,22 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     plan_seconds, duration_s, time_stretch, the clearance check, reasons.
     A refused trajectory gives success False, refused True and the refusal.
     """
-    from hot_core.sim.scene import load_task_config
     t0 = time.perf_counter()
     cfg = cfg or load_arm_config()
     settings = _settings(cfg)
     task, design = _as_design(task, design)
     geometry = design.geometry()
-    total = len(load_task_config(task)["milestones"])
-    base = {"task": task, "milestones_total": total}
+    total = len(task.milestones)
+    base = {"task": task.name, "milestones_total": total}
     trajectory, ideal, tk, sim, tr = _ideal(task, design, settings, budget_steps, seed)
     base["ideal"] = ideal
     if trajectory is None:
         return {**base, "success": False, "refused": True, "reason": "no_trajectory", "task_success": False,
                 "milestones": 0, "message": f"the design has no trajectory and optimizing it gave none ({ideal})"}
-    task_cfg = load_task_config(task)
+    task_cfg = task.cfg
     if base_z is None and base_pose is None:
         base_z = float(task_cfg["scene"]["ground_z"])
-    wrist = task_wrist(cfg, sim.m, task_cfg) if sim is not None else Wrist.from_config(cfg)
+    wrist = task_wrist(cfg, sim.m, task_cfg, task.path) if sim is not None else Wrist.from_config(cfg)
     # what the arm moves: with the action known, the wrist's path from the drive's
     # set-points (see setpoint_series); else the design's handle path as it is
     plan_traj, stage1, s_pos = trajectory, None, None

@@ -29,7 +29,7 @@ import cma
 import numpy as np
 
 from hot_core.sim.rollout import SimulationInvalid, Simulator
-from hot_core.tasks.base import Task
+from hot_core.tasks.base import Rules
 
 BIG = 1e12
 
@@ -57,7 +57,7 @@ class Stage1Result:
 class _Problem:
     """One stage as a function of its scaled knot block z (B, n)."""
 
-    def __init__(self, task: Task, sim: Simulator, x: np.ndarray, s: int, start: str = "kinematic"):
+    def __init__(self, task: Rules, sim: Simulator, x: np.ndarray, s: int, start: str = "kinematic"):
         st = task.stages[s]
         self.task, self.sim, self.s, self.start = task, sim, s, start
         self.x = x.copy()
@@ -259,7 +259,7 @@ STARTS = ("kinematic", "zero")
 RAMP_FROM = ("setpoint", "tool")
 
 
-def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, budget_steps: int | None = None,
+def optimize(task: Rules, sim: Simulator, method: str = "cma", seed: int = 0, budget_steps: int | None = None,
              x0: np.ndarray | None = None, start: str | None = None) -> Stage1Result:
     """`start`: where each stage's search begins: "kinematic" (the task's IK target or scripted
     guess, the default: optimizer.start in the task YAML) or "zero" (holding the previous pose).
@@ -272,8 +272,7 @@ def optimize(task: Task, sim: Simulator, method: str = "cma", seed: int = 0, bud
     start = start or ocfg.get("start", "kinematic")
     if ocfg.get("ramp_from", "setpoint") not in RAMP_FROM:
         from hot_core.errors import ConfigError
-        from hot_core.sim.scene import task_path
-        raise ConfigError(task_path(task.name), "optimizer.ramp_from",
+        raise ConfigError(task.task.path, "optimizer.ramp_from",
                           f"must be one of {', '.join(RAMP_FROM)}, got {ocfg.get('ramp_from')!r}")
     if start not in STARTS:
         raise ValueError(f"optimizer start must be one of {STARTS}, got {start!r}")

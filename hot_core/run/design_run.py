@@ -42,12 +42,10 @@ def _write_atomic(path: Path, text: str):
     os.replace(tmp, path)
 
 
-def milestone_names(task: str) -> list[str]:
-    """The task's milestone names in order (its YAML's milestones[].name; [] where it has none)."""
-    from hot_core.grammar import load_task_yaml
-    _, raw = load_task_yaml(task)
-    return [str(m.get("name", f"milestone {i + 1}")) if isinstance(m, dict) else str(m)
-            for i, m in enumerate(raw.get("milestones") or [])]
+def milestone_names(task) -> list[str]:
+    """The task's milestone names in order."""
+    from hot_core.tasks import load_task
+    return load_task(task).milestones
 
 
 class _Stopped(Exception):
@@ -147,8 +145,8 @@ class DesignRun:
         (config/run.yaml schedule.lag); evaluation_seed: every evaluation's stage-1 seed."""
         cfg = run_config(config)
         d = cfg["defaults"]
-        from hot_core import task_yaml_path
-        task_yaml_path(task)   # UnknownTask (a ValueError) names the known tasks
+        from hot_core.tasks import load_task
+        task = load_task(task).name   # UnknownTask (a ValueError) names the known tasks; a bad file its key
         if store_path(out_dir).exists():
             raise ValueError(f"{out_dir} already holds a design run; use --resume {out_dir} or another --out")
         settings = {"task": task, "method": method or d["method"],

@@ -34,9 +34,10 @@ def synthetic(task: str, design, seed: int = 0, sleep_s: float = 0.0, success_ra
     come back in another order each run, as real evaluations of different lengths do."""
     if jitter_s > 0:
         sleep_s = sleep_s + jitter_s * int.from_bytes(os.urandom(4), "big") / 2 ** 32
-    from hot_core.search.config import search_config, stages_for
-    n = int(stages if stages is not None else stages_for(task, search_config()))
-    key = design.space_key() if hasattr(design, "space_key") else str(design)
+    from hot_core.tasks import load_task
+    t = load_task(task)
+    n = int(stages if stages is not None else len(t.milestones))
+    key = t.grammar().structure_key(design.structure) if hasattr(design, "structure") else str(design)
     if sleep_s > 0:
         if busy:
             end = time.perf_counter() + sleep_s

@@ -44,8 +44,7 @@ CREATE INDEX IF NOT EXISTS outcomes_task ON outcomes (task, digest);
 _RUN_FIELDS = ("proposal_id", "worker", "wall_s", "started_at", "finished_at", "cached")
 
 # hot_core's parts above the evaluation: their code does not change what an evaluation returns
-_NOT_EVALUATION = ("run", "search", "commands", "benchmarks", "space", "cli.py", "space.py",
-                   "space_uniform.py", "space_estimate.py")
+_NOT_EVALUATION = ("run", "search", "commands", "benchmarks", "space", "cli.py")
 
 
 def default_path() -> Path:
@@ -129,9 +128,10 @@ def evaluation_digest(task: str, evaluator: str, options_json: str = "{}") -> st
     docstring), as one hex digest."""
     import yaml
 
-    from hot_core import config_dir, task_yaml_path
+    from hot_core import config_dir
+    from hot_core.tasks import load_task
     cfg = config_dir()
-    parts = {"format": FORMAT, "task": yaml.safe_load(task_yaml_path(task).read_text()),
+    parts = {"format": FORMAT, "task": load_task(task).digest,
              "assets": yaml.safe_load((cfg / "assets.yaml").read_text()),
              "arm": yaml.safe_load((cfg / "arm.yaml").read_text()),
              "evaluator": evaluator, "options": json.loads(options_json),

@@ -1,13 +1,12 @@
-"""Loads config/search.yaml, config/oracles.yaml and the rollout section of a task's grammar."""
+"""Loads config/search.yaml and config/oracles.yaml, and reads what a task says about its search."""
 from __future__ import annotations
 
 from pathlib import Path
 
 import yaml
 
-from hot_core import config_dir, task_yaml_path
+from hot_core import config_dir
 from hot_core.errors import ConfigError
-from hot_core.grammar import load_task_yaml
 
 _CACHE: dict[str, dict] = {}
 
@@ -34,36 +33,26 @@ def search_config(path: str | Path | None = None) -> dict:
 
 
 def oracle_config(path: str | Path | None = None) -> dict:
-    """config/oracles.yaml: the geometric oracles' task features and noise."""
-    return _load(Path(path) if path else config_dir() / "oracles.yaml", "oracle", ("noise", "tasks"))
+    """config/oracles.yaml: the geometric oracles' noise."""
+    return _load(Path(path) if path else config_dir() / "oracles.yaml", "oracle", ("noise",))
 
 
-def task_config(task: str) -> dict:
-    return load_task_yaml(task)[1]
-
-
-def rollout_config(task: str | None) -> dict:
-    """The task's grammar.rollout mapping ({} when the task names none)."""
-    if not task:
+def rollout_config(task) -> dict:
+    """The task's grammar.rollout mapping ({} without a task or where it names none).
+    task: a loaded hot_core.tasks.Task or None."""
+    if task is None:
         return {}
-    ro = (task_config(task).get("grammar") or {}).get("rollout") or {}
-    if not isinstance(ro, dict):
-        raise ConfigError(task_yaml_path(task), "grammar.rollout", "must be a mapping")
-    return ro
+    return dict(task.cfg["grammar"].get("rollout") or {})
 
 
-def stages_for(task: str | None, cfg: dict | None = None) -> int:
-    """BASS stages of a task: the number of milestones in its YAML (a success reaches all).
-    Without a task (toy and synthetic spaces): search.yaml's default_stages."""
-    if not task:
+def stages_for(task, cfg: dict | None = None) -> int:
+    """BASS stages of a task: the number of its milestones (a success reaches all). Without
+    a task (toy and synthetic spaces): search.yaml's default_stages."""
+    if task is None:
         return int((cfg if cfg is not None else search_config()).get("default_stages", 3))
-    milestones = task_config(task).get("milestones")
-    if not isinstance(milestones, list) or not milestones:
-        raise ConfigError(task_yaml_path(task), "milestones",
-                          "missing or empty: the search's stage count is the task's milestone count")
-    return len(milestones)
+    return len(task.milestones)
 
 
-def bins_for(task: str | None, cfg: dict):
-    return (cfg.get("bins_per_stage") or {}).get(task)
-
+def bins_for(task):
+    """The task's fixed progress bins per stage (its YAML's search.bins_per_stage), or None."""
+    return None if task is None else (task.cfg.get("search") or {}).get("bins_per_stage")

@@ -70,9 +70,13 @@ class Dag:
         self._children: dict = {}
 
     def children(self, node):
+        """The node's edges, less any to a terminal no real construction builds (a node has at
+        most one terminal child, its End at the handle: one check per expanded node)."""
         ch = self._children.get(node.key)
         if ch is None:
-            ch = tuple(self.space.children(node))
+            real = getattr(self.space, "realizable", None)
+            ch = tuple(e for e in self.space.children(node)
+                       if real is None or not e.child.terminal or real(e.child))
             self._children[node.key] = ch
         return ch
 

@@ -43,10 +43,13 @@ class Searcher:
         cfg = search_config(config)
         self.cfg = cfg
         self.space = space
-        self.task = task or getattr(space, "task", None) or getattr(space, "task_name", None)
-        if self.task is not None and not isinstance(self.task, str):
-            self.task = getattr(self.task, "name", None)
-        self.stages = int(stages if stages is not None else stages_for(self.task, cfg))
+        # the loaded task (hot_core.tasks.Task): given, or the one the space's grammar came from
+        source = task if task is not None and not isinstance(task, str) else getattr(space, "source", None)
+        if isinstance(task, str) and (source is None or source.name != task):
+            from hot_core.tasks import load_task
+            source = load_task(task)
+        self.task = source.name if source is not None else getattr(space, "task", None)
+        self.stages = int(stages if stages is not None else stages_for(source, cfg))
         if self.stages < 1:
             raise ValueError("stages must be at least 1")
         self.calibration_budget = int(calibration_budget)
@@ -56,11 +59,11 @@ class Searcher:
         self.smoothing = float(smoothing if smoothing is not None else prior["smoothing"])
         # None: the task's bins (config/search.yaml bins_per_stage); "auto": learned on every stage
         self.bins_per_stage = (None if bins_per_stage == "auto" else
-                               bins_per_stage if bins_per_stage is not None else bins_for(self.task, cfg))
+                               bins_per_stage if bins_per_stage is not None else bins_for(source))
         if isinstance(rollout, RolloutPolicy):
             self.policy = rollout
         else:
-            ro = rollout if isinstance(rollout, dict) else rollout_config(self.task)
+            ro = rollout if isinstance(rollout, dict) else rollout_config(source)
             if isinstance(rollout, str):
                 ro = dict(ro, policy=rollout)
             self.policy = RolloutPolicy.from_config(ro, cfg["rollout"]["default_policy"])

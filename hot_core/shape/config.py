@@ -50,7 +50,6 @@ class ShapeSettings:
     validity: ValiditySettings
     refine: RefineSettings
     export: ExportSettings
-    validity_ground_exempt: tuple[str, ...] = ()
 
 
 def _section(raw, name, cls, path):
@@ -92,12 +91,8 @@ def _load(path: str) -> ShapeSettings:
         raise ConfigError(path, "(top)", "must be a mapping")
     if raw.get("version") != 1:
         raise ConfigError(path, "version", f"expected 1, got {raw.get('version')!r}")
-    exempt = raw.get("ground_exempt_tasks", [])
-    if not isinstance(exempt, list) or not all(isinstance(t, str) for t in exempt):
-        raise ConfigError(path, "ground_exempt_tasks", "must be a list of task names")
     s = ShapeSettings(
         path=path,
-        validity_ground_exempt=tuple(exempt),
         validity=_section(raw, "validity", ValiditySettings, path),
         refine=_section(raw, "refine", RefineSettings, path),
         export=_section(raw, "export", ExportSettings, path),

@@ -51,14 +51,14 @@ def _set_shape(spec, shape: ToolShape) -> None:
             site.pos = shape.marker(grp.label)
 
 
-def build_shaped(task: str, shape: ToolShape):
-    """(built model, Simulator, Task) for the task scene holding the deformed tool:
+def build_shaped(task, shape: ToolShape):
+    """(built model, Simulator, Rules) for the task scene holding the deformed tool:
     stage 1's model builder (hot_core.evaluate._setup) with the heads swapped for the shape's."""
     from hot_core.evaluate import _setup
     return _setup(task, shape.geometry, edit_spec=lambda spec: _set_shape(spec, shape))
 
 
-def start_obstacles(task: str, shape: ToolShape, ground: bool = True):
+def start_obstacles(task, shape: ToolShape, ground: bool = True):
     """The task's collidable box geoms and the ground at the start, and the tool's start pose.
 
     Returns (scene boxes in the world, [(R, p)] handle frame -> world), what
@@ -105,7 +105,7 @@ def score_action(tk, sim, action) -> tuple[bool, float]:
     return ok, total
 
 
-def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_steps: int | None = None,
+def task_rollout(task, geometry: ToolGeometry, seed: int = 0, budget_steps: int | None = None,
                  optimizer: str | None = None):
     """A rollout callable for hot_core.shape.refine.refine on one task.
 
@@ -115,11 +115,12 @@ def task_rollout(task: str, geometry: ToolGeometry, seed: int = 0, budget_steps:
     knots when it starts a stage, so on its own it can end worse than its start.
     """
     from hot_core.optimize.stage1 import optimize
-    from hot_core.evaluate import built_cfg
+    from hot_core.tasks import load_task
     from hot_core.validate import validated_geometry
 
+    task = load_task(task)
     validated_geometry(task, geometry)   # DesignInvalid before any simulation
-    method = optimizer or built_cfg(task)["optimizer"].get("default", "cma")
+    method = optimizer or task.cfg["optimizer"].get("default", "cma")
 
     def rollout(shape: ToolShape, action_init):
         if shape.geometry is not geometry and shape.geometry != geometry:
@@ -165,33 +166,33 @@ def refine_design(design, seed: int = 0, budget_steps: int | None = None, progre
     import time
 
     from hot_core.evaluate import action_doc, certify, evaluate
-    from hot_core.shape.config import load_shape_settings
     from hot_core.shape.refine import refine
-
+    from hot_core.tasks import load_task
     from hot_core.validate import validated_geometry
 
     t0 = time.process_time()
-    geometry = validated_geometry(design.task, design)   # DesignInvalid names the broken rule
+    task = load_task(design.task)
+    geometry = validated_geometry(task, design)   # DesignInvalid names the broken rule
     shape0 = ToolShape.from_dict(geometry, design.shape)
     evaluation = copy.deepcopy(design.evaluation) if design.evaluation else None
     action = design.action
     ran_stage1 = False
     if not action or "values" not in action:
-        ev = evaluate(design.task, design, seed=seed)
+        ev = evaluate(task, design, seed=seed)
         if not ev.success:
             raise ValueError(f"stage 1 does not succeed on this design ({ev.reason or 'no success'}); nothing to refine")
         action, evaluation, ran_stage1 = ev.action, ev.to_dict(), True
     x0 = np.asarray(action["values"], dtype=float)
-    rollout = task_rollout(design.task, geometry, seed=seed, budget_steps=budget_steps)
-    ground = design.task not in load_shape_settings().validity_ground_exempt
-    boxes, poses = start_obstacles(design.task, shape0, ground=ground)
+    rollout = task_rollout(task, geometry, seed=seed, budget_steps=budget_steps)
+    ground = bool((task.cfg.get("shape") or {}).get("ground_check", True))
+    boxes, poses = start_obstacles(task, shape0, ground=ground)
     res = refine(shape0, x0, rollout, seed=seed, scene_boxes=boxes, poses=poses, progress=progress)
     # the refined design is certified as stage 1's are: re-simulated from scratch at the
     # certification step; one that does not hold there is not kept (the stage-1 design is)
-    cert = certify(design.task, geometry, res.action, edit_spec=lambda spec: _set_shape(spec, res.shape))
+    cert = certify(task, geometry, res.action, edit_spec=lambda spec: _set_shape(spec, res.shape))
     if not cert["success"] and not res.shape.is_zero():
         res.shape, res.action = shape0, x0
-    _, sim, tk = build_shaped(design.task, res.shape)
+    _, sim, tk = build_shaped(task, res.shape)
     tr = sim.rollout_action(np.asarray(res.action, dtype=float)[None])
     every = max(1, int(round(0.01 / sim.dt)))
     out = copy.deepcopy(design)

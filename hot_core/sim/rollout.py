@@ -72,13 +72,12 @@ class Simulator:
         self.steps = 0
 
     @classmethod
-    def from_config(cls, built: BuiltModel, cfg: dict, nthread: int = 0) -> "Simulator":
-        """The simulator a task's YAML describes (sections action and sim)."""
+    def from_config(cls, built: BuiltModel, cfg: dict, path=None, nthread: int = 0) -> "Simulator":
+        """The simulator a task's YAML describes (sections action and sim); path: the file, for errors."""
         a, sm = cfg["action"], cfg["sim"]
         from hot_core.sim.envelope import DriveEnvelope
-        from hot_core.sim.scene import task_path
         dt = float(built.model.opt.timestep)
-        envelope = DriveEnvelope.from_config(a, task_path(cfg["name"]), float(a["horizon_s"]) / int(a["knots"]), dt)
+        envelope = DriveEnvelope.from_config(a, path or cfg["name"], float(a["horizon_s"]) / int(a["knots"]), dt)
         return cls(built, float(a["horizon_s"]), int(a["knots"]), a["bounds"], nthread=nthread,
                    max_speed=float(sm.get("max_speed", 500.0)), envelope=envelope)
 

@@ -20,7 +20,6 @@ import mujoco
 import numpy as np
 import yaml
 
-from hot_core import task_yaml_path
 from hot_core.errors import ConfigError
 from hot_core.geometry import ToolGeometry
 
@@ -30,30 +29,10 @@ TOOL_DOF = ("x", "y", "z", "rot")
 TOOL_CONTYPE, TOOL_CONAFFINITY = 2, 0
 
 
-def task_path(task: str):
-    return task_yaml_path(task, must_exist=False)
-
-
-@lru_cache(maxsize=16)
-def _load(task: str) -> dict:
-    path = task_yaml_path(task)
-    with open(path) as fh:
-        cfg = yaml.safe_load(fh)
-    for key in ("sim", "scene", "mount", "drive", "action", "milestones", "thresholds", "loss", "optimizer"):
-        if key not in cfg:
-            raise ConfigError(path, key, "missing section (needed by the simulator)")
-    return cfg
-
-
-def load_task_config(task: str) -> dict:
-    import copy
-    return copy.deepcopy(_load(task))
-
-
-def need(cfg: dict, key: str, task: str):
+def need(cfg: dict, key: str, path):
     """cfg[key] with an error that names the task file and the key."""
     if key not in cfg:
-        raise ConfigError(task_path(task), key, "missing")
+        raise ConfigError(path, key, "missing")
     return cfg[key]
 
 
@@ -82,13 +61,13 @@ def gripper_housing(handle_half_length: float) -> tuple[float, float, float]:
 GRIPPER_HOUSING = ("tool", "setpoint")
 
 
-def gripper_housing_mode(mount: dict, task: str) -> str | None:
+def gripper_housing_mode(mount: dict, path) -> str | None:
     v = mount.get("gripper_housing")
     if v is None or v is False:
         return None
     v = "tool" if v is True else v
     if v not in GRIPPER_HOUSING:
-        raise ConfigError(task_path(task), "mount.gripper_housing",
+        raise ConfigError(path, "mount.gripper_housing",
                           f"must be false, true, {' or '.join(GRIPPER_HOUSING)}; got {v!r}")
     return v
 
@@ -134,7 +113,7 @@ class GripperProbe:
     collision finds how deep the housing would run into any geom the tool may touch, as the
     arm's own plan check (hot_core.arm.clearance) will."""
 
-    def __init__(self, spec: mujoco.MjSpec, geometry: ToolGeometry, cfg: dict, task: str, nq: int):
+    def __init__(self, spec: mujoco.MjSpec, geometry: ToolGeometry, cfg: dict, path, nq: int):
         mount, drive = cfg["mount"], cfg["drive"]
         rot_axis = ROTATION_AXES[geometry.rotation_mode]
         # the path the arm carries the gripper along (config/arm.yaml compliant_wrist.follow, or
@@ -142,7 +121,7 @@ class GripperProbe:
         # constant kv / kp (hot_core.execution.task_scene.setpoint_series)
         follow = (cfg.get("arm") or {}).get("follow") or _arm_yaml()["compliant_wrist"]["follow"]
         if follow not in ("setpoints", "filtered_setpoints"):
-            raise ConfigError(task_path(task), "mount.gripper_housing",
+            raise ConfigError(path, "mount.gripper_housing",
                               f"setpoint needs the arm to follow the set-points (arm.follow setpoints or "
                               f"filtered_setpoints), not {follow!r}")
         self.tau = None if follow == "setpoints" else np.array(
@@ -251,13 +230,13 @@ def _quat(v) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def _add_scene_geom(body, g: dict, task: str, defaults: dict):
+def _add_scene_geom(body, g: dict, path, defaults: dict):
     kind = g.get("type", "box")
     types = {"box": mujoco.mjtGeom.mjGEOM_BOX, "sphere": mujoco.mjtGeom.mjGEOM_SPHERE,
              "cylinder": mujoco.mjtGeom.mjGEOM_CYLINDER, "plane": mujoco.mjtGeom.mjGEOM_PLANE,
              "capsule": mujoco.mjtGeom.mjGEOM_CAPSULE}
     if kind not in types:
-        raise ConfigError(task_path(task), f"scene.geoms.{g.get('name')}.type", f"unknown geom type {kind!r}")
+        raise ConfigError(path, f"scene.geoms.{g.get('name')}.type", f"unknown geom type {kind!r}")
     geom = body.add_geom()
     geom.name = g.get("name", "")
     geom.type = types[kind]
@@ -286,20 +265,19 @@ def _add_scene_geom(body, g: dict, task: str, defaults: dict):
     return geom
 
 
-def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
+def build_spec(task, geometry: ToolGeometry, timestep: float | None = None,
                overrides: dict | None = None) -> tuple[mujoco.MjSpec, dict]:
-    cfg = load_task_config(task)
-    if overrides:
-        for sec, vals in overrides.items():
-            cfg.setdefault(sec, {}).update(vals)
+    """The MjSpec of a task's scene holding `geometry` (task: a loaded hot_core.tasks.Task)."""
+    cfg = task.config(overrides)
+    path = task.path
     sim, scene, mount, drive = cfg["sim"], cfg["scene"], cfg["mount"], cfg["drive"]
     if geometry.rotation_mode not in ROTATION_AXES:
         raise ValueError(f"rotation_mode must be one of {sorted(ROTATION_AXES)}, got {geometry.rotation_mode!r}")
 
     spec = mujoco.MjSpec()
-    spec.modelname = task
+    spec.modelname = task.name
     opt = spec.option
-    opt.timestep = float(timestep or need(sim, "timestep", task))
+    opt.timestep = float(timestep or need(sim, "timestep", path))
     integrators = {"euler": mujoco.mjtIntegrator.mjINT_EULER, "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
                    "implicit": mujoco.mjtIntegrator.mjINT_IMPLICIT, "rk4": mujoco.mjtIntegrator.mjINT_RK4}
     opt.integrator = integrators[sim.get("integrator", "implicitfast")]
@@ -315,7 +293,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
         opt.density = float(sim["density"])
     if "viscosity" in sim:
         opt.viscosity = float(sim["viscosity"])
-    defaults = {"solref": list(need(sim, "contact_solref", task)), "solimp": list(need(sim, "contact_solimp", task))}
+    defaults = {"solref": list(need(sim, "contact_solref", path)), "solimp": list(need(sim, "contact_solimp", path))}
     if sim.get("disable_refsafe"):
         opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_REFSAFE)
 
@@ -327,7 +305,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
     ground.name = "ground"
     ground.type = mujoco.mjtGeom.mjGEOM_PLANE
     ground.size = [2.0, 2.0, 0.01]
-    ground.pos = [0.0, 0.0, float(need(scene, "ground_z", task))]
+    ground.pos = [0.0, 0.0, float(need(scene, "ground_z", path))]
     ground.rgba = [0.85, 0.85, 0.8, 1.0]
     ground.contype, ground.conaffinity = 1, 3
     ground.solref, ground.solimp = defaults["solref"], defaults["solimp"]
@@ -337,7 +315,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
     info = {"scene_joints": [], "scene_bodies": []}
     for b in scene.get("bodies", []):
         if "name" not in b:
-            raise ConfigError(task_path(task), "scene.bodies[].name", "every scene body needs a name")
+            raise ConfigError(path, "scene.bodies[].name", "every scene body needs a name")
         body = wb.add_body()
         body.name = b["name"]
         body.pos = b.get("pos", [0.0, 0.0, 0.0])
@@ -369,7 +347,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
                     jn.springref = float(j["springref"])
             info["scene_joints"].append(jn.name)
         for g in b.get("geoms", []):
-            _add_scene_geom(body, g, task, defaults)
+            _add_scene_geom(body, g, path, defaults)
         info["scene_bodies"].append(b["name"])
         for s in b.get("sites", []):
             site = body.add_site()
@@ -377,12 +355,12 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
             site.pos = s.get("pos", [0.0, 0.0, 0.0])
             site.size = [0.001, 0.001, 0.001]
     for g in scene.get("static_geoms", []):
-        _add_scene_geom(wb, g, task, defaults)
+        _add_scene_geom(wb, g, path, defaults)
 
     # ---- the tool ----
     root = wb.add_body()
     root.name = "tool_root"
-    root.pos = need(mount, "root_pos", task)
+    root.pos = need(mount, "root_pos", path)
     root.quat = _quat(mount.get("root_quat", [1.0, 0.0, 0.0, 0.0]))
     root.gravcomp = 1.0
     axes = [(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0), ROTATION_AXES[geometry.rotation_mode]]
@@ -392,7 +370,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
         kind = "hinge" if name == "rot" else "slide"
         jn.type = mujoco.mjtJoint.mjJNT_HINGE if kind == "hinge" else mujoco.mjtJoint.mjJNT_SLIDE
         jn.axis = ax
-        d = need(drive, kind, task)
+        d = need(drive, kind, path)
         jn.armature = float(d["armature"])
         act = spec.add_actuator()
         act.name = f"drive_{name}"
@@ -404,7 +382,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
             act.forcerange = [-float(d["force_limit"]), float(d["force_limit"])]
     tool = root.add_body()
     tool.name = "tool"
-    tool.quat = _quat(need(mount, "handle_quat", task))
+    tool.quat = _quat(need(mount, "handle_quat", path))
     tool.gravcomp = 1.0
     rho = material_density()
     hg = tool.add_geom()
@@ -416,7 +394,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
     hg.quat = [0.70710678, 0.70710678, 0.0, 0.0]   # cylinder axis (local z) onto the handle's Y
     hg.density = rho
     hg.rgba = [0.3, 0.3, 0.35, 1.0]
-    fr = need(sim, "tool_friction", task)
+    fr = need(sim, "tool_friction", path)
     priority = int(sim.get("tool_priority", 1))
 
     def solid(g):
@@ -435,7 +413,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
         g.density = rho
         solid(g)
         g.rgba = [0.2, 0.5, 0.9, 1.0] if b.group is None else [0.95, 0.45, 0.15, 1.0]
-    info["gripper_housing"] = gripper_housing_mode(mount, task)
+    info["gripper_housing"] = gripper_housing_mode(mount, path)
     if info["gripper_housing"] == "tool":
         # the arm's gripper housing moves with the tool: stage 1 keeps it out of the scene too
         # (its contacts count as the tool's: penetration and the severe limit), massless
@@ -495,7 +473,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
     if water:
         for key in ("level_z", "density", "drag_coefficient", "rot_damping", "bodies", "region"):
             if key not in water:
-                raise ConfigError(task_path(task), f"water.{key}", "missing")
+                raise ConfigError(path, f"water.{key}", "missing")
         num = spec.add_numeric()
         num.name = "hot_water"
         num.data = [0.0] * (5 + 2 * len(water["bodies"]))
@@ -514,7 +492,7 @@ def build_spec(task: str, geometry: ToolGeometry, timestep: float | None = None,
     return spec, info
 
 
-def build_model(task: str, geometry: ToolGeometry, timestep: float | None = None,
+def build_model(task, geometry: ToolGeometry, timestep: float | None = None,
                 overrides: dict | None = None, edit_spec=None) -> BuiltModel:
     """edit_spec(spec): changes the MjSpec before compiling (stage 2's deformed heads)."""
     spec, info = build_spec(task, geometry, timestep, overrides)
@@ -522,7 +500,7 @@ def build_model(task: str, geometry: ToolGeometry, timestep: float | None = None
         edit_spec(spec)
     m = spec.compile()
     if info["gripper_housing"] == "setpoint":
-        info["gripper_probe"] = GripperProbe(spec, geometry, info["cfg"], task, m.nq)
+        info["gripper_probe"] = GripperProbe(spec, geometry, info["cfg"], task.path, m.nq)
     water = info["cfg"].get("water")
     if water:
         from hot_core.sim import water as water_mod
@@ -531,12 +509,12 @@ def build_model(task: str, geometry: ToolGeometry, timestep: float | None = None
         for name in water["bodies"]:
             bid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, name)
             if bid < 0:
-                raise ConfigError(task_path(task), "water.bodies", f"no scene body {name!r}")
+                raise ConfigError(task.path, "water.bodies", f"no scene body {name!r}")
             gid = int(m.body_geomadr[bid])
             balls.append((bid, float(m.geom_size[gid][0])))
         water_mod.configure(m, float(water["level_z"]), float(water["density"]), float(water["drag_coefficient"]),
                             float(water["rot_damping"]), balls)
-    return index_model(m, task, geometry, info)
+    return index_model(m, task.name, geometry, info)
 
 
 def index_model(m: mujoco.MjModel, task: str, geometry: ToolGeometry, info: dict) -> BuiltModel:

@@ -1,6 +1,9 @@
-"""What every task module provides to the optimizer and the evaluator.
+"""The rules every task module provides to the optimizer and the evaluator (`Rules`).
 
-A task owns an ordered list of stages. Stage s owns knots [k0, k1] of the action
+A task's rules are a Rules subclass in its module (hot_core.tasks finds it): the
+thresholds and loss terms it reads from the task YAML (THRESHOLDS, LOSS: checked
+at load), its milestone gates (`_gate`) and its loss (`stage_loss`). A task owns
+an ordered list of stages. Stage s owns knots [k0, k1] of the action
 (hot_core.sim.rollout) and ends with a gate: its milestone, checked at the
 stage's last knot time. The optimizer calls `stage_loss` and `stage_gate` on
 batched rollouts that start at the previous stage's end; the evaluator calls
@@ -15,7 +18,7 @@ from scipy.ndimage import minimum_filter1d
 
 from hot_core.errors import ConfigError
 from hot_core.sim.rollout import Simulator, Trace
-from hot_core.sim.scene import BuiltModel, task_path
+from hot_core.sim.scene import BuiltModel
 
 
 @dataclass
@@ -35,11 +38,17 @@ class Outcome:
     details: dict = field(default_factory=dict)
 
 
-class Task:
-    name = ""
-    functions: tuple = ()
+class Rules:
+    """A task's rules over the rollouts of one tool. `task` is the loaded hot_core.tasks.Task,
+    `cfg` its configuration for this model (overrides applied)."""
+    # thresholds.<key> and loss.<key> the rules read: checked when the task loads (a subclass
+    # lists its own; these, read by the shared penetration verdict, are checked for every task)
+    THRESHOLDS: tuple = ("max_penetration", "severe_penetration")
+    LOSS: tuple = ("penetration",)
 
-    def __init__(self, cfg: dict, built: BuiltModel, sim: Simulator, geometry):
+    def __init__(self, task, cfg: dict, built: BuiltModel, sim: Simulator, geometry):
+        self.task, self.name = task, task.name
+        self.functions = task.functions
         self.cfg, self.b, self.sim, self.geometry = cfg, built, sim, geometry
         self.th = cfg["thresholds"]
         self.w = cfg["loss"]
@@ -49,9 +58,9 @@ class Task:
         self.gate_margin = dict(cfg.get("optimizer", {}).get("gate_margin") or {})
         for key, v in self.gate_margin.items():
             if key not in self.th:
-                raise ConfigError(task_path(self.name), f"optimizer.gate_margin.{key}", "names no threshold")
+                raise ConfigError(self.task.path, f"optimizer.gate_margin.{key}", "names no threshold")
             if not isinstance(v, (int, float)) or isinstance(v, bool):
-                raise ConfigError(task_path(self.name), f"optimizer.gate_margin.{key}", f"must be a number, got {v!r}")
+                raise ConfigError(self.task.path, f"optimizer.gate_margin.{key}", f"must be a number, got {v!r}")
         self._margin_on = False
         # optimizer.gate_hold_s: milestone name -> seconds its optimizer gate must already hold
         # before the stage's end (a margin in time: a jaw still sliding onto the bolt head at the
@@ -60,9 +69,9 @@ class Task:
         names = [ms.get("name") for ms in cfg["milestones"]]
         for key, v in self.gate_hold_s.items():
             if key not in names:
-                raise ConfigError(task_path(self.name), f"optimizer.gate_hold_s.{key}", "names no milestone")
+                raise ConfigError(self.task.path, f"optimizer.gate_hold_s.{key}", "names no milestone")
             if not isinstance(v, (int, float)) or isinstance(v, bool) or v < 0:
-                raise ConfigError(task_path(self.name), f"optimizer.gate_hold_s.{key}",
+                raise ConfigError(self.task.path, f"optimizer.gate_hold_s.{key}",
                                   f"must be a number of seconds >= 0, got {v!r}")
         self._hold_shift = 0
         for f in self.functions:
@@ -72,23 +81,23 @@ class Task:
         prev = 0
         for i, ms in enumerate(cfg["milestones"]):
             if "name" not in ms or "end_knot" not in ms:
-                raise ConfigError(task_path(self.name), f"milestones[{i}]", "needs name and end_knot")
+                raise ConfigError(self.task.path, f"milestones[{i}]", "needs name and end_knot")
             k1 = int(ms["end_knot"])
             if not prev < k1 <= sim.K:
-                raise ConfigError(task_path(self.name), f"milestones[{i}].end_knot", f"must be in ({prev}, {sim.K}]")
+                raise ConfigError(self.task.path, f"milestones[{i}].end_knot", f"must be in ({prev}, {sim.K}]")
             self.stages.append(Stage(ms["name"], prev + 1, k1))
             prev = k1
         self.milestones_total = len(self.stages)
 
     def thr(self, key: str) -> float:
         if key not in self.th:
-            raise ConfigError(task_path(self.name), f"thresholds.{key}", "missing")
+            raise ConfigError(self.task.path, f"thresholds.{key}", "missing")
         v = float(self.th[key])
         return v + float(self.gate_margin.get(key, 0.0)) if self._margin_on else v
 
     def wt(self, key: str) -> float:
         if key not in self.w:
-            raise ConfigError(task_path(self.name), f"loss.{key}", "missing")
+            raise ConfigError(self.task.path, f"loss.{key}", "missing")
         return float(self.w[key])
 
     # ---- helpers over a Trace ----

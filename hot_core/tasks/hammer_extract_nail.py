@@ -7,12 +7,16 @@ from __future__ import annotations
 import numpy as np
 
 from hot_core.rotations import quat_to_mat
-from hot_core.tasks.base import Task
+from hot_core.tasks.base import Rules
+from hot_core.tasks.boxes import X, Y, Z, PartialGeometry, TerminalGeometry, clip01, direction, free, touches_handle
 
 
-class HammerExtractNail(Task):
-    name = "hammer_extract_nail"
-    functions = ("hammer", "extract")
+class HammerExtractNail(Rules):
+    THRESHOLDS = ("approach_scale", "cap_top_down", "contact_distance", "down_depth", "down_target",
+                  "engage_distance", "engage_point", "engage_progress_scale", "guess_extra_lift",
+                  "hook_zone_hi", "hook_zone_lo", "pre_engage_offset", "premature_lift", "pried_share",
+                  "pry_force", "transfer_distance", "transfer_scale", "up_lift", "up_target")
+    LOSS = ("geometry", "impact", "impact_speed", "interaction", "outcome", "pose_scale", "regularization")
 
     def __init__(self, *a, **k):
         super().__init__(*a, **k)
@@ -165,3 +169,151 @@ class HammerExtractNail(Task):
                 "pried_share": float(self.pried_share(tr, k0, tr.qpos.shape[1] - 1)[0]),
                 "down_final_m": float(self.scene_q(tr, "nail_down")[0, -1]),
                 "up_final_m": float(self.scene_q(tr, "nail_up")[0, -1])}
+
+
+# ---- the geometric oracle (`hot bench search --oracle geometric`): milestones read off the
+# terminal's boxes; its numbers are the YAML's oracle section (hot_core/search/geometric.py) ----
+
+def hammer_face(g: TerminalGeometry, c: dict) -> float:
+    """Width of the hammer's striking face, 0 when it has none: the hammer group has one leaf (a
+    single leaf's marker sits on its face opposite its mount), mounted on a side of the handle
+    (x or z: a roll turns the opposite face down; on the end cap it would face along the
+    handle; strike_normals: the directions a roll within the task's bound turns down), and
+    nothing of the tool within strike_clearance in front of that face."""
+    lo, hi = g.lo, g.hi
+    leaf = g.leaves[0] if len(g.leaves) else np.zeros(len(lo), bool)
+    if leaf.sum() != 1:
+        return 0.0
+    i = int(np.flatnonzero(leaf)[0])
+    mount = touches_handle(lo, hi, i, c)
+    if mount is None:
+        return 0.0
+    a, sign = mount                              # the striking face: opposite the mount, facing `sign`
+    if (a, sign) not in [direction(d) for d in c["strike_normals"]]:
+        return 0.0                               # no roll within the bound turns it down
+    rlo, rhi = lo[i].copy(), hi[i].copy()
+    clear = float(c["strike_clearance"])
+    rlo[a], rhi[a] = (hi[i, a], hi[i, a] + clear) if sign > 0 else (lo[i, a] - clear, lo[i, a])
+    if not free(lo, hi, rlo, rhi, c):
+        return 0.0
+    t1, t2 = [k for k in range(3) if k != a]
+    return float(min(hi[i, t1] - lo[i, t1], hi[i, t2] - lo[i, t2]))
+
+def claw(g: TerminalGeometry, c: dict):
+    """The extract group's leaves as a claw: (0 none, 1 a slot (transfer), 2 a claw (engage)),
+    progress. transfer: exactly two leaves (the marker, the mean of their centres, is the slot's
+    centre) facing each other across a gap gap_min..gap_max along a shank width at least, on an
+    axis s. engage, for some shank direction n across the handle (x or z: a roll stands it up)
+    and slot direction e (the third axis), s being claw_across (the roll axis: world x, across
+    the cap's left and right parts): the prongs' cap-side ends flush within flush_tolerance,
+    that side one of cap_sides (a roll within the bound turns it up) and the slot open toward
+    the direction cap_sides names for it (world -y there, the transfer's motion), each at most 2 hook_depth thick
+    along n (the marker within hook_depth under the cap: the task's hook zone); the shank's axis
+    p, just inside the slot's open end (shank_width / 2) and at most hook_reach beyond the
+    marker along e (the hook zone), with cap_half of free slot behind it; nothing between the
+    prongs nor beyond the open end, and the cap's room over the prongs' ends free."""
+    lo, hi = g.lo, g.hi
+    leaf = g.leaves[1] if len(g.leaves) > 1 else np.zeros(len(lo), bool)
+    idx = np.flatnonzero(leaf)
+    if len(idx) != 2:
+        return 0, (0.5 if len(idx) > 2 else 0.0)
+    a, b = int(idx[0]), int(idx[1])
+    shank, gmin, gmax = float(c["shank_width"]), float(c["gap_min"]), float(c["gap_max"])
+    flush, cap_half, cap_t = float(c["flush_tolerance"]), float(c["cap_half"]), float(c["cap_thickness"])
+    hd, reach = float(c["hook_depth"]), float(c["hook_reach"])
+    e_ = 1e-9
+    best, stage = 0.0, 0
+    across = "xyz".index(c["claw_across"])
+    sides = {direction(k): direction(v) for k, v in c["cap_sides"].items()}
+    for s in range(3):
+        A, B = (a, b) if lo[b, s] >= hi[a, s] else (b, a)
+        gap = lo[B, s] - hi[A, s]
+        if gap < -e_:
+            continue
+        if gap < gmin - e_ or gap > gmax + e_:
+            best = max(best, clip01(1.0 - min(abs(gap - gmin), abs(gap - gmax)) / gmax))
+            continue
+        for n in range(3):
+            if n == s:
+                continue
+            e = 3 - s - n
+            e0, e1 = max(lo[A, e], lo[B, e]), min(hi[A, e], hi[B, e])
+            n0, n1 = max(lo[A, n], lo[B, n]), min(hi[A, n], hi[B, n])
+            if e1 - e0 < shank - e_ or n1 - n0 <= e_:
+                continue
+            stage = 1                                 # a slot: transfer
+            if s != across or n == Y:
+                best = max(best, 0.25)                # across the wrong axis: no roll brings it round
+                continue
+            sl, sh = np.zeros(3), np.zeros(3)
+            sl[s], sh[s], sl[n], sh[n], sl[e], sh[e] = hi[A, s], lo[B, s], n0, n1, e0, e1
+            checks = [max(hi[A, n] - lo[A, n], hi[B, n] - lo[B, n]) <= 2 * hd + e_,
+                      free(lo, hi, sl, sh, c)]
+            emid = 0.25 * (lo[A, e] + hi[A, e] + lo[B, e] + hi[B, e])
+            mid = 0.5 * (hi[A, s] + lo[B, s])
+            fits = False
+            for cap_side in (1.0, -1.0):
+                ends = (hi[A, n], hi[B, n]) if cap_side > 0 else (lo[A, n], lo[B, n])
+                if abs(ends[0] - ends[1]) > flush + e_ or (n, cap_side) not in sides:
+                    continue
+                t = max(ends) if cap_side > 0 else min(ends)
+                e_axis, out = sides[(n, cap_side)]    # the open end, toward the transfer's motion
+                if e_axis == e:
+                    tip = e1 if out > 0 else e0
+                    p = out * min(out * (tip - out * shank / 2), out * emid + reach)
+                    if out * (p - (e0 if out > 0 else e1)) < cap_half - e_:
+                        continue                      # material between the prongs under the cap
+                    ol, oh = sl.copy(), sh.copy()
+                    ol[e], oh[e] = (tip, p + cap_half) if out > 0 else (p - cap_half, tip)
+                    cl, ch = np.zeros(3), np.zeros(3)
+                    cl[s], ch[s] = mid - cap_half, mid + cap_half
+                    cl[e], ch[e] = p - cap_half, p + cap_half
+                    cl[n], ch[n] = (t, t + cap_t) if cap_side > 0 else (t - cap_t, t)
+                    if free(lo, hi, ol, oh, c) and free(lo, hi, cl, ch, c):
+                        fits = True
+            checks.append(fits)
+            if all(checks):
+                return 2, 1.0
+            best = max(best, 0.25 + 0.75 * sum(checks) / (len(checks) + 1))
+    return stage, min(best, 0.999)
+
+def geometric_outcome(g: TerminalGeometry, c: dict):
+    """(stages passed of 5, progress). hammer_contact: a striking face (hammer_face) at least
+    strike_width_min wide; nail_down: it covers the down-nail's cap (cap_width); transfer and
+    engage: the extract group's claw (claw); extract: roll mode."""
+    w = hammer_face(g, c)
+    if w < float(c["strike_width_min"]) - 1e-9:
+        return 0, clip01(w / float(c["strike_width_min"]))
+    if w < float(c["cap_width"]) - 1e-9:
+        return 1, clip01(w / float(c["cap_width"]))
+    st, prog = claw(g, c)
+    if st < 2:
+        return 2 + st, min(prog, 0.999)
+    return (5, 1.0) if g.mode == c["mode"] else (4, 0.999)
+
+def geometric_viable(p: PartialGeometry, c: dict) -> bool:
+    """Can this state still become a hammer_extract_nail success? A success has one leaf in the
+    hammer group (its striking block) and two in the extract group (the prongs). Two leaves of a
+    group hang from a group root that is no leaf, so the extract group has three bodies or more,
+    the hammer group one or more, and with four heads at most: exactly one hammer body, exactly
+    three extract bodies (a root and two prongs) and no body outside the groups. The hammer body
+    is mounted on a side of the handle (hammer_face) and its face covers the cap: two extents
+    (y and x or z) at least cap_width. A prong is at most 2 hook_depth thick along x or z."""
+    lo, hi, grp = p.lo, p.hi, p.group
+    if (grp < 0).any() or (grp == 0).sum() > 1 or (grp == 1).sum() > 3:
+        return False
+    cw, hd, e = float(c["cap_width"]), float(c["hook_depth"]), 1e-9
+    ext = hi - lo
+    for i in np.flatnonzero(grp == 0):
+        mount = touches_handle(lo, hi, i, c)
+        if not (ext[i, Y] >= cw - e and max(ext[i, X], ext[i, Z]) >= cw - e) or mount is None \
+                or mount not in [direction(d) for d in c["strike_normals"]]:
+            return False
+    if len(p.roots) > 1:
+        root = np.r_[p.roots[1][0], p.roots[1][1]]
+        for i in np.flatnonzero(grp == 1):
+            if np.allclose(np.r_[lo[i], hi[i]], root):
+                continue
+            if min(ext[i, X], ext[i, Z]) > 2 * hd + e:
+                return False
+    return True

@@ -7,14 +7,19 @@ from __future__ import annotations
 import numpy as np
 
 from hot_core.rotations import quat_rotate, quat_rotate_inv
-from hot_core.tasks.base import Task
+from hot_core.tasks.base import Rules
+from hot_core.tasks.boxes import X, Y, Z, PartialGeometry, TerminalGeometry, clip01, free
 
 BALLS = ("ball3", "ball4")
 
 
-class ScoopBalls(Task):
-    name = "scoop_balls"
-    functions = ("scoop",)
+class ScoopBalls(Rules):
+    THRESHOLDS = ("approach_angle_deg", "approach_ball_motion", "approach_distance", "approach_offset",
+                  "ball_radius", "capture_scale", "carry_fraction", "lift_height", "lift_pitch_deg",
+                  "marker_lift_height", "payload_clearance", "pool_wall_top_z", "support_z",
+                  "sweep_offset")
+    LOSS = ("angle", "carry_angle_deg", "geometry", "interaction", "outcome", "pose_scale",
+            "regularization")
 
     def __init__(self, *a, **k):
         super().__init__(*a, **k)
@@ -133,3 +138,119 @@ class ScoopBalls(Task):
 
     def final_details(self, tr):
         return {f"{b}_final": [round(float(v), 5) for v in self.ball(tr, b)[0, -1]] for b in BALLS}
+
+
+# ---- the geometric oracle (`hot bench search --oracle geometric`): milestones read off the
+# terminal's boxes; its numbers are the YAML's oracle section (hot_core/search/geometric.py) ----
+
+def scoop_floors(lo, hi, c):
+    """Indices of boxes that can be the scoop's floor: thin along y (it slides between a floating
+    ball and the pool's floor), the lowest box of the tool, at least one ball wide both ways."""
+    t = hi[:, Y] - lo[:, Y]
+    d = 2.0 * float(c["ball_radius"])
+    lowest = lo[:, Y] <= lo[:, Y].min() + 1e-9
+    ok = (t <= float(c["floor_thickness_max"]) + 1e-9) & lowest
+    return ok, ok & (hi[:, X] - lo[:, X] >= d - 1e-9) & (hi[:, Z] - lo[:, Z] >= d - 1e-9)
+
+def geometric_outcome(g: TerminalGeometry, c: dict):
+    """(stages passed of 3, progress in the first unpassed stage). Handle frame: the tool hangs
+    head down (world z = y + mount), the sweep runs toward -x, the balls lie side by side along z.
+    approach: a floor (scoop_floors); sweep: a floor with a back wall on its +x side, standing
+    wall_height proud of it, the two enclosing cavity_width along z and cavity_depth along x;
+    lift: side walls on both z edges as well (the cavity [x0, x1] x [y0, ...] x [z0, z1]: floor
+    top y0, back wall at x1, side walls' inner faces z0, z1, its front edge x0), its mouth (the
+    cavity and everything in front of it, a ball diameter high) free of boxes and of the handle,
+    a function leaf on one of the four boxes, pitch mode. Walls may stand wall_gap off the
+    floor's edges (a 5 mm ball cannot pass a 2 mm gap)."""
+    lo, hi = g.lo, g.hi
+    r, gap = float(c["ball_radius"]), float(c["wall_gap"])
+    W, D, h = float(c["cavity_width"]), float(c["cavity_depth"]), float(c["wall_height"])
+    thin, floors = scoop_floors(lo, hi, c)
+    if not floors.any():
+        if not thin.any():
+            t = float(np.min((hi[:, Y] - lo[:, Y])[lo[:, Y] <= lo[:, Y].min() + 1e-9]))
+            return 0, clip01(0.5 * float(c["floor_thickness_max"]) / t)
+        w = np.minimum(hi[:, X] - lo[:, X], hi[:, Z] - lo[:, Z])[thin]
+        return 0, clip01(0.5 + 0.5 * float(w.max()) / (2 * r))
+    n = len(lo)
+    leaf = g.leaves[0] if len(g.leaves) else np.zeros(n, bool)
+    best2, best3 = 0.0, 0.0
+    for f in np.flatnonzero(floors):
+        y0 = hi[f, Y]
+        rises = (lo[:, Y] <= y0 + gap + 1e-9) & (hi[:, Y] >= y0 + h - 1e-9)   # wall-like near this floor
+        rises[f] = False
+        for b in np.flatnonzero(rises):          # back wall: its -x face closes the cavity at x1
+            x1 = lo[b, X]
+            if hi[f, X] < x1 - gap - 1e-9:
+                continue
+            width = min(hi[b, Z], hi[f, Z] + gap) - max(lo[b, Z], lo[f, Z] - gap)
+            depth = x1 - lo[f, X]
+            if width < W - 1e-9 or depth < D - 1e-9:
+                best2 = max(best2, 0.5 * clip01(width / W) + 0.5 * clip01(depth / D))
+                continue
+            best2 = 1.0
+            for sm in np.flatnonzero(rises):     # side walls: the cavity's z edges
+                for sp in np.flatnonzero(rises):
+                    if len({f, b, sm, sp}) < 4:
+                        continue
+                    z0, z1 = hi[sm, Z], lo[sp, Z]
+                    x0 = max(lo[f, X], lo[sm, X], lo[sp, X])
+                    ok = [z1 - z0 >= W - 1e-9, x1 - x0 >= D - 1e-9,
+                          lo[f, Z] <= z0 + gap + 1e-9, hi[f, Z] >= z1 - gap - 1e-9,
+                          lo[b, Z] <= z0 + gap + 1e-9, hi[b, Z] >= z1 - gap - 1e-9,
+                          hi[sm, X] >= x1 - gap - 1e-9, hi[sp, X] >= x1 - gap - 1e-9]
+                    if not all(ok):
+                        best3 = max(best3, 0.25 + 0.25 * sum(ok) / len(ok))
+                        continue
+                    mouth = free(lo, hi, np.array([-np.inf, y0, z0]), np.array([x1, y0 + 2 * r, z1]), c)
+                    if mouth and leaf[[f, b, sm, sp]].any():
+                        return (3, 1.0) if g.mode == c["mode"] else (2, 0.999)
+                    best3 = max(best3, 0.75)
+    if best2 < 1.0:
+        return 1, min(best2, 0.999)
+    return 2, min(best3, 0.999)
+
+def geometric_viable(p: PartialGeometry, c: dict) -> bool:
+    """Can this state still become a scoop_balls success? Its four roles (floor F, back wall B,
+    side walls Sm, Sp) need four distinct boxes, and the grammar allows four heads: every box
+    must take a role. Each box's role needs the extents the success conditions imply, and boxes
+    in roles must stand as they imply towards each other (the floor lowest, every wall rising
+    from its top, the back wall at least cavity_depth behind the floor's and walls' fronts, the
+    side walls cavity_width apart)."""
+    lo, hi = p.lo, p.hi
+    n = len(lo)
+    if n > 4:
+        return False
+    gap, W, D, h = float(c["wall_gap"]), float(c["cavity_width"]), float(c["cavity_depth"]), float(c["wall_height"])
+    d, tmax, e = 2.0 * float(c["ball_radius"]), float(c["floor_thickness_max"]), 1e-9
+    ext = hi - lo
+    capF = (ext[:, Y] <= tmax + e) & (ext[:, X] >= max(D - gap, d) - e) & (ext[:, Z] >= max(W - 2 * gap, d) - e)
+    rise = ext[:, Y] >= h - gap - e
+    capB = rise & (ext[:, Z] >= W - 2 * gap - e)
+    capS = rise & (ext[:, X] >= D - gap - e)
+    cap = {"F": capF, "B": capB, "Sm": capS, "Sp": capS}
+    import itertools
+    for roles in itertools.permutations(("F", "B", "Sm", "Sp"), n):
+        if not all(cap[r][i] for i, r in enumerate(roles)):
+            continue
+        at = {r: i for i, r in enumerate(roles)}
+        ok = True
+        f = at.get("F")
+        if f is not None:
+            for i in range(n):
+                if i != f and not (lo[i, Y] >= lo[f, Y] - e and lo[i, Y] <= hi[f, Y] + gap + e
+                                   and hi[i, Y] >= hi[f, Y] + h - e):
+                    ok = False
+        b = at.get("B")
+        if ok and f is not None and b is not None:
+            ok = hi[f, X] >= lo[b, X] - gap - e and lo[b, X] - lo[f, X] >= D - e
+        if ok and b is not None:
+            for s in ("Sm", "Sp"):
+                i = at.get(s)
+                if i is not None and not (lo[i, X] <= lo[b, X] - D + e and hi[i, X] >= lo[b, X] - gap - e):
+                    ok = False
+        if ok and "Sm" in at and "Sp" in at:
+            ok = lo[at["Sp"], Z] - hi[at["Sm"], Z] >= W - e
+        if ok:
+            return True
+    return False

@@ -5,14 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from hot_core.tasks.base import Task
+from hot_core.tasks.base import Rules
+from hot_core.tasks.boxes import Y, TerminalGeometry, clip01
 
 BALLS = ("ball1", "ball2")
 
 
-class SweepBalls(Task):
-    name = "sweep_balls"
-    functions = ("sweep",)
+class SweepBalls(Rules):
+    THRESHOLDS = ("ball_radius", "depth_max", "depth_min", "lateral_max", "mouth_x", "rest_speed", "top_z")
+    LOSS = ("depth_scale", "geometry", "interaction", "lateral_slack", "outcome", "regularization",
+            "swing")
 
     def __init__(self, *a, **k):
         super().__init__(*a, **k)
@@ -94,3 +96,42 @@ class SweepBalls(Task):
 
     def final_details(self, tr):
         return {f"{b}_final": [round(float(v), 5) for v in self.ball(tr, b)[0, -1]] for b in BALLS}
+
+
+# ---- the geometric oracle (`hot bench search --oracle geometric`): milestones read off the
+# terminal's boxes; its numbers are the YAML's oracle section (hot_core/search/geometric.py) ----
+
+def geometric_outcome(g: TerminalGeometry, c: dict):
+    """(stages passed of 3, progress in the first unpassed stage)."""
+    lo, hi = g.lo, g.hi
+    scale, yb = float(c["progress_scale"]), float(c["ball_height_y"])
+    if (lo[:, Y] < float(c["ground_y"])).any():
+        return 0, 0.0                              # the tool digs into the table
+    at_height = (lo[:, Y] <= yb) & (hi[:, Y] >= yb)
+    if not at_height.any():
+        gap = float(np.min(lo[:, Y] - yb))
+        return 0, clip01(1.0 - gap / scale)
+    a, b = 0, 2                                    # push along x, the balls side by side along z
+    width = np.where(at_height, hi[:, b] - lo[:, b], 0.0)
+    if width.max() < float(c["face_width_min"]):
+        return 0, clip01(width.max() / float(c["face_width_min"]))
+    half = 0.5 * float(c["face_width"])
+    covers = at_height & (lo[:, b] <= -half) & (hi[:, b] >= half)
+    if not covers.any():
+        reach = np.where(at_height, np.minimum(hi[:, b], half) - np.maximum(lo[:, b], -half), 0.0)
+        return 1, clip01(float(reach.max()) / (2 * half))
+    leaf = g.leaves[0] if len(g.leaves) else np.zeros(len(lo), bool)
+    lip, tol = float(c["lip_depth"]), float(c["lip_tolerance"])
+    best = 0.0
+    for f in np.flatnonzero(covers):
+        for sign in (-1.0, 1.0):                   # the face pushing toward -x or +x
+            face = lo[f, a] if sign < 0 else hi[f, a]
+            proud = (face - lo[:, a]) if sign < 0 else (hi[:, a] - face)
+            ok = at_height & (proud >= lip)
+            lip_p = ok & (lo[:, b] >= half - tol) & (lo[:, b] <= hi[f, b])
+            lip_m = ok & (hi[:, b] <= -half + tol) & (hi[:, b] >= lo[f, b])
+            if lip_p.any() and lip_m.any() and (leaf[lip_p].any() or leaf[lip_m].any()):
+                return (3, 1.0) if g.mode == c["mode"] else (2, 0.999)
+            best = max(best, 0.5 * float(lip_p.any()) + 0.5 * float(lip_m.any()),
+                       clip01(float(proud[at_height].max()) / lip) * 0.5)
+    return 2, min(best, 0.999)

@@ -5,12 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from hot_core.tasks.base import Task
+from hot_core.tasks.base import Rules
+from hot_core.tasks.boxes import Y, TerminalGeometry, box_distance, clip01, overlap_len, overlaps
 
 
-class TorqueBolt(Task):
-    name = "torque_bolt"
-    functions = ("torque",)
+class TorqueBolt(Rules):
+    THRESHOLDS = ("align_distance", "align_progress_scale", "engage_distance", "engage_progress_scale",
+                  "final_pose_error", "guess_overshoot", "pre_engage_offset", "target_angle_deg",
+                  "turn_angle_deg")
+    LOSS = ("axial_scale", "geometry", "interaction", "outcome", "radial_scale", "regularization", "sync")
 
     def __init__(self, *a, **k):
         super().__init__(*a, **k)
@@ -94,3 +97,39 @@ class TorqueBolt(Task):
         j = self.knot_index(self.stages[-1].k1, 0)
         return {"bolt_angle_deg": float(np.degrees(self.scene_q(tr, "bolt")[0, j])),
                 "final_pose_error_m": float(np.linalg.norm(self.marker(tr, "torque")[0, j] - self.centre))}
+
+
+# ---- the geometric oracle (`hot bench search --oracle geometric`): milestones read off the
+# terminal's boxes; its numbers are the YAML's oracle section (hot_core/search/geometric.py) ----
+
+def geometric_outcome(g: TerminalGeometry, c: dict):
+    """(stages passed of 3, progress in the first unpassed stage)."""
+    centre, h = np.asarray(c["bolt_centre"], float), float(c["bolt_half"])
+    hlo, hhi = centre - h, centre + h
+    lo, hi = g.lo, g.hi
+    scale = float(c["progress_scale"])
+    if overlaps(lo, hi, hlo, hhi).any() or (lo[:, Y] < float(c["wall_y"])).any():
+        return 0, 0.0                              # the tool hits the bolt head or the wall
+    dist = float(box_distance(lo, hi, hlo, hhi).min())
+    if dist > float(c["align_distance"]):
+        return 0, clip01(1.0 - (dist - float(c["align_distance"])) / scale)
+    depth = overlap_len(lo[:, Y], hi[:, Y], hlo[Y], hhi[Y])
+    clr = float(c["jaw_clearance"])
+    leaf = g.leaves[0] if len(g.leaves) else np.zeros(len(lo), bool)
+    best_face, best_other, both = np.inf, None, False
+    for a, b in ((0, 2), (2, 0)):
+        cover = (lo[:, b] <= hlo[b]) & (hi[:, b] >= hhi[b]) & (depth >= float(c["jaw_depth"]))
+        gap_m = np.where(cover & (hi[:, a] <= hlo[a]), hlo[a] - hi[:, a], np.inf)   # jaw on the - side
+        gap_p = np.where(cover & (lo[:, a] >= hhi[a]), lo[:, a] - hhi[a], np.inf)   # jaw on the + side
+        jm, jp = gap_m <= clr, gap_p <= clr
+        best_face = min(best_face, float(gap_m.min()), float(gap_p.min()))
+        if jm.any() and jp.any() and (leaf[jm].any() or leaf[jp].any()):
+            both = True
+        elif jm.any() or jp.any():
+            other = float((gap_p if jm.any() else gap_m).min())
+            best_other = other if best_other is None else min(best_other, other)
+    if both:
+        return (3, 1.0) if g.mode == c["mode"] else (2, 0.999)
+    if best_other is not None:                     # engaged on one side
+        return 2, (clip01(1.0 - (best_other - clr) / scale) if np.isfinite(best_other) else 0.0)
+    return 1, (clip01(1.0 - (best_face - clr) / scale) if np.isfinite(best_face) else 0.0)

@@ -18,24 +18,8 @@ import time
 import numpy as np
 
 from hot_core.grammar import Grammar
-from hot_core.space import Space
-
-
-def boxes_of(state) -> frozenset:
-    if state[0] == "T":
-        return frozenset(state[2])
-    return frozenset(b >> 4 for b in state[2])
-
-
-def steps_toward(g: Grammar, state, allowed: frozenset):
-    """The transitions out of `state` that can still lie on a path to a target whose head
-    boxes are `allowed` (boxes_of(target)): End, and AddLinks that add one of those boxes
-    (bodies are never removed)."""
-    n_links = len(allowed)
-    for action, child in g.transitions(state):
-        if action[0] == "add" and (child[1] > n_links or child[3][-1][0] not in allowed):
-            continue
-        yield action, child
+from hot_core.space.dag import Space
+from hot_core.space.paths import boxes_of, steps_toward
 
 
 def count_paths_to(space: Space, target) -> int:

@@ -21,7 +21,7 @@ mode node choosing each action with probability P(child) / P(current), i.e. one 
 path uniformly out of P_super = P(initial state); apply each action with the real grammar
 and restart as soon as it refuses one (an overlap). A real path that ends in terminal T is
 one of N(T) real paths to T (N(T) the number of distinct paths from the mode node to T in
-the canonical DAG, `space_estimate.count_paths_to`); exactly one of them is the first in
+the canonical DAG, `hot_core.space.estimate.count_paths_to`); exactly one of them is the first in
 the order Grammar.transitions yields actions, and only that one is accepted (`first_path`:
 a reachability search over T's own boxes, cheaper than counting the N(T) paths, and no
 coin to throw). Each terminal is then returned with probability exactly 1 / P_super per
@@ -40,7 +40,7 @@ import time
 
 import numpy as np
 
-from hot_core.space_estimate import boxes_of, steps_toward
+from hot_core.space.paths import boxes_of, steps_toward
 
 
 class UniformSampler:

@@ -10,7 +10,7 @@ Two ways in:
 - `Space`: the lazy DAG that search walks: nodes are created on first touch in
   a transposition table keyed by the canonical key, children are filtered to
   productive ones, and terminals are sampled uniformly from the enumeration (or, in
-  spaces too large to sweep, by exact rejection sampling: hot_core.space_uniform).
+  spaces too large to sweep, by exact rejection sampling: hot_core.space.uniform).
 
 The rotation mode is the first action and never changes geometry or legality
 (it is a label in the state), so the sweep runs one mode and the totals are
@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hot_core.grammar import Grammar, grammar_for
+from hot_core.grammar import Grammar
 
 END = 0
 SWEEP_FORMAT = 1   # layout of the cached sweep (SpaceCount.save)
@@ -257,16 +257,20 @@ class Space:
 
     def __init__(self, grammar: Grammar):
         self.grammar = grammar
-        self.task = grammar.tg.task
+        self.task = grammar.tg.task              # the task's name
+        self.source = grammar.tg.source          # the loaded hot_core.tasks.Task (None for a bare grammar)
         self.root = Node(None)
         self._nodes: dict = {}
         self._productive: dict = {}
+        self._realizable: dict = {}
         self._count: SpaceCount | None = None
         self._uniform = None
 
     @classmethod
-    def for_task(cls, task: str, **overrides) -> "Space":
-        return cls(grammar_for(task, **{k: tuple(v) if isinstance(v, list) else v for k, v in overrides.items()}))
+    def for_task(cls, task, **overrides) -> "Space":
+        """The space of a task (a hot_core.tasks.Task, or its name), its grammar limits overridden."""
+        from hot_core.tasks import load_task
+        return cls(load_task(task).grammar(**overrides))
 
     # -- structure ------------------------------------------------------------------
 
@@ -294,6 +298,23 @@ class Space:
                     edges.append(Edge(act, self.node(child, node, action)))
                 node._edges = tuple(edges)
         return node._edges
+
+    def realizable(self, node: Node) -> bool:
+        """Does an actual dock sequence build this terminal? The canonical keys merge ports by
+        position and normal only (as the reference's do), so a few percent of the terminals
+        they reach are built by no real construction (Grammar.realize). The space counts them
+        (its counts are the canonical DAG's) but never hands one out: uniform draws draw
+        again, walks and the searchers' rollouts pass them by. Memoized; the node's own path
+        is tried first (a tenth of a millisecond), other construction orders after it."""
+        got = self._realizable.get(node.state)
+        if got is None:
+            try:
+                self.grammar.realize(node.state, prefer=self.actions_to(node)[1:])
+                got = True
+            except ValueError:
+                got = False
+            self._realizable[node.state] = got
+        return got
 
     def productive(self, state) -> bool:
         """Can this state still reach a terminal? Depth-first, memoized."""
@@ -394,17 +415,23 @@ class Space:
         return node
 
     def sample_terminal(self, rng: np.random.Generator) -> Node:
-        """A terminal drawn uniformly (callers exclude seen ones by drawing again): an index
-        into the exact sweep's enumeration, or, in spaces too large to sweep, a rejection
-        draw from the overlap-free superset (hot_core.space_uniform), also exactly uniform."""
-        if not self.sweepable:
-            return self.uniform_sampler().sample_node(rng)
-        return self.terminal_at(int(rng.integers(self.terminal_count())))
+        """A realizable terminal drawn uniformly (callers exclude seen ones by drawing again):
+        an index into the exact sweep's enumeration, or, in spaces too large to sweep, a
+        rejection draw from the overlap-free superset (hot_core.space.uniform), also exactly
+        uniform; an unrealizable one (realizable) is drawn again."""
+        while True:
+            # a terminal no real construction builds is drawn again: uniform over the others
+            if not self.sweepable:
+                node = self.uniform_sampler().sample_node(rng)
+            else:
+                node = self.terminal_at(int(rng.integers(self.terminal_count())))
+            if self.realizable(node):
+                return node
 
     def uniform_sampler(self):
         """The exact uniform sampler of spaces too large to sweep (built once, about a second)."""
         if self._uniform is None:
-            from hot_core.space_uniform import UniformSampler
+            from hot_core.space.uniform import UniformSampler
             self._uniform = UniformSampler(self)
         return self._uniform
 
@@ -413,14 +440,20 @@ class Space:
         None for a space too large to list."""
         if not (self.sweepable or self.counted):
             return None
-        return [self.terminal_at(i) for i in range(self.count().terminals)]
+        every = (self.terminal_at(i) for i in range(self.count().terminals))
+        return [t for t in every if self.realizable(t)]
 
-    def walk(self, node: Node, choose) -> Node:
-        """Follow `choose(node, edges) -> edge` down to a terminal."""
-        while not node.terminal:
-            edges = self.children(node)
-            node = choose(node, edges).child
-        return node
+    def walk(self, node: Node, choose, tries: int = 1000) -> Node:
+        """Follow `choose(node, edges) -> edge` down to a realizable terminal, starting over
+        where a walk ends at one no real construction builds (realizable)."""
+        start = node
+        for _ in range(tries):
+            node = start
+            while not node.terminal:
+                node = choose(node, self.children(node)).child
+            if self.realizable(node):
+                return node
+        raise ValueError(f"{tries} walks from {start!r} all ended at unrealizable terminals")
 
     # -- geometric features (hot_core.search.pooled) -------------------------------------
     # What a tool is, read off its canonical key: the rotation mode, the number of head
@@ -486,6 +519,8 @@ def space_fingerprint(g: Grammar) -> str:
     from hot_core.grammar import RULES_VERSION
     # The rules' version stands for the code that defines the space: bump it (grammar.py)
     # with any change to legality, placement or keys, and every cache is rebuilt.
-    text = repr((RULES_VERSION, SWEEP_FORMAT, g.tg.assets, g.tg.max_head_links, g.tg.functions,
+    # the number of function groups shapes the space, their labels do not (a group's label is
+    # its position): tasks with the same grammar share one sweep, whatever they call their functions
+    text = repr((RULES_VERSION, SWEEP_FORMAT, g.tg.assets, g.tg.max_head_links, len(g.tg.functions),
                  g.tg.leaf_depth_delta, g.tg.rotation_modes, Path(g.lib.path).read_text()))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
