@@ -48,7 +48,7 @@ def _stored(task):
 
 
 def test_water_floats_balls_at_their_buoyant_depth():
-    from hot_core.sim import water
+    from hot_core.sim import passive as water
     built, sim, tk = _setup("scoop_balls", reference_design("scoop_balls").geometry())
     assert water.install() in ("c", "python")
     tr = sim.rollout_action(np.zeros((1, sim.K, 4)))
@@ -71,7 +71,7 @@ def test_water_floats_balls_at_their_buoyant_depth():
 
 def test_water_callback_runs_in_c_when_a_compiler_exists():
     import shutil
-    from hot_core.sim import water
+    from hot_core.sim import passive as water
     if shutil.which("gcc") is None:
         return
     assert water.install() == "c"

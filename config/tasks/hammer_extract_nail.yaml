@@ -12,11 +12,10 @@ grammar:
 # Conversions: reference lengths are model units of 1 cm -> x 0.01 m. The
 # reference resists nails with damping 225 and a 5e6 limit stiffness in model
 # units; here the resistance is physical: dry (Coulomb) friction in each nail's
-# joint, made a true threshold by MuJoCo's noslip solver (without it the soft
-# joint friction acts like a 55 N s/m damper: a steady 5 N pull extracts a nail
-# in a second and gravity sinks one). The down-nail needs more than the drive
-# can press (an impact drives it); the up-nail needs a pull under its cap: the
-# shank is low-friction steel, so squeezing it lifts nothing.
+# joint, a threshold at rest (MuJoCo's noslip solver) and a constant force against
+# the motion while it slides (sim.dry_friction). The down-nail needs more than the
+# arm's compliant wrist can press: blows drive it. The up-nail needs a pull under
+# its cap: the shank is low-friction steel, so squeezing it lifts nothing.
 sim:
   timestep: 0.002             # optimization step (s)
   # a stage-1 success is re-simulated from scratch at each of these steps and must hold at both
@@ -49,19 +48,19 @@ scene:
         type: slide
         axis: [0, 0, -1]
         range: [0.0, 0.025]            # reference limit [0, 2.5]
-        # The drive presses with at most 40 N, so 45 N of friction makes this a nail that only an
-        # impact drives (a strike, then the drive's push behind it). At 60 N with 40 N s/m of
-        # damping, an honest strike within the action bounds (the drive's 40 N against its own
-        # 80 N s/m damping caps it near 1.2 m/s) did not drive it on 6 of 8 seeds; the earlier
-        # successes were a sideways sweep dragging the cap down by friction (see nail_down_cap).
-        frictionloss: 45.0
+        # A nail the arm can hammer: 28 N of dry friction is more than the arm's compliant wrist
+        # presses with (25 N, config/arm.yaml compliant_wrist.force_limit_max, the drive's force_cap
+        # below), so a press alone never drives it (tests/tasks/test_hammer_extract_nail.py), and
+        # a blow within the arm's acceleration drives it: the 1 kg moving mass at 0.4 m/s, a 10 cm
+        # stroke at 1 Hz under the drive's envelope, sinks it about 4-5 mm; four blows, 16-20 mm
+        frictionloss: 28.0
         damping: 10.0                  # N s/m: further loss while it moves
-        # The joint's inertia. At 0.01 kg (about the nail's own mass) the contact with a 1 kg
-        # hammer is soft in force terms (MuJoCo's contact is acceleration-based): the pressed cap
-        # sank 2.4 mm for tens of ms and the strike's outcome changed with the step. At 0.2 kg
-        # the down-nail's depth agrees within 2 mm from 2 ms to 0.25 ms (4 seeds) and the cap
-        # stays within the 1 mm limit (tests/test_task_physics.py).
-        armature: 0.2
+        # The joint's inertia (the nail with the wood it drags). At 0.01 kg the contact with a
+        # 1 kg hammer is soft in force terms (MuJoCo's contact is acceleration-based) and the
+        # strike's outcome changed with the step; at 0.5 kg a nail launched at 1 m/s slides
+        # 18 ms under its friction, nine steps at 2 ms: the depth a blow drives agrees from 2 ms
+        # to 0.5 ms, and the cap stays within the 1 mm limit.
+        armature: 0.5
       geoms:
         # steel shaft 0.4 x 0.4 x 6 and cap 1.8 x 1.8 x 0.4 at +3.2; nails never collide with the board.
         # The shank is smooth steel (mu 0.05, priority above the tool's so it is the value used).
@@ -76,9 +75,9 @@ scene:
         type: slide
         axis: [0, 0, 1]
         range: [0.0, 0.025]
-        frictionloss: 15.0             # N: pulling with the drive (40 N max) extracts it; a brush does not
-        damping: 40.0
-        armature: 0.01
+        frictionloss: 15.0             # N: pulling with the drive (25 N at most) extracts it; a brush does not
+        damping: 10.0
+        armature: 0.1                  # at 0.01 kg a launched nail stopped within a step: a slide the step could not resolve
       geoms:
         - {name: nail_up_shaft, type: box, size: [0.002, 0.002, 0.03], density: 7850, friction: [0.05, 0.005, 0.0001], priority: 2, rgba: [0.6, 0.6, 0.65, 1], contype: 0, conaffinity: 2}
         # The cap in five parts around the shaft's column: left (-x) and right (+x) of the shaft,
@@ -104,22 +103,33 @@ mount:
   # gripper 4.6-24.5 mm into the board and the arm refused them
   gripper_housing: true
 drive:
-  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 40.0}
+  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 25.0}
+  # the three slides together push with at most 25 N whichever way (hot_core/sim/passive.py): the
+  # RM75-B's compliant wrist cap (config/arm.yaml compliant_wrist.force_limit_max), so that what
+  # stage 1 presses with, the arm can press with
+  force_cap: 25.0
   hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}
 action:
-  horizon_s: 6.0                # reference 6000 steps x 1e-3 s
-  knots: 24
+  # reference 6000 steps x 1e-3 s; here 8.5 s, so that the hammering window (4 s) holds four
+  # blows within the RM75-B's acceleration (envelope below)
+  horizon_s: 8.5
+  knots: 34
   # reference scales x 30, y 15, z 30 (cm), roll 2.0625 rad; x and z trimmed to the
   # reachable workspace above the board (10 cm), y keeps room for the 15 cm transfer
   bounds: [0.10, 0.18, 0.10, 2.0625]
+  # The drive's motion envelope (hot_core.sim.envelope) is the arm's at the tool: the slides'
+  # acceleration about what joints 2-4's [EST] 6-7.5 rad/s^2 give 0.4-0.5 m from the shoulder,
+  # the roll joint 7's (config/arm.yaml), and the speed a blow may hit the cap with and keep the
+  # tool within 1 mm of it (MuJoCo's contact yields about v tau / e, tau 4 ms: 0.9 mm at 0.6 m/s)
+  envelope: {speed: [0.6, 0.6, 0.6, 3.5], accel: [3.0, 3.0, 3.0, 7.5], jerk: [60.0, 60.0, 60.0, 75.0], smoothing_s: 0.25}
 # `hot bench arm` times the planner on this synthetic motion with the reference tool
 arm: {bench_trajectory: strike}
 milestones:
-  - {name: hammer_contact, end_knot: 5}
-  - {name: nail_down, end_knot: 8}
-  - {name: transfer, end_knot: 13}
-  - {name: engage, end_knot: 18}
-  - {name: extract, end_knot: 24}
+  - {name: hammer_contact, end_knot: 4, credit: hammer}   # a hammer-group part on the cap
+  - {name: nail_down, end_knot: 20, credit: hammer}       # driven by the hammer group's blows
+  - {name: transfer, end_knot: 24}
+  - {name: engage, end_knot: 29}
+  - {name: extract, end_knot: 34, credit: extract}        # pried by the extract group's claw
 thresholds:
   cap_top_down: [0.185, 0.03, -0.014]       # top face centre of the down-nail cap
   # up-nail cap: centre (0.185, -0.12, -0.019), 18 x 18 x 4 mm, shaft 4 x 4 mm. The hook zone is
@@ -134,32 +144,33 @@ thresholds:
   contact_distance: 0.012                   # the hammer marker this close to the cap top while touching it
   down_depth: 0.0159                        # reference 1.6 - 0.01 goal tolerance
   down_target: 0.020                        # reference target down depth 2.0
+  credit_share: 0.9                         # of the down-nail's descent made after a hammer-group part, and no other part, last touched it
+  # the nail_down stage's first guess: blows every strike_period knots, the set-point raised
+  # strike_lift above where the tool rests on the cap, then strike_press below it (the drive pushes)
+  strike_lift: 0.09
+  strike_press: 0.10
+  strike_period: 4
   transfer_distance: 0.003                  # reference 0.3, to the shifted hook zone
   engage_distance: 0.001                    # distance to the hook zone (the zone already has the reference's 0.6 cm reach)
   premature_lift: 0.0009                    # reference 0.09
   up_lift: 0.0179                           # reference 1.8 - 0.01
   up_target: 0.018
   guess_extra_lift: 0.004                   # the extract stage's first guess pulls this much past the target
-  pry_force: 2.0                            # N up under the cap left and right of the shaft at once, less what pushes under its middle column: the claw's grip
+  pry_force: 2.0                            # N up under the cap left and right of the shaft at once by two of the extract group's parts, less what else pushes the cap: the claw's grip
   pried_share: 0.25                         # of the up-nail's rise made with that grip (any share needs a slot: a block gives 0)
   approach_scale: 0.05                      # progress 1 - d / 5 cm
   transfer_scale: 0.15
   engage_progress_scale: 0.02
-  max_penetration: 0.001
-  # the limit counts depth held this long: a strike at 1.6 m/s sinks ~2.4 mm into the cap for
-  # a few ms through MuJoCo's contact compliance (time constant 4 ms), where steel would not
-  penetration_hold_s: 0.01
+  max_penetration: 0.001                    # at every step (the envelope keeps a blow slow enough)
   severe_penetration: 0.004
 loss:
   outcome: 200.0        # reference goal 200
   geometry: 5.0         # reference tool_pose 5
   interaction: 0.5      # drive effort (kept low: impacts need it)
   regularization: 0.1   # reference control 0.1
-  impact: 2.0           # reference impact 2: downward hammer speed near the cap, target 0.8 m/s... scaled
-  # m/s (reference target 8 model units/s, 0.8 m/s): with the nail's friction resolved, 0.8 m/s of
-  # a 1 kg drive armature is about 0.3 J, 5 mm against 60 N; at 1.6 m/s nail_down is reached by
-  # an impact on 3 of 4 reference seeds (0-3; the stage-1 optimizer's impact term aims at it)
-  impact_speed: 1.6
+  impact: 2.0           # reference impact 2: downward hammer speed near the cap
+  # m/s (reference target 8 model units/s): what the envelope lets a blow reach over a 10 cm stroke
+  impact_speed: 0.4
   penetration: 2000.0
   severe: 50.0          # on (deepest penetration - half the severe depth) / 1 mm, squared
   pose_scale: 0.01
@@ -171,15 +182,16 @@ optimizer:
   # further out, than the milestones do: the arm's execution keeps them (tracking ~0.3 mm).
   # Held penetration 0.3 mm under the limit: the press a strike ends in goes on into the next
   # knot interval, which the next stage cannot change (seeds 0-7: 3 certified against 2 without)
-  gate_margin: {max_penetration: -0.0003, engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 2.0, pried_share: 0.15, down_depth: 0.0015}
+  gate_margin: {max_penetration: -0.0002, engage_distance: -0.0005, transfer_distance: -0.001, premature_lift: -0.0004, up_lift: 0.003, pry_force: 2.0, pried_share: 0.15, down_depth: 0.0015}
   # simulation steps per stage (the counts that stop stage 1; unused steps are not carried over).
   # What the former 20 core-s (shares 2 : 5 : 4 : 4 : 5) bought on the 2-core development machine
-  # (medians of 50 random structures: 151k, 167k, 77k, 66k, 37k steps per core-s by stage)
-  stage_budget_steps: [270000, 360000, 320000, 475000, 600000]
+  # (medians of 50 random structures: 151k, 167k, 77k, 66k, 37k steps per core-s by stage); the
+  # hammering stage, four times as long since the nail needs blows, gets 25 generations of it
+  stage_budget_steps: [270000, 800000, 320000, 475000, 600000]
   # each stage's first guess ramps from where the tool is, not from the last set-point: after a
   # strike the drive's set-point sits tens of mm inside the cap and board (hot_core.optimize.stage1)
   ramp_from: tool
-  cma: {popsize: 16, sigma: [0.3, 0.3, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
+  cma: {popsize: 16, sigma: [0.3, 0.1, 0.2, 0.06, 0.1], max_generations: [40, 60, 50, 50, 50]}
   trust_region: {radius: 0.05, radius_max: 0.3, radius_min: 1.0e-3, fd_step: 0.01, max_iterations: [20, 30, 25, 25, 25], growth_ratio: 0.1}
 # ---- the geometric oracle (hot_core/search/geometric.py, the rules module's geometric_outcome):
 # what a terminal's boxes must show for each milestone, metres in the handle frame ----

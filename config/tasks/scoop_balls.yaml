@@ -84,7 +84,7 @@ action:
 milestones:
   - {name: approach, end_knot: 3}
   - {name: sweep, end_knot: 7}
-  - {name: lift, end_knot: 12}
+  - {name: lift, end_knot: 12, credit: scoop}     # the payload rises resting on the scoop group's parts
 thresholds:
   ball_radius: 0.005
   approach_offset: 0.02        # reference: cluster moved 4 r to the +X side
@@ -95,6 +95,7 @@ thresholds:
   sweep_distance: 0.005        # reference 1.0 r
   lift_height: 0.04            # balls' centres this far above the water (8 r): lifted clear of the pool
   carry_fraction: 0.9          # reference lift-carry check: inside the scoop on >= 90 % of the lift
+  credit_share: 0.9            # of each ball's rise made after the scoop group's parts, and no other part, last touched it
   support_z: -0.076            # box A's floor top: the reference's source support plane
   pool_wall_top_z: -0.066      # box A's wall tops
   marker_lift_height: 0.048    # reference: marker >= 9.6 r above the support at the lift gate

@@ -88,7 +88,7 @@ action:
 # compliant_wrist.force_limit_max, a magnitude).
 arm: {follow: filtered_setpoints, wrist_limits: task_frame, bench_trajectory: sweep}
 milestones:
-  - {name: sweep, end_knot: 6}
+  - {name: sweep, end_knot: 6, credit: sweep}     # the sweep group's parts push the balls (not the handle)
   - {name: contain, end_knot: 9}
   - {name: hold, end_knot: 12}
 thresholds:
@@ -99,6 +99,7 @@ thresholds:
   lateral_max: 0.023           # half-width 3.0 - 0.7
   top_z: -0.029                # a ball above the walls' top is not contained
   rest_speed: 0.05             # m/s: a held ball is (nearly) at rest
+  credit_share: 0.9            # of each ball's travel toward the pan made after the sweep group's parts, and no other part, last touched it
   max_penetration: 0.001
   severe_penetration: 0.004
 loss:

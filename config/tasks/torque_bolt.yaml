@@ -53,10 +53,15 @@ scene:
         # Reference damping 12 is a model-unit number; the prototype needed about
         # 1.2e-3 N m s/rad for a light PLA wrench to turn a steel bolt head at all.
         damping: 1.2e-3
-        # The threaded shank's reflected inertia and thread friction: a seated bolt does
-        # not spin freely when a jaw knocks it (a bare 6 mm steel head is only 1e-8 kg m^2).
-        armature: 1.0e-5
-        # Dry friction of a seated bolt, a true threshold under the noslip solver (no coasting):
+        # The threaded shank's reflected inertia: a seated bolt does not spin freely when a jaw
+        # knocks it (a bare 6 mm steel head is only 1e-8 kg m^2). 2e-4 kg m^2 makes a knock's
+        # coast a motion the step resolves: from 5 rad/s the 0.2 N m of dry friction stops it in
+        # 5 ms (5 steps at 1 ms) after 0.72 deg; at 1e-5 it stopped within one step at any step
+        # we use, whatever the friction model.
+        armature: 2.0e-4
+        # Dry friction of a seated bolt: a threshold at rest (the noslip solver) and a constant
+        # torque against the motion while it turns (sim.dry_friction: the friction constraint at
+        # the stiffest time constant MuJoCo allows):
         # 0.2 N m is more than the drive's 40 N can apply at the head's corner radius (4.2 mm:
         # 0.17 N m), so only a tool that applies torque about the bolt axis turns it.
         frictionloss: 0.2
@@ -104,12 +109,13 @@ milestones:
   # (name, knot window end); the gates are in hot_core/tasks/torque_bolt.py, thresholds here
   - {name: align, end_knot: 3}
   - {name: engage, end_knot: 6}
-  - {name: turn, end_knot: 12}
+  - {name: turn, end_knot: 12, credit: torque}   # only the torque group's parts may turn the bolt
 thresholds:
   pre_engage_offset: 0.013     # reference: pre-engage target 1.3 out along the bolt axis
   align_distance: 0.002        # reference 0.2
   engage_distance: 0.002       # reference 0.2
   turn_angle_deg: 110.0        # success needs >= 110 deg
+  credit_share: 0.9            # of the turn made while the torque group's parts, and no other part, last touched the bolt
   target_angle_deg: 120.0
   final_pose_error: 0.003      # reference 0.3
   max_penetration: 0.001       # at every check instant (1 mm)

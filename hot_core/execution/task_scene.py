@@ -411,7 +411,7 @@ class SceneMerge:
             self._water(spec, water)
 
     def _water(self, spec, water):
-        from hot_core.sim import water as water_mod
+        from hot_core.sim import passive as water_mod
         # body ids exist only after compiling; the execution compiles the same
         # spec again, so the ids found on this probe are the ones it will have
         probe = spec.compile()

@@ -214,7 +214,7 @@ class BuiltModel:
     markers: dict            # group label -> site id
     marker_sensor: dict      # group label -> sensordata address (3 values)
     contact_sensor: dict     # scene body name -> sensordata address (found, dist)
-    force_sensor: dict       # scene geom name -> sensordata address (found, net force xyz)
+    touch_sensor: dict       # (tool geom, scene body or geom) -> sensordata address (found, net force xyz on the tool geom)
     handle_quat_sensor: int  # sensordata address of the tool frame quaternion (4)
     handle_pos_sensor: int   # sensordata address of the handle centre (3)
     scene_qpos: dict         # scene joint name -> qpos address
@@ -267,7 +267,9 @@ def _add_scene_geom(body, g: dict, path, defaults: dict):
 
 def build_spec(task, geometry: ToolGeometry, timestep: float | None = None,
                overrides: dict | None = None) -> tuple[mujoco.MjSpec, dict]:
-    """The MjSpec of a task's scene holding `geometry` (task: a loaded hot_core.tasks.Task)."""
+    """The MjSpec of a task's scene holding `geometry` (task: a loaded hot_core.tasks.Task;
+    its rules' CREDIT_BODIES get per-tool-part contact sensors)."""
+    credit_bodies = getattr(task.rules, "CREDIT_BODIES", ()) if task.simulated else ()
     cfg = task.config(overrides)
     path = task.path
     sim, scene, mount, drive = cfg["sim"], cfg["scene"], cfg["mount"], cfg["drive"]
@@ -294,6 +296,12 @@ def build_spec(task, geometry: ToolGeometry, timestep: float | None = None,
     if "viscosity" in sim:
         opt.viscosity = float(sim["viscosity"])
     defaults = {"solref": list(need(sim, "contact_solref", path)), "solimp": list(need(sim, "contact_solimp", path))}
+    # Dry joint friction that stays dry in motion: MuJoCo's frictionloss is a soft constraint
+    # whose default time constant (20 ms) brakes a moving nail like a ~10 ms exponential damper
+    # (at 1 m/s: 8.4-9.2 mm where 45 N of Coulomb friction stops it in 2.2 mm) and lets the
+    # constraint push along the motion; at 2 steps (the stiffest MuJoCo allows) it is a
+    # threshold at rest and a constant force against the motion, at every step size
+    dry = [2.0 * opt.timestep, 1.0] if sim.get("dry_friction", True) else None
     if sim.get("disable_refsafe"):
         opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_REFSAFE)
 
@@ -337,6 +345,8 @@ def build_spec(task, geometry: ToolGeometry, timestep: float | None = None,
                 jn.damping = [float(j.get("damping", 0.0)), 0.0, 0.0]
                 jn.armature = float(j.get("armature", 0.0))
                 jn.frictionloss = float(j.get("frictionloss", 0.0))
+                if dry is not None and jn.frictionloss > 0:
+                    jn.solref_friction = dry
                 if "range" in j:
                     jn.limited = mujoco.mjtLimited.mjLIMITED_TRUE
                     jn.range = j["range"]
@@ -457,18 +467,31 @@ def build_spec(task, geometry: ToolGeometry, timestep: float | None = None,
         se.reftype = mujoco.mjtObj.mjOBJ_BODY
         se.refname = name
         se.intprm = [1 | 8, 1, 1]   # data = found | dist, reduce = mindist, num = 1
-    # net contact force of the tool on named scene geoms (found, force xyz in the world frame),
-    # for tasks whose milestones ask where a force acts (a claw under a nail's cap)
+    # Which part of the tool touches what: for every tool geom (the handle, each head) its
+    # contact with each scene body a milestone credits (found, net force xyz in the world frame,
+    # on the tool geom) and with each named scene geom (a nail cap's parts), so that a milestone
+    # credits only the work of the function group the task assigns it (hot_core.tasks.base.Rules)
+    info["credit_bodies"] = list(credit_bodies or [])
     info["force_geoms"] = list(cfg.get("contact_force_geoms", []))
-    for name in info["force_geoms"]:
-        se = spec.add_sensor()
-        se.name = f"force_{name}"
-        se.type = mujoco.mjtSensor.mjSENS_CONTACT
-        se.objtype = mujoco.mjtObj.mjOBJ_GEOM
-        se.objname = name
-        se.reftype = mujoco.mjtObj.mjOBJ_BODY
-        se.refname = "tool"
-        se.intprm = [1 | 2, 3, 1]   # data = found | force, reduce = net force, num = 1
+    tool_geoms = ["handle"] + [f"head_{i}" for i in range(1, len(geometry.bodies))]
+    for part in tool_geoms:
+        for kind, names in ((mujoco.mjtObj.mjOBJ_BODY, info["credit_bodies"]), (mujoco.mjtObj.mjOBJ_GEOM, info["force_geoms"])):
+            for name in names:
+                se = spec.add_sensor()
+                se.name = f"touch_{part}_{name}"
+                se.type = mujoco.mjtSensor.mjSENS_CONTACT
+                se.objtype = mujoco.mjtObj.mjOBJ_GEOM
+                se.objname = part
+                se.reftype = kind
+                se.refname = name
+                se.intprm = [1 | 2, 3, 1]   # data = found | force, reduce = netforce, num = 1
+    cap = drive.get("force_cap")
+    if cap is not None:
+        # the slides' forces together capped as a magnitude (hot_core/sim/passive.py), as the
+        # arm's compliant wrist caps its force (config/arm.yaml compliant_wrist.force_limit_max)
+        num = spec.add_numeric()
+        num.name = "hot_drive_cap"
+        num.data = [0.0] * 9
     water = cfg.get("water")
     if water:
         for key in ("level_z", "density", "drag_coefficient", "rot_damping", "bodies", "region"):
@@ -501,9 +524,18 @@ def build_model(task, geometry: ToolGeometry, timestep: float | None = None,
     m = spec.compile()
     if info["gripper_housing"] == "setpoint":
         info["gripper_probe"] = GripperProbe(spec, geometry, info["cfg"], task.path, m.nq)
+    cap = info["cfg"]["drive"].get("force_cap")
+    if cap is not None:
+        from hot_core.sim import passive
+        passive.install()
+        slide = info["cfg"]["drive"]["slide"]
+        names = [f"tool_{n}" for n in TOOL_DOF[:3]]
+        dofs = [int(m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)]) for n in names]
+        acts = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_ACTUATOR, f"drive_{n}") for n in TOOL_DOF[:3]]
+        passive.configure_drive_cap(m, float(cap), float(slide["kp"]), float(slide["kv"]), dofs, acts)
     water = info["cfg"].get("water")
     if water:
-        from hot_core.sim import water as water_mod
+        from hot_core.sim import passive as water_mod
         water_mod.install()
         balls = []
         for name in water["bodies"]:
@@ -536,7 +568,9 @@ def index_model(m: mujoco.MjModel, task: str, geometry: ToolGeometry, info: dict
         markers={g.label: mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"marker_{g.label}") for g in geometry.groups},
         marker_sensor={g.label: sadr(f"marker_pos_{g.label}") for g in geometry.groups},
         contact_sensor={n: sadr(f"contact_{n}") for n in info["contact_bodies"] + ["world"]},
-        force_sensor={n: sadr(f"force_{n}") for n in info.get("force_geoms", [])},
+        touch_sensor={(part, n): sadr(f"touch_{part}_{n}")
+                      for part in ["handle"] + [f"head_{i}" for i in range(1, len(geometry.bodies))]
+                      for n in info.get("credit_bodies", []) + info.get("force_geoms", [])},
         handle_quat_sensor=sadr("handle_quat"),
         handle_pos_sensor=sadr("handle_pos"),
         scene_qpos=scene_qpos, scene_qvel=scene_qvel,

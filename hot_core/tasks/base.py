@@ -14,7 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.ndimage import minimum_filter1d
 
 from hot_core.errors import ConfigError
 from hot_core.sim.rollout import Simulator, Trace
@@ -36,6 +35,36 @@ class Outcome:
     feasible: bool = True
     reason: str = ""
     details: dict = field(default_factory=dict)
+
+
+@dataclass
+class Check:
+    """One condition of a milestone: a named quantity (B,) and the limit it must stay on the
+    right side of (op "<=" or ">="), in SI units (`unit`: "m" is shown in mm), read at trace
+    index `step` (default: the milestone's knot). A yes/no condition is a 0/1 value >= 1."""
+    label: str
+    value: np.ndarray
+    op: str
+    limit: float
+    unit: str = ""
+    step: object = None
+
+    @property
+    def ok(self) -> np.ndarray:
+        v = np.asarray(self.value, float)
+        return v <= self.limit if self.op == "<=" else v >= self.limit
+
+    @property
+    def display_unit(self) -> str:
+        return {"m": "mm", "m/s": "mm/s"}.get(self.unit, self.unit)
+
+    def show(self, v: float) -> float:
+        return round(v * 1000.0, 4) if self.unit in ("m", "m/s") else round(v, 4)
+
+
+def flag(label: str, value: np.ndarray, step=None) -> Check:
+    """A yes/no condition as a Check."""
+    return Check(label, np.asarray(value, float), ">=", 1.0, "", step)
 
 
 class Rules:
@@ -133,59 +162,111 @@ class Rules:
             tr.gripper_pen = pen
         return pen
 
-    def held_penetration(self, pen: np.ndarray) -> np.ndarray:
-        """(B, N) from (B, N) per-step penetration: the depth held for at least
-        thresholds.penetration_hold_s (the deepest the tool stayed over a window that long;
-        0 or absent: every step counts). MuJoCo's soft contact yields for about its time
-        constant on an impact (a strike at v sinks ~ v tau / e: 2.4 mm at 1.6 m/s, tau 4 ms)
-        where a steel cap would not; the severe depth still applies at every step."""
-        hold = float(self.th.get("penetration_hold_s", 0.0))
-        w = int(round(hold / self.sim.dt))
-        if w <= 1:
-            return pen
-        return minimum_filter1d(pen, size=w, axis=1, mode="nearest")
+    def pen_check(self, tr: Trace, j: int) -> "Check":
+        """The tool stayed within max_penetration at every step of the window up to j."""
+        pen = self.tool_penetration(tr)[:, :j + 1]
+        return Check("deepest tool penetration into the scene", pen.max(axis=1), "<=", self.thr("max_penetration"),
+                     "m", pen.argmax(axis=1))
 
-    def pen_ok(self, tr: Trace, j: int) -> np.ndarray:
-        """(B,) the tool stayed within max_penetration (held, see held_penetration) at every
-        step of the window up to j."""
-        held = self.held_penetration(self.tool_penetration(tr)[:, :j + 1])
-        return held.max(axis=1) <= self.thr("max_penetration")
-
-    def deepest_overlap(self, tr: Trace, held: bool = False) -> tuple[float, str]:
-        """The deepest penetration of the whole rollout (row 0) and the scene body it was into
-        (held: the deepest held for penetration_hold_s)."""
+    def deepest_overlap(self, tr: Trace) -> tuple[float, str, int]:
+        """The deepest penetration of the whole rollout (row 0), the scene body it was into and
+        the step it happened at."""
         names = list(self.b.contact_sensor)
-        pens = [self.penetration(tr, n)[:1] for n in names]
+        pens = [self.penetration(tr, n)[0] for n in names]
         grip = self.gripper_penetration(tr)
         if grip is not None:
             names.append("gripper")
-            pens.append(grip[:1])
-        depth = np.array([(self.held_penetration(p) if held else p).max() for p in pens])
+            pens.append(grip[0])
+        depth = np.array([p.max() for p in pens])
         i = int(np.argmax(depth))
+        step = int(np.argmax(pens[i]))
         if names[i] == "gripper":
-            return float(depth[i]), "the scene (the arm's gripper at the drive's set-point)"
-        return float(depth[i]), ("the scene's static geometry" if names[i] == "world" else names[i])
+            return float(depth[i]), "the scene (the arm's gripper at the drive's set-point)", step
+        return float(depth[i]), ("the scene's static geometry" if names[i] == "world" else names[i]), step
 
     def penetration_verdict(self, tr: Trace) -> tuple[bool, bool, str, dict]:
         """(feasible, within the limit at every step, reason, details) for the whole rollout:
         deeper than severe_penetration anywhere is infeasible; a success needs at most
-        max_penetration anywhere, at any time (held for penetration_hold_s where a task sets it)."""
-        depth, where = self.deepest_overlap(tr)
-        det = {"max_penetration_m": depth, "max_penetration_into": where}
+        max_penetration anywhere, at every step (no holding window: a strike must be slow
+        enough, or the contact stiff enough, that the tool never sinks deeper)."""
+        depth, where, step = self.deepest_overlap(tr)
+        t = float(tr.t[min(step, len(tr.t) - 1)])
+        det = {"max_penetration_m": depth, "max_penetration_into": where, "max_penetration_t_s": t}
         if depth > self.thr("severe_penetration"):
-            return False, False, f"severe overlap: tool {depth * 1000:.1f} mm into {where}", det
-        hold = float(self.th.get("penetration_hold_s", 0.0))
-        if hold:
-            depth, where = self.deepest_overlap(tr, held=True)
-            det["held_penetration_m"] = depth
+            return False, False, f"severe overlap: tool {depth * 1000:.1f} mm into {where} at t = {t:.3f} s", det
         if depth > self.thr("max_penetration"):
-            held = f" for {hold * 1e3:g} ms" if hold else ""
-            return True, False, (f"penetration: tool {depth * 1000:.2f} mm into {where}{held} "
+            return True, False, (f"penetration: tool {depth * 1000:.2f} mm into {where} at t = {t:.3f} s "
                                  f"(limit {self.thr('max_penetration') * 1000:.1f} mm)"), det
         return True, True, "", det
 
     def scene_q(self, tr: Trace, joint: str) -> np.ndarray:
         return tr.qpos[:, :, self.b.scene_qpos[joint]]
+
+    # ---- which part of the tool did the work (milestones[].credit) ----
+    # A milestone that names a function group credits only motion that group's parts caused:
+    # the rules list the scene bodies they credit (CREDIT_BODIES), every tool part (the
+    # handle, each head) has a contact sensor against each (hot_core.sim.scene), and a scene
+    # body's motion at a step is the work of the last part that touched it (a pushed ball
+    # rolls on, a struck nail slides on for a few steps under its dry friction).
+    CREDIT_BODIES: tuple = ()
+
+    def parts(self, label: str | None = None) -> list[str]:
+        """Tool geoms of a function group (its root's subtree: Body.group), or every part."""
+        if label is None:
+            return ["handle"] + [f"head_{i}" for i in range(1, len(self.geometry.bodies))]
+        k = [g.label for g in self.geometry.groups].index(label)
+        return [f"head_{i}" for i, b in enumerate(self.geometry.bodies) if i > 0 and b.group == k]
+
+    def touching(self, tr: Trace, part: str, target: str) -> np.ndarray:
+        """(B, N) whether a tool part touches a scene body or geom at each step."""
+        return tr.sensor[:, :, self.b.touch_sensor[(part, target)]] > 0
+
+    def touch_force(self, tr: Trace, part: str, target: str) -> np.ndarray:
+        """(B, N, 3) the net contact force of a tool part on a scene body or geom (world frame)."""
+        a = self.b.touch_sensor[(part, target)]
+        found = tr.sensor[:, :, a] > 0
+        return np.where(found[..., None], tr.sensor[:, :, a + 1:a + 4], 0.0)
+
+    def credit(self, s: int) -> str | None:
+        """The function group milestone s credits (its YAML's milestones[s].credit), or None."""
+        return self.cfg["milestones"][s].get("credit")
+
+    def owned(self, tr: Trace, target: str, label: str) -> np.ndarray:
+        """(B, N) 1.0 where the last tool part to touch `target` (up to that step) belongs to
+        group `label` and no other part touches it then; 0.0 where another part was the last,
+        or none yet."""
+        mine = set(self.parts(label))
+        own = np.zeros(tr.sensor.shape[:2], bool)
+        other = np.zeros_like(own)
+        for part in self.parts():
+            t = self.touching(tr, part, target)
+            if part in mine:
+                own |= t
+            else:
+                other |= t
+        state = np.where(other, 0, np.where(own, 1, -1))
+        n = state.shape[1]
+        idx = np.where(state >= 0, np.arange(n)[None, :], 0)
+        np.maximum.accumulate(idx, axis=1, out=idx)
+        filled = np.take_along_axis(state, idx, axis=1)
+        return (filled > 0).astype(float)
+
+    def credited_share(self, tr: Trace, motion: np.ndarray, target: str, label: str | None, k0: int = 0,
+                       j: int | None = None) -> np.ndarray:
+        """(B,) the share of `motion` ((B, N) a scene quantity that grows as the milestone's work
+        is done) over steps k0..j made while `label`'s group owned `target` (owned); 1 where
+        nothing moved or no group is credited. The force sampled at the start of a step is
+        the one that acts during it (Trace)."""
+        if label is None:
+            return np.ones(motion.shape[0])
+        j = motion.shape[1] - 1 if j is None else j
+        k0 = max(k0, 0)
+        if j <= k0:
+            return np.ones(motion.shape[0])
+        rise = np.maximum(np.diff(motion[:, k0:j + 1], axis=1), 0.0)
+        own = self.owned(tr, target, label)[:, k0 + 1:j + 1]
+        total = rise.sum(axis=1)
+        return np.where(total > 1e-12, (rise * own).sum(axis=1) / np.maximum(total, 1e-12), 1.0)
 
     def effort(self, tr: Trace) -> np.ndarray:
         """(B,) mean squared drive error over the bounds: large when the tool is jammed."""
@@ -228,12 +309,22 @@ class Rules:
     def stage_loss(self, s: int, tr: Trace, action: np.ndarray, step0: int) -> np.ndarray:
         raise NotImplementedError
 
-    # A task's `_gate(tr, step0, s)` returns (passed, progress within the stage); the gate and
-    # the ordered milestone walk below are shared, and every penetration is the whole tool's
-    # into the whole scene (tool_penetration). A task adds `final_details`.
+    # A task's `_gate(tr, step0, s)` returns (checks, progress): the milestone's checks (Check:
+    # a named quantity, its limit, where it is read), all of which must hold, and the progress
+    # within the stage. The gate, the ordered milestone walk and the explanation of the first
+    # failed milestone are shared; every penetration is the whole tool's into the whole scene
+    # (tool_penetration, pen_check). A task adds `final_details`.
 
     def _gate(self, tr: Trace, step0: int, s: int):
         raise NotImplementedError
+
+    def gate(self, tr: Trace, step0: int, s: int):
+        """(passed (B,), progress (B,), checks) of milestone s."""
+        checks, progress = self._gate(tr, step0, s)
+        ok = np.ones(tr.qpos.shape[0], bool)
+        for c in checks:
+            ok &= c.ok
+        return ok, progress, checks
 
     def final_details(self, tr: Trace) -> dict:
         return {}
@@ -243,32 +334,52 @@ class Rules:
         the last optimizer.gate_hold_s of the stage where that names it."""
         self._margin_on = True
         try:
-            ok = self._gate(tr, step0, s)[0] & tr.valid
+            ok = self.gate(tr, step0, s)[0] & tr.valid
             hold = int(round(float(self.gate_hold_s.get(self.stages[s].name, 0.0)) / self.sim.dt))
             for shift in range(1, hold + 1):
                 self._hold_shift = shift
-                ok = ok & self._gate(tr, step0, s)[0]
+                ok = ok & self.gate(tr, step0, s)[0]
             return ok
         finally:
             self._margin_on = False
             self._hold_shift = 0
 
+    def explain(self, tr: Trace, s: int, checks) -> dict:
+        """Why milestone s failed on row 0: each failed check with its quantity, limit, value and
+        instant, and a sentence that says it."""
+        failed = []
+        j = self.knot_index(self.stages[s].k1, 0)
+        for c in checks:
+            if bool(c.ok[0]):
+                continue
+            step = j if c.step is None else int(np.asarray(c.step).reshape(-1)[0] if np.ndim(c.step) else c.step)
+            t = float(tr.t[min(max(step, 0), len(tr.t) - 1)])
+            failed.append({"check": c.label, "value": c.show(float(c.value[0])), "limit": c.show(c.limit),
+                           "op": c.op, "unit": c.display_unit, "t_s": round(t, 4)})
+        text = "; ".join(f"{f['check']} {f['value']:g} {f['unit']} (needs {f['op']} {f['limit']:g}) at t = {f['t_s']:.3f} s"
+                         for f in failed)
+        return {"milestone": self.stages[s].name, "checks": failed,
+                "reason": f"{self.stages[s].name} not reached: {text}" if text else ""}
+
     def outcome(self, tr: Trace) -> Outcome:
         feasible, within, why, det = self.penetration_verdict(tr)
         reached, progress = 0, 1.0
         for s in range(len(self.stages)):
-            ok, val = self._gate(tr, 0, s)
+            ok, val, checks = self.gate(tr, 0, s)
             det[self.stages[s].name] = float(val[0])
             if ok[0]:
                 reached += 1
                 continue
             progress = float(val[0])
+            det["failed"] = self.explain(tr, s, checks)
             break
         det.update(self.final_details(tr))
         success = reached == len(self.stages) and feasible and within
         if reached == len(self.stages) and not success:
             # every gate passed, but the tool went too deep between them: the last milestone is not reached
             reached, progress = reached - 1, 0.99
+        if not why and "failed" in det:
+            why = det["failed"]["reason"]
         return Outcome(reached, float(np.clip(progress, 0, 1)), success, feasible, why, det)
 
     def feasibility(self) -> str:

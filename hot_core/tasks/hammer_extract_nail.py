@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from hot_core.rotations import quat_to_mat
-from hot_core.tasks.base import Rules
+from hot_core.tasks.base import Check, Rules, flag
 from hot_core.tasks.boxes import X, Y, Z, PartialGeometry, TerminalGeometry, clip01, direction, free, touches_handle
 
 
@@ -15,7 +15,8 @@ class HammerExtractNail(Rules):
     THRESHOLDS = ("approach_scale", "cap_top_down", "contact_distance", "down_depth", "down_target",
                   "engage_distance", "engage_point", "engage_progress_scale", "guess_extra_lift",
                   "hook_zone_hi", "hook_zone_lo", "pre_engage_offset", "premature_lift", "pried_share",
-                  "pry_force", "transfer_distance", "transfer_scale", "up_lift", "up_target")
+                  "pry_force", "transfer_distance", "transfer_scale", "up_lift", "up_target", "credit_share", "strike_lift", "strike_press",
+                  "strike_period")
     LOSS = ("geometry", "impact", "impact_speed", "interaction", "outcome", "pose_scale", "regularization")
 
     def __init__(self, *a, **k):
@@ -34,16 +35,26 @@ class HammerExtractNail(Rules):
         return np.linalg.norm(np.maximum(lo - p, 0.0) + np.maximum(p - hi, 0.0), axis=-1)
 
     def stage_guess(self, s, x, a, b, start):
-        """The extract stage starts from a straight pull: the engaged claw raised along world +z
+        """The hammering stage starts from repeated blows (the strike_* thresholds); the extract
+        stage from a straight pull: the engaged claw raised along world +z
         by the lift the milestone needs (plus its margin), from `start` (this task ramps from
         the tool, optimizer.ramp_from: an engage that presses the claw against the shaft leaves
         the set-point millimetres away, and pulling from there drags the slot off the shaft)."""
-        if s != len(self.stages) - 1:
-            return None
         R = quat_to_mat(np.asarray(self.cfg["mount"]["root_quat"], dtype=float))
         up_in_root = R.T @ np.array([0.0, 0.0, 1.0])   # the drive's x, y, z are root-frame
         n = b - a
         blk = np.repeat(np.asarray(start, float)[None], n, axis=0)
+        if s == 1:
+            # blows: every strike_period knots the set-point rises strike_lift above where the
+            # tool rests on the cap, then drops strike_press below it (the drive, capped, pushes);
+            # the envelope shapes each into what the arm can move
+            period = max(2, int(self.thr("strike_period")))
+            phase = np.arange(n) % period
+            rise = np.where(phase < period // 2, self.thr("strike_lift"), -self.thr("strike_press"))
+            blk[:, :3] += rise[:, None] * up_in_root[None]
+            return np.clip(blk, -self.sim.bounds, self.sim.bounds)
+        if s != len(self.stages) - 1:
+            return None
         lift = self.thr("up_target") + self.thr("guess_extra_lift")
         blk[:, :3] += np.linspace(1.0 / n, 1.0, n)[:, None] * lift * up_in_root[None]
         return np.clip(blk, -self.sim.bounds, self.sim.bounds)
@@ -54,41 +65,55 @@ class HammerExtractNail(Rules):
 
 
     CAP_PARTS = ("left", "right", "near", "mid", "far")
+    CREDIT_BODIES = ("nail_down",)
 
-    def cap_lift_force(self, tr, part):
-        """(B, N) upward force of the tool on one part of the up-nail's cap (N, >= 0). The contact
-        sensor's net force is the one its second object (the tool) receives, in the world frame:
-        the force on the cap is its negative (measured: a block pushing a cap up reads -z)."""
-        a = self.b.force_sensor[f"nail_up_cap_{part}"]
-        found, fz = tr.sensor[:, :, a], tr.sensor[:, :, a + 3]
-        return np.where(found > 0, np.maximum(-fz, 0.0), 0.0)
+    def cap_lift(self, tr, part, cap):
+        """(B, N) upward force of one tool part on one part of the up-nail's cap (N, >= 0)."""
+        return np.maximum(self.touch_force(tr, part, f"nail_up_cap_{cap}")[..., 2], 0.0)
 
     def pry_grip(self, tr) -> np.ndarray:
         """(B, N) the claw's grip at each step: the smaller of the upward forces on the cap left
-        and right of the shaft, less whatever pushes up under the cap's middle column (in front
-        of, over or behind the shaft). Positive only for a slot that straddles the shaft."""
-        f = {p: self.cap_lift_force(tr, p) for p in self.CAP_PARTS}
-        return np.minimum(f["left"], f["right"]) - (f["near"] + f["mid"] + f["far"])
+        and right of the shaft by the extract group's parts, each side by parts that touch that
+        side only (a slot: two prongs; one block across the cap's front lifts both sides and is
+        no claw), less whatever else pushes the cap up: any part under its middle column (in
+        front of, over or behind the shaft) and any other part of the tool under its sides."""
+        claw = set(self.parts("extract"))
+        left = right = against = 0.0
+        for part in self.parts():
+            f = {c: self.cap_lift(tr, part, c) for c in self.CAP_PARTS}
+            against = against + f["near"] + f["mid"] + f["far"]
+            if part not in claw:
+                against = against + f["left"] + f["right"]
+                continue
+            alone_l = f["right"] <= 0.01
+            alone_r = f["left"] <= 0.01
+            left = left + np.where(alone_l, f["left"], 0.0)
+            right = right + np.where(alone_r, f["right"], 0.0)
+        return np.minimum(left, right) - against
 
     def pried_share(self, tr, k0, j) -> np.ndarray:
-        """(B,) the share of the up-nail's rise in steps [k0, j] made while every quarter of
-        its cap was gripped (pry_grip >= pry_force): a pry by a slot straddling the shaft, not a
-        push under one side, a wedge at its rim or a squeeze of the shank."""
+        """(B,) the share of the up-nail's rise in steps [k0, j] made while the claw gripped its
+        cap on both sides of the shaft at once (pry_grip >= pry_force): a pry by a slot
+        straddling the shaft, not a push under one side, a wedge at its rim or a squeeze of the
+        shank."""
         up = self.scene_q(tr, "nail_up")[:, max(k0, 0):j + 1]
         grip = self.pry_grip(tr)[:, max(k0, 0):j + 1] >= self.thr("pry_force")
         rise = np.maximum(np.diff(up, axis=1), 0.0)
         # the force sampled at the start of a step is the one that acts during it
         return np.sum(rise * grip[:, 1:], axis=1) / np.maximum(np.sum(rise, axis=1), 1e-9)
 
-    def _touch(self, tr):
-        a = self.b.contact_sensor["nail_down"]
-        return tr.sensor[:, :, a] > 0
+    def _strikes(self, tr):
+        """(B, N) a part of the hammer group touches the down-nail."""
+        hit = np.zeros(tr.sensor.shape[:2], bool)
+        for part in self.parts(self.credit(0) or "hammer"):
+            hit |= self.touching(tr, part, "nail_down")
+        return hit
 
     def _contact_ok(self, tr):
-        """(B, N) hammer touching the cap top with its marker near it and shallow penetration."""
+        """(B, N) the hammer group on the cap with its marker near the cap top."""
         h = self.marker(tr, "hammer")
         near = np.linalg.norm(h - self.cap, axis=-1) <= self.thr("contact_distance")
-        return self._touch(tr) & near & (self.penetration(tr, "nail_down") <= self.thr("max_penetration"))
+        return self._strikes(tr) & near
 
     def stage_loss(self, s, tr, action, step0):
         j = self.knot_index(self.stages[s].k1, step0)
@@ -140,28 +165,38 @@ class HammerExtractNail(Rules):
 
     def _gate(self, tr, step0, s):
         j = self.knot_index(self.stages[s].k1, step0)
-        pen_ok = self.pen_ok(tr, j)
+        pen = self.pen_check(tr, j)
         down, up = self.scene_q(tr, "nail_down"), self.scene_q(tr, "nail_up")
         e = self.marker(tr, "extract")
         if s == 0:
-            ok = self._contact_ok(tr)[:, :j + 1].any(axis=1) & pen_ok
             d = np.min(np.linalg.norm(self.marker(tr, "hammer")[:, :j + 1] - self.cap, axis=-1), axis=1)
-            return ok, 1 - d / self.thr("approach_scale")
+            return ([flag("a hammer-group part on the down-nail's cap, its marker at the cap top",
+                          self._contact_ok(tr)[:, :j + 1].any(axis=1)), pen], 1 - d / self.thr("approach_scale"))
         if s == 1:
-            return (down[:, j] >= self.thr("down_depth")) & pen_ok, down[:, j] / self.thr("down_depth")
-        held = down[:, j] >= self.thr("down_depth")
+            k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
+            group = self.credit(s)
+            share = self.credited_share(tr, down, "nail_down", group, k0, j)
+            return ([Check("down-nail depth", down[:, j], ">=", self.thr("down_depth"), "m"),
+                     Check(f"share of the descent the {group or 'tool'} group's blows made", share, ">=",
+                           self.thr("credit_share")), pen],
+                    np.minimum(down[:, j] / self.thr("down_depth"), np.where(share >= self.thr("credit_share"), 1.0, 0.5)))
+        held = Check("down-nail depth (it stays down)", down[:, j], ">=", self.thr("down_depth"), "m")
+        early = Check("up-nail lifted before the pry", up[:, j], "<=", self.thr("premature_lift"), "m")
         if s == 2:
             d = self._zone_dist(e[:, j], self.offset)
-            return ((d <= self.thr("transfer_distance")) & held & pen_ok & (up[:, j] <= self.thr("premature_lift")),
-                    1 - d / self.thr("transfer_scale"))
+            return ([Check("extract marker to the transfer zone", d, "<=", self.thr("transfer_distance"), "m"),
+                     held, early, pen], 1 - d / self.thr("transfer_scale"))
         if s == 3:
             d = self._zone_dist(e[:, j])
-            ok = (d <= self.thr("engage_distance")) & held & pen_ok & (up[:, j] <= self.thr("premature_lift"))
-            return ok, 1 - d / self.thr("engage_progress_scale")
+            return ([Check("extract marker to the hook zone under the up-nail's cap", d, "<=",
+                           self.thr("engage_distance"), "m"), held, early, pen],
+                    1 - d / self.thr("engage_progress_scale"))
         k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
-        pried = self.pried_share(tr, k0, j) >= self.thr("pried_share")
+        share = self.pried_share(tr, k0, j)
         lift = up[:, j] / self.thr("up_target")
-        return (up[:, j] >= self.thr("up_lift")) & held & pen_ok & pried, np.where(pried, lift, 0.5 * lift)
+        return ([Check("up-nail lift", up[:, j], ">=", self.thr("up_lift"), "m"),
+                 Check("share of the rise the extract group's claw pried", share, ">=", self.thr("pried_share")),
+                 held, pen], np.where(share >= self.thr("pried_share"), lift, 0.5 * lift))
 
     def final_details(self, tr):
         k0 = self.knot_index(self.stages[-1].k0 - 1, 0) + 1

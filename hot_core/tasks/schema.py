@@ -122,7 +122,7 @@ SCHEMA = Key("mapping", "a task file", keys={
         "viscosity": Key("number", "MuJoCo medium viscosity", unit="Pa s"),
         "disable_refsafe": Key("bool", "let solref time constants go below 2 steps"),
     }),
-    "water": Key("mapping", "a pool: buoyancy and drag below a surface (hot_core/sim/water.py)", keys={
+    "water": Key("mapping", "a pool: buoyancy and drag below a surface (hot_core/sim/passive.py)", keys={
         "level_z": Key("number", "the surface's height", required=True, unit="m"),
         "density": Key("number", "water density", required=True, unit="kg/m^3"),
         "drag_coefficient": Key("number", "sphere drag coefficient", required=True),

@@ -1,13 +1,13 @@
 """ScoopBalls: slide the scoop group under two balls floating in a pool
 (approach), sweep so both balls are inside the group's box (sweep), and lift
 them clear of the water while they stay inside (lift). Numbers are in
-config/tasks/scoop_balls.yaml; the water is hot_core/sim/water.py."""
+config/tasks/scoop_balls.yaml; the water is hot_core/sim/passive.py."""
 from __future__ import annotations
 
 import numpy as np
 
 from hot_core.rotations import quat_rotate, quat_rotate_inv
-from hot_core.tasks.base import Rules
+from hot_core.tasks.base import Check, Rules, flag
 from hot_core.tasks.boxes import X, Y, Z, PartialGeometry, TerminalGeometry, clip01, free
 
 BALLS = ("ball3", "ball4")
@@ -17,7 +17,8 @@ class ScoopBalls(Rules):
     THRESHOLDS = ("approach_angle_deg", "approach_ball_motion", "approach_distance", "approach_offset",
                   "ball_radius", "capture_scale", "carry_fraction", "lift_height", "lift_pitch_deg",
                   "marker_lift_height", "payload_clearance", "pool_wall_top_z", "support_z",
-                  "sweep_offset")
+                  "sweep_offset", "credit_share")
+    CREDIT_BODIES = BALLS
     LOSS = ("angle", "carry_angle_deg", "geometry", "interaction", "outcome", "pose_scale",
             "regularization")
 
@@ -105,7 +106,7 @@ class ScoopBalls(Rules):
 
     def _gate(self, tr, step0, s):
         j = self.knot_index(self.stages[s].k1, step0)
-        pen_ok = self.pen_ok(tr, j)
+        pen = self.pen_check(tr, j)
         m = self.marker(tr, "scoop")
         if s == 0:
             d = np.linalg.norm(m[:, j, :2] - self.approach_xy, axis=-1)
@@ -113,28 +114,42 @@ class ScoopBalls(Rules):
             under = self._lowest(tr)[:, j] <= bottoms
             moved = np.max([np.linalg.norm(self.ball(tr, b)[:, :j + 1, :2] - self.p0[b][:2], axis=-1).max(axis=1)
                             for b in BALLS], axis=0)
-            ang_ok = np.abs(self._angle(tr)[:, j]) <= np.radians(self.thr("approach_angle_deg"))
-            ok = (d <= self.thr("approach_distance")) & under & (moved <= self.thr("approach_ball_motion")) & ang_ok
+            angle = np.degrees(np.abs(self._angle(tr)[:, j]))
+            checks = [Check("scoop marker to the approach point (horizontal)", d, "<=", self.thr("approach_distance"), "m"),
+                      flag("the scoop's lowest part below both balls' bottoms", under),
+                      Check("most a ball has drifted so far", moved, "<=", self.thr("approach_ball_motion"), "m"),
+                      Check("scoop pitch", angle, "<=", self.thr("approach_angle_deg"), "deg"), pen]
             crit = [np.minimum(1.0, self.thr("approach_distance") / np.maximum(d, 1e-9)), under.astype(float),
-                    np.minimum(1.0, self.thr("approach_ball_motion") / np.maximum(moved, 1e-9)), ang_ok.astype(float)]
-            return ok & pen_ok, np.mean(crit, axis=0)
+                    np.minimum(1.0, self.thr("approach_ball_motion") / np.maximum(moved, 1e-9)),
+                    (angle <= self.thr("approach_angle_deg")).astype(float)]
+            return checks, np.mean(crit, axis=0)
         inside = np.array([self._inside(tr, b)[:, j] <= 0.0 for b in BALLS])
         if s == 1:
-            return inside.all(axis=0) & pen_ok, inside.mean(axis=0)
+            return [Check("share of the balls inside the scoop", inside.mean(axis=0), ">=", 1.0), pen], inside.mean(axis=0)
         goal = self.level + self.thr("lift_height")
         high = np.array([self.ball(tr, b)[:, j, 2] >= goal for b in BALLS])
         k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
         carried = np.min([np.mean(self._inside(tr, b)[:, max(k0, 0):j + 1] <= 0.0, axis=1) for b in BALLS], axis=0)
         # the reference's lift gates: the scoop raised, the payload clear of the pool's walls,
         # and the scoop pitched so the balls rest in it rather than balance on a flat plate
-        raised = m[:, j, 2] >= self.support_z + self.thr("marker_lift_height")
-        clear = np.array([self.ball(tr, b)[:, j, 2] - self.r >= self.wall_top + self.thr("payload_clearance")
-                          for b in BALLS]).all(axis=0)
-        pitched = np.abs(self._angle(tr)[:, j]) >= np.radians(self.thr("lift_pitch_deg"))
-        ok = (high.all(axis=0) & inside.all(axis=0) & (carried >= self.thr("carry_fraction"))
-              & raised & clear & pitched)
-        frac = np.mean(np.vstack([high, inside, raised, clear, pitched]), axis=0)
-        return ok & pen_ok, frac
+        raised = m[:, j, 2] - self.support_z
+        clear = np.min([self.ball(tr, b)[:, j, 2] - self.r - self.wall_top for b in BALLS], axis=0)
+        pitch = np.degrees(np.abs(self._angle(tr)[:, j]))
+        # the payload rises resting on the scoop group's parts, not on the handle
+        group = self.credit(s)
+        share = np.min([self.credited_share(tr, self.ball(tr, b)[..., 2], b, group, k0, j) for b in BALLS], axis=0)
+        checks = [flag("both balls lifted to the goal height", high.all(axis=0)),
+                  flag("both balls inside the scoop", inside.all(axis=0)),
+                  Check("least share of the lift the balls rode inside the scoop", carried, ">=", self.thr("carry_fraction")),
+                  Check("scoop marker above the pool's floor", raised, ">=", self.thr("marker_lift_height"), "m"),
+                  Check("lowest ball bottom above the pool's walls", clear, ">=", self.thr("payload_clearance"), "m"),
+                  Check("scoop pitch", pitch, ">=", self.thr("lift_pitch_deg"), "deg"),
+                  Check(f"least share of a ball's rise made resting on the {group or 'tool'} group's parts", share,
+                        ">=", self.thr("credit_share")), pen]
+        frac = np.mean(np.vstack([high, inside, raised >= self.thr("marker_lift_height"),
+                                  clear >= self.thr("payload_clearance"), pitch >= self.thr("lift_pitch_deg"),
+                                  share >= self.thr("credit_share")]), axis=0)
+        return checks, frac
 
     def final_details(self, tr):
         return {f"{b}_final": [round(float(v), 5) for v in self.ball(tr, b)[0, -1]] for b in BALLS}

@@ -5,14 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from hot_core.tasks.base import Rules
+from hot_core.tasks.base import Check, Rules, flag
 from hot_core.tasks.boxes import Y, TerminalGeometry, clip01
 
 BALLS = ("ball1", "ball2")
 
 
 class SweepBalls(Rules):
-    THRESHOLDS = ("ball_radius", "depth_max", "depth_min", "lateral_max", "mouth_x", "rest_speed", "top_z")
+    THRESHOLDS = ("ball_radius", "depth_max", "depth_min", "lateral_max", "mouth_x", "rest_speed", "top_z",
+                  "credit_share")
+    CREDIT_BODIES = BALLS
     LOSS = ("depth_scale", "geometry", "interaction", "lateral_slack", "outcome", "regularization",
             "swing")
 
@@ -78,21 +80,29 @@ class SweepBalls(Rules):
 
     def _gate(self, tr, step0, s):
         j = self.knot_index(self.stages[s].k1, step0)
-        pen_ok = self.pen_ok(tr, j)
+        pen = self.pen_check(tr, j)
         ps = [self.ball(tr, b)[:, j] for b in BALLS]
         if s == 0:
             ratio = np.mean([np.clip((self.x0[b] - p[:, 0]) / (self.x0[b] - self.x_goal), 0, 1) for b, p in zip(BALLS, ps)], axis=0)
             safe_all = np.all([self._safe(p) for p in ps], axis=0)
             # a ball knocked over the back wall has passed the goal line too: it does not count
             kept = np.all([self._depth(p) <= self.thr("depth_max") + self.thr("ball_radius") for p in ps], axis=0)
-            return ((ratio >= 1.0) | safe_all) & kept & pen_ok, ratio * kept
+            # the balls' travel toward the pan is the sweep group's work, not the handle's
+            group = self.credit(s)
+            k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
+            share = np.min([self.credited_share(tr, -self.ball(tr, b)[..., 0], b, group, k0, j) for b in BALLS], axis=0)
+            checks = [flag("both balls over the goal line, or both in the pan", (ratio >= 1.0) | safe_all),
+                      flag("no ball knocked past the pan's back wall", kept),
+                      Check(f"least share of a ball's travel made by the {group or 'tool'} group's parts", share,
+                            ">=", self.thr("credit_share")), pen]
+            return checks, ratio * kept * np.where(share >= self.thr("credit_share"), 1.0, 0.5)
         safe = np.mean([self._safe(p) for p in ps], axis=0)
-        ok = safe >= 1.0
+        checks = [Check("share of the balls inside the pan", safe, ">=", 1.0), pen]
         if s == 2:
-            rest = np.all([np.linalg.norm(self.ball_vel(tr, b)[:, j], axis=-1) <= self.thr("rest_speed") for b in BALLS], axis=0)
-            ok = ok & rest
-            safe = safe * np.where(rest, 1.0, 0.5)
-        return ok & pen_ok, safe
+            speed = np.max([np.linalg.norm(self.ball_vel(tr, b)[:, j], axis=-1) for b in BALLS], axis=0)
+            checks.insert(1, Check("fastest ball's speed", speed, "<=", self.thr("rest_speed"), "m/s"))
+            safe = safe * np.where(speed <= self.thr("rest_speed"), 1.0, 0.5)
+        return checks, safe
 
     def final_details(self, tr):
         return {f"{b}_final": [round(float(v), 5) for v in self.ball(tr, b)[0, -1]] for b in BALLS}

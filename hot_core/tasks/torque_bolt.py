@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from hot_core.tasks.base import Rules
+from hot_core.tasks.base import Check, Rules
 from hot_core.tasks.boxes import Y, TerminalGeometry, box_distance, clip01, overlap_len, overlaps
 
 
 class TorqueBolt(Rules):
     THRESHOLDS = ("align_distance", "align_progress_scale", "engage_distance", "engage_progress_scale",
                   "final_pose_error", "guess_overshoot", "pre_engage_offset", "target_angle_deg",
-                  "turn_angle_deg")
+                  "turn_angle_deg", "credit_share")
+    CREDIT_BODIES = ("bolt",)
     LOSS = ("axial_scale", "geometry", "interaction", "outcome", "radial_scale", "regularization", "sync")
 
     def __init__(self, *a, **k):
@@ -82,16 +83,26 @@ class TorqueBolt(Rules):
     def _gate(self, tr, step0, s):
         m = self.marker(tr, "torque")
         j = self.knot_index(self.stages[s].k1, step0)
-        pen_ok = self.pen_ok(tr, j)
+        pen = self.pen_check(tr, j)
         if s == 0:
             d = np.linalg.norm(m[:, j] - self.pre, axis=-1)
-            return (d <= self.thr("align_distance")) & pen_ok, 1 - d / self.thr("align_progress_scale")
+            return ([Check("torque marker to the pre-engage point", d, "<=", self.thr("align_distance"), "m"), pen],
+                    1 - d / self.thr("align_progress_scale"))
         if s == 1:
             d = np.linalg.norm(m[:, j] - self.centre, axis=-1)
-            return (d <= self.thr("engage_distance")) & pen_ok, 1 - d / self.thr("engage_progress_scale")
-        theta = self.scene_q(tr, "bolt")[:, j]
+            return ([Check("torque marker to the bolt head's centre", d, "<=", self.thr("engage_distance"), "m"), pen],
+                    1 - d / self.thr("engage_progress_scale"))
+        turn = self.scene_q(tr, "bolt")
+        theta = turn[:, j]
         d = np.linalg.norm(m[:, j] - self.centre, axis=-1)
-        return (theta >= self.turn_ok) & (d <= self.thr("final_pose_error")) & pen_ok, theta / self.turn_ok
+        k0 = self.knot_index(self.stages[s].k0 - 1, step0) + 1
+        group = self.credit(s)
+        share = self.credited_share(tr, turn, "bolt", group, k0, j)
+        return ([Check("bolt angle", np.degrees(theta), ">=", np.degrees(self.turn_ok), "deg"),
+                 Check("torque marker to the bolt head's centre", d, "<=", self.thr("final_pose_error"), "m"),
+                 Check(f"share of the turn made by the {group or 'tool'} group's parts", share, ">=",
+                       self.thr("credit_share")), pen],
+                np.minimum(theta / self.turn_ok, np.where(share >= self.thr("credit_share"), 1.0, 0.99)))
 
     def final_details(self, tr):
         j = self.knot_index(self.stages[-1].k1, 0)

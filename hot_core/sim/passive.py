@@ -1,12 +1,18 @@
-"""Water below a horizontal surface: buoyancy and drag on listed spheres.
+"""Forces MuJoCo has no element for, applied by one passive-force callback:
 
-MuJoCo's own fluid model fills all space, so a pool with a surface needs a
-passive-force callback. A Python mjcb_passive holds the GIL and serializes the
-rollout threads, so the callback is a few lines of C, compiled with gcc on first
-use into a per-user cache and installed through ctypes. It reads its parameters
-from the model's numeric field `hot_water`, so models without it are untouched:
+- water below a horizontal surface: buoyancy and drag on listed spheres (MuJoCo's own
+  fluid model fills all space, so a pool with a surface needs a callback);
+- the drive's force cap as a magnitude: the three slides' servo forces together never
+  exceed drive.force_cap, whichever way they push (MuJoCo limits each actuator on its
+  own: a box, where the arm's compliant wrist is a ball).
 
-    [level_z, density, drag_coefficient, rot_damping, nballs, (body_id, radius) * nballs]
+A Python mjcb_passive holds the GIL and serializes the rollout threads, so the callback
+is a few lines of C, compiled with gcc on first use into a per-user cache and installed
+through ctypes (a Python fallback where no compiler is found). It reads its parameters
+from the model's numeric fields, so models without them are untouched:
+
+    hot_water:     [level_z, density, drag_coefficient, rot_damping, nballs, (body_id, radius) * nballs]
+    hot_drive_cap: [cap, kp, kv, (dof, actuator) * 3]
 
 Forces on a sphere of radius r whose centre is h below the surface (submerged
 depth s = clip(r + h, 0, 2r)):
@@ -27,12 +33,37 @@ import mujoco
 import numpy as np
 
 NUMERIC = "hot_water"
+DRIVE_CAP = "hot_drive_cap"
 
 C_SOURCE = r"""
 #include <math.h>
 #include <mujoco/mujoco.h>
 
+static void drive_cap(const mjModel* m, mjData* d) {
+  /* the slides' position servos (kp (ctrl - q) - kv qdot, each clipped to its own range)
+     scaled back to the cap where together they exceed it */
+  int id = mj_name2id(m, mjOBJ_NUMERIC, "hot_drive_cap");
+  if (id < 0 || m->numeric_size[id] < 9) return;
+  const mjtNum* p = m->numeric_data + m->numeric_adr[id];
+  mjtNum cap = p[0], kp = p[1], kv = p[2], f[3], norm2 = 0;
+  for (int i = 0; i < 3; i++) {
+    int dof = (int)p[3 + 2 * i], act = (int)p[4 + 2 * i];
+    int qadr = m->jnt_qposadr[m->dof_jntid[dof]];
+    mjtNum u = kp * (d->ctrl[act] - d->qpos[qadr]) - kv * d->qvel[dof];
+    if (m->actuator_forcelimited[act]) {
+      mjtNum lo = m->actuator_forcerange[2 * act], hi = m->actuator_forcerange[2 * act + 1];
+      u = u < lo ? lo : (u > hi ? hi : u);
+    }
+    f[i] = u;
+    norm2 += u * u;
+  }
+  if (norm2 <= cap * cap || norm2 <= 0) return;
+  mjtNum scale = cap / sqrt(norm2) - 1.0;
+  for (int i = 0; i < 3; i++) d->qfrc_passive[(int)p[3 + 2 * i]] += scale * f[i];
+}
+
 void hot_water_passive(const mjModel* m, mjData* d) {
+  drive_cap(m, d);
   int id = mj_name2id(m, mjOBJ_NUMERIC, "hot_water");
   if (id < 0) return;
   const mjtNum* p = m->numeric_data + m->numeric_adr[id];
@@ -94,14 +125,33 @@ def _compile() -> Path:
            str(libs[0]), f"-Wl,-rpath,{pkg}", "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
-        raise RuntimeError(f"compiling the water callback failed: {res.stderr.strip()[:400]}")
+        raise RuntimeError(f"compiling the passive callback failed: {res.stderr.strip()[:400]}")
     os.replace(tmp, out)   # atomic: concurrent workers never load a half-written library
     return out
+
+
+def _python_drive_cap(m, d):
+    nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, DRIVE_CAP)
+    if nid < 0 or m.numeric_size[nid] < 9:
+        return
+    p = m.numeric_data[m.numeric_adr[nid]:m.numeric_adr[nid] + 9]
+    cap, kp, kv = p[:3]
+    dofs, acts = p[3::2].astype(int), p[4::2].astype(int)
+    f = np.empty(3)
+    for i, (dof, act) in enumerate(zip(dofs, acts)):
+        u = kp * (d.ctrl[act] - d.qpos[m.jnt_qposadr[m.dof_jntid[dof]]]) - kv * d.qvel[dof]
+        if m.actuator_forcelimited[act]:
+            u = float(np.clip(u, *m.actuator_forcerange[act]))
+        f[i] = u
+    n = float(np.linalg.norm(f))
+    if n > cap:
+        d.qfrc_passive[dofs] += (cap / n - 1.0) * f
 
 
 def _python_callback(m, d):
     """Same forces as the C callback, for machines without a compiler (serializes threads)."""
     try:
+        _python_drive_cap(m, d)
         nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, NUMERIC)
     except Exception:
         return
@@ -128,7 +178,7 @@ def _python_callback(m, d):
 
 
 def install() -> str:
-    """Install the water callback for this process (idempotent). Returns 'c' or 'python'."""
+    """Install the passive callback for this process (idempotent). Returns 'c' or 'python'."""
     if _installed["kind"]:
         return _installed["kind"]
     try:
@@ -149,4 +199,12 @@ def configure(m: mujoco.MjModel, level: float, density: float, drag: float, rot_
     vals = [level, density, drag, rot_damping, len(balls)] + [x for b, r in balls for x in (float(b), float(r))]
     if len(vals) > n:
         raise ValueError("hot_water numeric too small for the listed balls")
+    m.numeric_data[a:a + len(vals)] = vals
+
+
+def configure_drive_cap(m: mujoco.MjModel, cap: float, kp: float, kv: float, dofs, actuators):
+    """Fill the model's hot_drive_cap numeric for its three slides."""
+    nid = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_NUMERIC, DRIVE_CAP)
+    a = m.numeric_adr[nid]
+    vals = [cap, kp, kv] + [x for dof, act in zip(dofs, actuators) for x in (float(dof), float(act))]
     m.numeric_data[a:a + len(vals)] = vals
