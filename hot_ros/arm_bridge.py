@@ -3,6 +3,7 @@ ros2_control joint_trajectory_controller, tracking back from sensor_msgs/JointSt
 
     bridge = JointTrajectoryBridge(node, cfg, trajectory_topic, joint_states_topic)
     report = bridge.execute(plan)     # blocks until the arm reports the plan's end; an ExecutionReport
+    bridge.hold()                     # an empty trajectory: the controller stops where it is
 
 The trajectory carries the timed plan sampled at interface.controller_rate_hz
 (positions, velocities and accelerations; the controller interpolates between
@@ -11,7 +12,9 @@ The joint states the arm publishes from then until the plan's end plus its
 settle time become the report (hot_core.arm.execute.report_from_samples):
 tracking, limits and efforts measured on what the arm did. The arm must be at
 the plan's first point (no approach move is planned): otherwise nothing is
-sent (NotAtStartError). The node must be spinning on another thread.
+sent (NotAtStartError). The node must be spinning on another thread. A job cut short
+(execute's `stopping` set) ends with hold(): ros2_control's joint_trajectory_controller
+takes an empty trajectory as "stop the current one and hold the position".
 """
 from __future__ import annotations
 
@@ -126,3 +129,7 @@ class JointTrajectoryBridge:
             qd = None if qd is None else np.vstack([np.zeros((1, 7)), qd])
             eff = None if eff is None else np.vstack([eff[:1], eff])
         return report_from_samples(plan, t, q, qd, eff, execute_seconds=time.perf_counter() - t_start)
+
+    def hold(self):
+        """Tell the controller to stop following and hold where it is (an empty trajectory)."""
+        self.pub.publish(JointTrajectory(joint_names=list(self.names)))

@@ -3,7 +3,8 @@
 Subscribes
   <trajectory_topic>    trajectory_msgs/JointTrajectory (default
                         /joint_trajectory_controller/joint_trajectory, as ros2_control's
-                        controller): followed from header.stamp (now if zero)
+                        controller): followed from header.stamp (now if zero); an empty
+                        one (no points) stops the trajectory being followed and holds there
 Publishes
   <joint_states_topic>  sensor_msgs/JointState (default /joint_states) at joint_state_rate_hz:
                         the simulated arm, holding still when it has nothing to follow
@@ -55,6 +56,7 @@ class MujocoArmNode(Node):
         self.create_subscription(JointTrajectory, traj_topic, self.on_trajectory, 10)
         self.jobs = queue.Queue()
         self.busy = threading.Event()
+        self.halt = threading.Event()
         self.stopping = threading.Event()
         self.hold_timer = self.create_timer(1.0 / self.rate, self._hold)
         self.worker = threading.Thread(target=self._work, daemon=True)
@@ -72,6 +74,9 @@ class MujocoArmNode(Node):
             self._state(self.get_clock().now().nanoseconds, self.arm.q, np.zeros(7), np.zeros(7))
 
     def on_trajectory(self, msg: JointTrajectory):
+        if not msg.points:      # as ros2_control's controller: stop and hold
+            self.halt.set()
+            return
         self.jobs.put(msg)
 
     def close(self):
@@ -106,6 +111,7 @@ class MujocoArmNode(Node):
             return np.array([np.asarray(r, float)[order] for r in rows]) if all(len(r) == 7 for r in rows) else None
         qd, qdd = opt("velocities"), opt("accelerations")
         start_ns = Time.from_msg(msg.header.stamp).nanoseconds or self.get_clock().now().nanoseconds
+        self.halt.clear()
         self.busy.set()
         rec = self.arm.follow(t, q, qd, qdd)
         factor = max(float(self.get_parameter("realtime_factor").value), 1e-6)
@@ -113,6 +119,11 @@ class MujocoArmNode(Node):
         wall0 = time.monotonic() + (start_ns - self.get_clock().now().nanoseconds) * 1e-9
         for k in range(0, len(rec["t"]), stride):
             if self.stopping.is_set():
+                return
+            if self.halt.is_set():   # hold the last published state (the rest of the record is dropped)
+                self.arm.q = np.asarray(rec["q"][max(0, k - stride)], float).copy()
+                self.get_logger().info(f"stopped at {rec['t'][max(0, k - stride)]:.2f} s of {rec['t'][-1]:.2f} s "
+                                       "(empty trajectory): holding")
                 return
             wait = wall0 + rec["t"][k] / factor - time.monotonic()
             if wait > 0:

@@ -47,7 +47,7 @@ def _multidof(traj: dict) -> MultiDOFJointTrajectory:
 def node_proc():
     proc = subprocess.Popen(
         [sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
-         "-p", "task_scene:=false",
+         "-p", "task_scene:=false", "-p", "preview_unverified:=true", "-p", "execute_bare_trajectories:=true",
          "-p", "joint_state_rate_hz:=100.0"],
         cwd=ROOT, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     yield proc
@@ -85,12 +85,17 @@ def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):
         assert spin_until(lambda: pub_traj.get_subscription_count() > 0, 20)
         pub_traj.publish(_multidof(design.trajectory))
         pub_design.publish(String(data=design.to_json(indent=None)))
-        assert spin_until(lambda: len(reports) >= 1, 60), "no execution report"
-        r = reports[-1]
-        assert r["source"] == "design" and r["refused"] is False, r
-        assert r["success"] is True, r
+        assert spin_until(lambda: len(reports) >= 2, 60), f"no execution report: {reports}"
+        by_source = {x["source"]: x for x in reports}
+        r = by_source["design"]
+        assert r["refused"] is False and r["success"] is True, json.dumps(r)[:2000]
+        assert r["verified"] is False and "previewed" in r["preview"], r
         assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
         assert r["task"] == "torque_bolt"
+        # its copy on hot/trajectory was skipped, and said so
+        skip = by_source["trajectory"]
+        assert skip["refused"] is True and skip["reason"] == "duplicate", skip
+        assert f"#{r['sequence']}" in skip["message"]
         assert spin_until(lambda: len(plans) >= 1, 10)
         plan = plans[-1]
         assert plan.joint_names == [f"joint{i}" for i in range(1, 8)]
@@ -104,25 +109,26 @@ def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):
         bad = synthetic.line()
         bad["position"][7][1] = float("nan")
         pub_design.publish(String(data=json.dumps({"trajectory": bad})))
-        assert spin_until(lambda: len(reports) >= 2, 30)
+        assert spin_until(lambda: len(reports) >= 3, 30)
         r = reports[-1]
         assert r["refused"] is True and r["success"] is False
-        assert r["reason"] == "invalid" and "NaN" in r["message"], r
+        assert r["reason"] == "invalid" and "NaN" in r["message"] and "trajectory.position[7][1]" in r["message"], r
 
-        # 3. a plain handle trajectory on hot/trajectory still executes afterwards
+        # 3. a plain handle trajectory on hot/trajectory still executes afterwards (execute_bare_trajectories)
         pub_traj.publish(_multidof(synthetic.line(length=0.15, duration=1.5)))
-        assert spin_until(lambda: len(reports) >= 3, 60)
+        assert spin_until(lambda: len(reports) >= 4, 60)
         r = reports[-1]
         assert r["source"] == "trajectory" and r["success"] is True, r
         assert r["tracking_rms_m"] <= 0.002
-        # the design's own copy on hot/trajectory was skipped: three reports, one per distinct input
-        spin_until(lambda: len(reports) > 3, 1.5)
-        assert [x["source"] for x in reports] == ["design", "design", "trajectory"], reports
+        # one report per input, in order of arrival: no input executed twice, none unanswered
+        spin_until(lambda: len(reports) > 4, 1.5)
+        assert sorted(x["sequence"] for x in reports) == [1, 2, 3, 4], reports
+        assert len(plans) == 2, "two executions: the Design and the bare trajectory"
     finally:
         rclpy.try_shutdown(context=ctx)
     # the node logged the refusal as a clear line and exits cleanly on SIGINT
     node_proc.send_signal(signal.SIGINT)
     out, _ = node_proc.communicate(timeout=15)
     assert "refused (invalid)" in out
-    assert "skipped here" in out
+    assert "refused (duplicate)" in out
     assert node_proc.returncode in (0, -signal.SIGINT), out
