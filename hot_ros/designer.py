@@ -17,12 +17,17 @@ Publishes (all latched, TRANSIENT_LOCAL, so a late subscriber gets the latest)
   hot/path            nav_msgs/Path: the same poses, for RViz
 
 With reference:=true (or design_file:=FILE) it publishes that one tool, with the
-trajectory stage 1 finds for it, instead of searching. All the work is in
-hot_core; this file declares parameters and converts results to messages.
+trajectory stage 1 finds for it (a certified success then verified by the arm in its task
+scene, as a design run verifies one), instead of searching. Every parameter is checked at
+start, before any run store is created: a wrong one (a type, a negative count, an unknown
+task, an existing run in output_dir without resume:=true) is named in an ERROR line and a
+failed status, and the node exits with status 2. All the work is in hot_core; this file
+declares parameters and converts results to messages.
 """
 import json
 import math
 import threading
+import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -34,27 +39,94 @@ from std_msgs.msg import String
 from trajectory_msgs.msg import MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
 from visualization_msgs.msg import Marker, MarkerArray
 
-# Every parameter of the node, with its default and meaning (empty / -1 / 0: config/run.yaml).
+from hot_ros.parameters import ParameterError, declare
+
+# Every parameter of the node: (default, kind, meaning); empty / -1 / 0: config/run.yaml.
 PARAMETERS = {
-    "task": ("torque_bolt", "task to design a tool for (config/tasks/TASK.yaml)"),
-    "budget": (0, "evaluations in all, calibration included; 0: config/run.yaml"),
-    "workers": (0, "parallel evaluations; 0: one per core"),
-    "backend": ("local", "serial, local or ray"),
-    "seed": (0, "seed of the search and of every evaluation"),
-    "output_dir": ("", "run directory; empty: runs/TASK-sSEED"),
-    "calibration": (-1, "uniform random evaluations before guided search; -1: config/run.yaml"),
-    "resume": (False, "continue the run stored in output_dir"),
-    "reference": (False, "publish the task's reference tool instead of searching"),
-    "design_file": ("", "publish this Design JSON instead of searching"),
-    "evaluator": ("", "test hook: MODULE:FUNCTION replacing hot_core.evaluate:evaluate"),
-    "evaluator_options": ("{}", "JSON object of keyword arguments for the evaluator (quote it on the command "
-                                "line: -p evaluator_options:=\'{\"sleep_s\": 0.1}\')"),
-    "grammar": ("{}", "JSON object of task-grammar overrides, e.g. {\"max_head_links\": 2}"),
-    "timeout_s": (0.0, "wall seconds per evaluation before its worker is killed; 0: config/run.yaml"),
-    "frame_id": ("world", "frame of the task world, for message headers"),
-    "progress_history": (10, "statuses hot/progress keeps for a late subscriber (TRANSIENT_LOCAL depth): "
-                             "how the run started, not only where it is"),
+    "task": ("torque_bolt", str, "task to design a tool for (config/tasks/TASK.yaml)"),
+    "budget": (0, int, "evaluations in all, calibration included; 0: config/run.yaml"),
+    "workers": (0, int, "parallel evaluations; 0: one per core"),
+    "backend": ("local", str, "serial, local or ray"),
+    "seed": (0, int, "seed of the search and of every evaluation (0 or positive)"),
+    "output_dir": ("", str, "run directory; empty: runs/TASK-sSEED"),
+    "calibration": (-1, int, "uniform random evaluations before guided search; -1: config/run.yaml"),
+    "resume": (False, bool, "continue the run stored in output_dir"),
+    "reference": (False, bool, "publish the task's reference tool instead of searching"),
+    "design_file": ("", str, "publish this Design JSON instead of searching"),
+    "evaluator": ("", str, "test hook: MODULE:FUNCTION replacing hot_core.evaluate:evaluate"),
+    "evaluator_options": ("{}", str, "JSON object of keyword arguments for the evaluator (quote it on the command "
+                                     "line: -p evaluator_options:=\'{\"sleep_s\": 0.1}\')"),
+    "grammar": ("{}", str, "JSON object of task-grammar overrides, e.g. {\"max_head_links\": 2}"),
+    "timeout_s": (0.0, float, "wall seconds per evaluation before its worker is killed; 0: config/run.yaml"),
+    "frame_id": ("world", str, "frame of the task world, for message headers"),
+    "progress_history": (10, int, "statuses hot/progress keeps for a late subscriber (TRANSIENT_LOCAL depth): "
+                                  "how the run started, not only where it is"),
 }
+
+
+def _json_object(name: str, text: str) -> dict:
+    try:
+        value = json.loads(text or "{}")
+    except (ValueError, RecursionError) as exc:
+        raise ParameterError(name, f"must be a JSON object, got {text!r} ({exc})") from None
+    if not isinstance(value, dict):
+        raise ParameterError(name, f"must be a JSON object, got {text!r}")
+    return value
+
+
+def check_parameters(p: dict) -> dict:
+    """The designer's parameters checked before anything is created: ParameterError names the
+    first that is wrong. Returns what the work needs: output_dir resolved, the JSON ones parsed."""
+    import re
+    from pathlib import Path
+
+    from hot_core import task_yaml_path
+    from hot_core.run.backends import BACKENDS
+    from hot_core.run.store import store_path
+    out = dict(p)
+    if not re.fullmatch(r"[A-Za-z0-9_]+", p["task"]):
+        raise ParameterError("task", f"must be a task name (letters, digits, _), got {p['task']!r}")
+    try:
+        task_yaml_path(p["task"])
+    except ValueError as exc:
+        raise ParameterError("task", str(exc)) from None
+    for name, low in (("budget", 0), ("workers", 0), ("seed", 0), ("calibration", -1), ("progress_history", 1)):
+        if p[name] < low:
+            raise ParameterError(name, f"must be at least {low}, got {p[name]}"
+                                 + (" (-1: config/run.yaml)" if name == "calibration" else ""))
+    if not (math.isfinite(p["timeout_s"]) and p["timeout_s"] >= 0):
+        raise ParameterError("timeout_s", f"must be 0 (config/run.yaml) or positive seconds, got {p['timeout_s']}")
+    if p["backend"] not in BACKENDS:
+        raise ParameterError("backend", f"must be one of {', '.join(BACKENDS)}, got {p['backend']!r}")
+    out["evaluator_options"] = _json_object("evaluator_options", p["evaluator_options"])
+    out["grammar"] = _json_object("grammar", p["grammar"])
+    if p["evaluator"]:
+        from hot_core.run.worker import load_evaluator
+        try:
+            load_evaluator(p["evaluator"])
+        except ValueError as exc:
+            raise ParameterError("evaluator", str(exc)) from None
+    if p["design_file"]:
+        if not Path(p["design_file"]).is_file():
+            raise ParameterError("design_file", f"no such file: {p['design_file']}")
+        return out
+    if p["reference"]:
+        return out
+    out["output_dir"] = p["output_dir"] or f"runs/{p['task']}-s{p['seed']}"
+    held = store_path(out["output_dir"]).exists()
+    if p["resume"] and not held:
+        from hot_core.run.store import find_run_dir
+        try:
+            held = store_path(find_run_dir(out["output_dir"])).exists()
+        except ValueError as exc:
+            raise ParameterError("output_dir", str(exc)) from None
+        if not held:
+            raise ParameterError("output_dir", f"{out['output_dir']} holds no design run to resume (resume:=true)")
+    if not p["resume"] and held:
+        raise ParameterError("resume", f"output_dir {out['output_dir']} already holds a design run: set "
+                                       "resume:=true to continue it, or give another output_dir")
+    return out
+
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -164,13 +236,18 @@ def trajectory_msgs(traj: dict, frame_id: str, stamp):
 
 
 class DesignerNode(Node):
+    """A node whose parameters are refused has `error` set and no work started: main reports
+    it (a failed status, an ERROR line naming the parameter) and exits nonzero."""
+
     def __init__(self):
         super().__init__("hot_designer")
-        for name, (default, _text) in PARAMETERS.items():
-            self.declare_parameter(name, default)
-        history = int(self.param("progress_history"))
-        if history < 1:
-            raise ValueError(f"parameter progress_history must be at least 1, got {history}")
+        self.error = None
+        self.p = {}
+        try:
+            self.p = check_parameters(declare(self, PARAMETERS))
+        except ParameterError as exc:
+            self.error = exc
+        history = self.p.get("progress_history", PARAMETERS["progress_history"][0])
         self.pub_progress = self.create_publisher(DiagnosticStatus, "hot/progress", QoSProfile(
             depth=history, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE))
         self.pub_design = self.create_publisher(String, "hot/design", LATCHED)
@@ -182,10 +259,18 @@ class DesignerNode(Node):
         self.closing = threading.Event()
         self.done = threading.Event()        # the work ended (finished, stopped or failed)
         self.worker = threading.Thread(target=self._work, daemon=True)
-        self.worker.start()
+        if self.error is None:
+            self.worker.start()
 
     def param(self, name):
-        return self.get_parameter(name).value
+        return self.p[name]
+
+    def refuse(self):
+        """Publish the refusal of the parameters as the run's failed status."""
+        self.get_logger().error(f"not started: {self.error}")
+        self.publish(self.pub_progress, progress_msg({
+            "task": self.p.get("task", ""), "status": "failed", "phase": "failed",
+            "message": f"failed: not started: {self.error}"}))
 
     def publish(self, pub, msg):
         """Publish unless the node is past shutdown (a late callback of the work thread)."""
@@ -220,7 +305,7 @@ class DesignerNode(Node):
     def _design(self):
         from hot_core.run import DesignRun
         task, seed = self.param("task"), int(self.param("seed"))
-        out = self.param("output_dir") or f"runs/{task}-s{seed}"
+        out = self.param("output_dir")
         common = dict(budget=int(self.param("budget")) or None, workers=int(self.param("workers")),
                       backend=self.param("backend"), timeout_s=float(self.param("timeout_s")) or None,
                       progress=False, on_evaluation=self._on_evaluation, on_status=self._on_status)
@@ -230,8 +315,8 @@ class DesignerNode(Node):
             cal = int(self.param("calibration"))
             self.run = DesignRun.create(task, out, seed=seed, calibration=None if cal < 0 else cal,
                                         evaluator=self.param("evaluator") or None,
-                                        evaluator_options=json.loads(self.param("evaluator_options") or "{}"),
-                                        grammar=json.loads(self.param("grammar") or "{}"), **common)
+                                        evaluator_options=self.param("evaluator_options"),
+                                        grammar=self.param("grammar"), **common)
         self.get_logger().info(f"design run for {task} in {out}: budget {self.run.budget}, "
                                f"{self.run.workers} {self.run.backend_name} worker(s)")
         if self.closing.is_set():
@@ -281,6 +366,18 @@ class DesignerNode(Node):
             ev = evaluate(design.task, design, seed=int(self.param("seed")))
             design.action, design.trajectory = ev.action, ev.trajectory
             design.evaluation = {k: v for k, v in ev.to_dict().items() if k not in ("action", "trajectory", "details")}
+            if ev.success and ev.certified:
+                # as a design run does: a certified success counts once the arm executed it in its
+                # task scene (hot_core.design.verification, what the executor acts on)
+                from hot_core.run.design_run import arm_verification
+                verdict = arm_verification(design.task, design.to_dict())
+                design.evaluation["arm"] = verdict
+                if not verdict["success"]:
+                    design.evaluation["success"] = False
+                    design.evaluation["reason"] = "stage-1 success lost under the arm: " + verdict["reason"]
+                self.get_logger().info(f"arm verification in the task scene: "
+                                       f"{'verified' if verdict['success'] else 'lost: ' + verdict['reason']} "
+                                       f"({verdict['wall_s']:.1f} s)")
         e = design.evaluation or {}
         total = e.get("milestones_total") or 0
         from hot_core.run.design_run import milestone_names
@@ -306,15 +403,37 @@ class DesignerNode(Node):
             self.publish(self.pub_path, path)
 
 
+def _after(seconds: float) -> threading.Event:
+    done = threading.Event()
+    timer = threading.Timer(seconds, done.set)
+    timer.daemon = True
+    timer.start()
+    return done
+
+
 def main(args=None):
     from rclpy.signals import SignalHandlerOptions
     from hot_core.stopping import stop_on_signals
+    from rclpy.duration import Duration as RclDuration
+
     from hot_ros.spinning import spin_until_stopped
     # rclpy's own handlers would shut the context down under the work thread's feet
     # (tracebacks from a publish on an invalid context): ours only ask the work to stop.
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = stop_on_signals()
     node = DesignerNode()
+    if node.error is not None:
+        # refused before anything was created: say why (latched, for a subscriber already
+        # listening) and exit nonzero
+        node.refuse()
+        end = time.monotonic() + 2.0
+        while time.monotonic() < end and not stop.is_set() and node.pub_progress.get_subscription_count() == 0:
+            spin_until_stopped(node, stop, done=_after(0.1))
+        if node.pub_progress.get_subscription_count():
+            node.pub_progress.wait_for_all_acked(RclDuration(seconds=1.0))
+        node.destroy_node()
+        rclpy.try_shutdown()
+        return 2
     try:
         ex = spin_until_stopped(node, stop)
         if not node.done.is_set():

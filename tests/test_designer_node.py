@@ -1,6 +1,6 @@
 """The designer node as a separate process over real DDS: a small design run (the
 synthetic evaluator on the holding task, two local workers) publishes progress per
-evaluation and the best Design; a bad parameter ends in a clear ERROR status."""
+evaluation and the best Design; a bad parameter ends in a clear ERROR status and exit 2."""
 import json
 import os
 import signal
@@ -95,18 +95,22 @@ def test_designer_runs_a_search_and_publishes_progress_and_best(tmp_path, peer):
     assert proc.returncode in (0, -signal.SIGINT), proc.stdout.read()
 
 
-def test_designer_bad_parameter_is_a_clear_error_status(peer):
+def test_designer_bad_parameter_is_a_clear_error_status_and_a_nonzero_exit(peer):
     node, ex = peer
     progress = []
     node.create_subscription(DiagnosticStatus, "hot/progress", lambda m: progress.append(m), LATCHED)
     proc = _designer("task:=no_such_task", "budget:=3")
     try:
         end = time.monotonic() + 60
-        while time.monotonic() < end and not progress:
+        while time.monotonic() < end and proc.poll() is None:
             ex.spin_once(timeout_sec=0.1)
+        for _ in range(10):
+            ex.spin_once(timeout_sec=0.05)
+        assert proc.poll() == 2, proc.stdout.read()   # refused at start, not left running
+        out = proc.stdout.read()
+        assert "parameter task: unknown task 'no_such_task'" in out, out
         assert progress, "no status for a bad task"
         assert progress[-1].level == DiagnosticStatus.ERROR and "unknown task 'no_such_task'" in progress[-1].message
-        assert proc.poll() is None  # the node reports and keeps running
     finally:
         stop(proc, timeout=20)
 

@@ -79,7 +79,9 @@ def test_kill9_then_resume_loses_and_repeats_nothing(tmp_path):
         assert after[pid] == r, f"finished evaluation {pid} changed on resume"
     assert after[planted]["reason"] == "stored just before the kill" and after[planted]["progress"] == 0.123
     assert {r["session"] for r in rows} == {1, 2}
-    assert sessions[0]["status"] == "running" and sessions[1]["status"] == "finished"  # the kill left no end mark
+    # the kill left no end mark: the resume closed that session as killed, at its last activity
+    assert sessions[0]["status"] == "killed" and sessions[1]["status"] == "finished"
+    assert sessions[0]["ended_at"] is not None and sessions[0]["ended_at"] <= sessions[1]["started_at"]
     # each stored Design carries its own evaluation and provenance
     d = after[real[-1]["proposal_id"]]["design"]
     assert d["schema"] == "hot.design" and d["provenance"]["eval_index"] == real[-1]["eval_index"]

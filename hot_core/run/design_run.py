@@ -272,6 +272,7 @@ class DesignRun:
             self._status("workers", f"{self.workers} workers but a lag of {self.window} proposals: "
                                     f"{self.workers - self.window} will idle (hot design --lag)")
         self._open_outcomes()
+        store.close_killed_sessions()   # the run's lock is ours: a session still "running" was killed
         session = store.begin_session(self.backend_name, self.workers, searcher.evaluations)
         backend = make_backend(self.backend_name, self.workers, self.timeout_s, self.cfg, s["evaluator"])
         self._designs: dict[int, dict] = {}

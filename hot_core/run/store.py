@@ -158,6 +158,22 @@ class RunStore:
                         "busy_seconds = ?, status = ? WHERE id = ?",
                         (time.time(), int(evaluations_after), float(loop_seconds), float(busy_seconds), status, int(sid)))
 
+    def close_killed_sessions(self) -> list[int]:
+        """Sessions still marked running when no coordinator holds the run (one killed with
+        kill -9 never ended its session) are closed as "killed", ended at their last recorded
+        activity: the last evaluation they finished, else their start. So the run's wall time
+        counts only the time they were alive and working. Returns their ids."""
+        rows = self.db.execute("SELECT id, started_at, evaluations_before FROM run_sessions "
+                               "WHERE status = 'running' AND ended_at IS NULL").fetchall()
+        for sid, started, before in rows:
+            last, n, busy = self.db.execute("SELECT MAX(finished_at), COUNT(*), COALESCE(SUM(wall_s), 0) "
+                                            "FROM run_evaluations WHERE session = ?", (sid,)).fetchone()
+            ended = max(float(started), float(last)) if last is not None else float(started)
+            self.db.execute("UPDATE run_sessions SET ended_at = ?, evaluations_after = ?, loop_seconds = ?, "
+                            "busy_seconds = ?, status = 'killed' WHERE id = ?",
+                            (ended, int(before) + int(n), ended - float(started), float(busy), int(sid)))
+        return [int(r[0]) for r in rows]
+
     def sessions(self) -> list[dict]:
         cols = ("id", "started_at", "ended_at", "backend", "workers", "evaluations_before", "evaluations_after",
                 "loop_seconds", "busy_seconds", "status")
