@@ -1,0 +1,149 @@
+"""Shared by the executor node's tests: a verified Design (evaluated and verified here, as a
+design run verifies one), the executor as a separate process, and a test peer over real
+DDS that listens on every topic through which the executor could command an arm."""
+import functools
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from processes import ROOT, ros_env
+from processes import spin_until as spin_peer
+
+import rclpy
+from geometry_msgs.msg import Transform
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiDOFJointTrajectoryPoint
+
+STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
+CONTROLLER_TOPIC = "/joint_trajectory_controller/joint_trajectory"   # config/arm.yaml interface.trajectory_topic
+
+
+def latched(depth: int = 1) -> QoSProfile:
+    return QoSProfile(depth=depth, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
+
+
+@functools.lru_cache(maxsize=None)
+def _verified(task: str) -> str:
+    from hot_core.design import reference_design, verification
+    from hot_core.evaluate import certify, replay
+    from hot_core.run.design_run import arm_verification
+    d = reference_design(task)
+    d.action = {"values": STORED[task]["values"]}
+    out, tr, sim, _ = replay(task, d, d.action["values"])
+    d.trajectory = sim.handle_path(tr, 0, max(1, int(round(0.01 / sim.dt))))
+    cert = certify(task, d, d.action["values"])
+    arm = arm_verification(task, d.to_dict())
+    d.evaluation = {"success": bool(out.success and cert["success"] and arm["success"]), "certified": cert["success"],
+                    "milestones": int(out.milestones), "arm": arm}
+    assert verification(d.to_dict()) == (True, ""), d.evaluation
+    return d.to_json(indent=None)
+
+
+def verified_design(task: str = "torque_bolt") -> dict:
+    """The task's reference tool with its stored action, replayed, certified and executed by
+    the arm in its task scene: a verified Design (hot_core.design.verification). About 1-2 s."""
+    return json.loads(_verified(task))
+
+
+def unverified_design(task: str = "torque_bolt") -> dict:
+    """The same tool and motion, with a stage-1 success the arm never verified."""
+    d = verified_design(task)
+    d["evaluation"].pop("arm")
+    return d
+
+
+def multidof(traj: dict) -> MultiDOFJointTrajectory:
+    msg = MultiDOFJointTrajectory(joint_names=["handle"])
+    for t, p, q in zip(traj["t"], traj["position"], traj["quaternion"]):
+        tf = Transform()
+        tf.translation.x, tf.translation.y, tf.translation.z = (float(v) for v in p)
+        tf.rotation.w, tf.rotation.x, tf.rotation.y, tf.rotation.z = (float(v) for v in q)
+        pt = MultiDOFJointTrajectoryPoint(transforms=[tf])
+        sec = int(t)
+        pt.time_from_start.sec = sec
+        pt.time_from_start.nanosec = int(round((t - sec) * 1e9))
+        msg.points.append(pt)
+    return msg
+
+
+def start_executor(domain: int, *params: str) -> subprocess.Popen:
+    args = [sys.executable, "-m", "hot_ros.executor", "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return subprocess.Popen(args, cwd=ROOT, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True)
+
+
+def memory_kb(pid: int) -> dict:
+    """VmHWM (peak resident) and VmRSS of a process, in kB."""
+    out = {}
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        key, _, value = line.partition(":")
+        if key in ("VmHWM", "VmRSS"):
+            out[key] = int(value.split()[0])
+    return out
+
+
+class Peer:
+    """An rclpy node in its own context: records hot/arm/report (parsed), hot/arm/plan,
+    hot/arm/joint_states and the controller's trajectory topic; publishes on hot/design and
+    hot/trajectory (deep histories, so that a burst reaches the executor whole)."""
+
+    def __init__(self, domain: int, procs=(), design_depth: int = 500):
+        import os
+        os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+        self.ctx = rclpy.Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.node = rclpy.create_node("hot_executor_test_peer", context=self.ctx)
+        self.reports, self.plans, self.joints, self.commands = [], [], [], []
+        sub = self.node.create_subscription
+        sub(String, "hot/arm/report", lambda m: self.reports.append(json.loads(m.data)), latched(1000))
+        sub(JointTrajectory, "hot/arm/plan", self.plans.append, latched(100))
+        sub(JointState, "hot/arm/joint_states", self.joints.append, 10000)
+        sub(JointTrajectory, CONTROLLER_TOPIC, self.commands.append, 100)
+        self.pub_design = self.node.create_publisher(String, "hot/design", latched(design_depth))
+        self.pub_traj = self.node.create_publisher(MultiDOFJointTrajectory, "hot/trajectory",
+                                                   QoSProfile(depth=design_depth, reliability=ReliabilityPolicy.RELIABLE))
+        self.ex = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
+        self.ex.add_node(self.node)
+        self.procs = list(procs)
+
+    def spin_until(self, cond, timeout: float) -> bool:
+        return spin_peer(self.ex, cond, timeout, self.procs)
+
+    def spin(self, seconds: float):
+        self.spin_until(lambda: False, seconds)
+
+    def wait_matched(self, timeout: float = 30.0):
+        assert self.spin_until(lambda: self.pub_design.get_subscription_count() > 0
+                               and self.pub_traj.get_subscription_count() > 0
+                               and self.node.count_publishers("hot/arm/report") > 0, timeout), \
+            "the executor never subscribed"
+
+    def design(self, doc) -> None:
+        self.pub_design.publish(String(data=doc if isinstance(doc, str) else json.dumps(doc)))
+
+    def trajectory(self, traj: dict) -> None:
+        self.pub_traj.publish(multidof(traj))
+
+    def report_for(self, sequence: int):
+        return next((r for r in self.reports if r.get("sequence") == sequence), None)
+
+    def close(self):
+        rclpy.try_shutdown(context=self.ctx)
+
+
+def wait_exit(proc: subprocess.Popen, timeout: float = 60.0) -> str:
+    try:
+        return proc.communicate(timeout=timeout)[0]
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        return proc.communicate()[0]
+
+
+def now() -> float:
+    return time.monotonic()
