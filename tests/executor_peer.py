@@ -9,7 +9,6 @@ import time
 from pathlib import Path
 
 from processes import ROOT, ros_env
-from processes import spin_until as spin_peer
 
 import rclpy
 from geometry_msgs.msg import Transform
@@ -70,12 +69,25 @@ def multidof(traj: dict) -> MultiDOFJointTrajectory:
     return msg
 
 
-def start_executor(domain: int, *params: str) -> subprocess.Popen:
-    args = [sys.executable, "-m", "hot_ros.executor", "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(args, cwd=ROOT, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                            text=True)
+class Executor(subprocess.Popen):
+    """The executor node as a process whose output goes to a file (a pipe nobody reads
+    while the test runs would fill and block the node's logging): output() reads it."""
+
+    def __init__(self, domain: int, *params: str):
+        import tempfile
+        self.log = tempfile.NamedTemporaryFile("w+", prefix="hot-executor-", suffix=".log")
+        args = [sys.executable, "-m", "hot_ros.executor", "--ros-args"]
+        for p in params:
+            args += ["-p", p]
+        super().__init__(args, cwd=ROOT, env=ros_env(domain), stdout=self.log, stderr=subprocess.STDOUT, text=True)
+
+    def output(self) -> str:
+        with open(self.log.name) as f:
+            return f.read()
+
+
+def start_executor(domain: int, *params: str) -> Executor:
+    return Executor(domain, *params)
 
 
 def memory_kb(pid: int) -> dict:
@@ -113,7 +125,13 @@ class Peer:
         self.procs = list(procs)
 
     def spin_until(self, cond, timeout: float) -> bool:
-        return spin_peer(self.ex, cond, timeout, self.procs)
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not cond():
+            self.ex.spin_once(timeout_sec=0.05)
+            for p in self.procs:
+                assert p.poll() is None, f"exited {p.returncode}: " + (p.output()[-5000:] if hasattr(p, "output")
+                                                                       else p.stdout.read())
+        return cond()
 
     def spin(self, seconds: float):
         self.spin_until(lambda: False, seconds)
@@ -137,12 +155,13 @@ class Peer:
         rclpy.try_shutdown(context=self.ctx)
 
 
-def wait_exit(proc: subprocess.Popen, timeout: float = 60.0) -> str:
+def wait_exit(proc: Executor, timeout: float = 60.0) -> str:
     try:
-        return proc.communicate(timeout=timeout)[0]
+        proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
         proc.kill()
-        return proc.communicate()[0]
+        proc.wait()
+    return proc.output()
 
 
 def now() -> float:
