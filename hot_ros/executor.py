@@ -278,7 +278,7 @@ class ExecutorNode(Node):
                 self._refuse(job, "intake_full", f"hot/{source}: {len(self._intake)} messages "
                                                  f"({self._intake_bytes} bytes) wait to be screened; not taken")
         except Exception as exc:   # nothing an input does may stop the node
-            self._error(job, exc)
+            self._failed(job, exc)
 
     def on_cancel(self, request, response):
         running = self.running
@@ -310,10 +310,7 @@ class ExecutorNode(Node):
                 for job in self.twins.due(upto):
                     self._bare(job)
             except Exception as exc:   # nothing an input does may stop the node
-                if item is not None:
-                    self._error(item[0], exc)
-                else:
-                    self.get_logger().error(f"screening: {type(exc).__name__}: {exc}")
+                self._failed(item[0] if item is not None else None, exc)
 
     def _screen(self, job, raw: bytes):
         from hot_core.execution.inputs import InputRefused, motion_key, parse_document, screen_design
@@ -405,7 +402,7 @@ class ExecutorNode(Node):
             try:
                 self._execute(job)
             except Exception as exc:   # nothing an input does may stop the node
-                self._error(job, exc)
+                self._failed(job, exc)
             finally:
                 with self._run_lock:
                     self.running = None
@@ -428,7 +425,8 @@ class ExecutorNode(Node):
                                    base_pose=self.base, base_z=bz, cfg=self.arm_cfg, follow_timing=timing, keep=True)
         elif bare:
             out = execute_design({"trajectory": job.payload["trajectory"]}, task_scene=False, base_pose=self.base,
-                                 base_z=bz, cfg=self.arm_cfg, follow_timing=timing, keep=True, where=f"hot/{job.source}")
+                                 base_z=bz, cfg=self.arm_cfg, follow_timing=timing, keep=True,
+                                 where=f"hot/{job.source}")
         else:
             out = execute_design(job.payload["doc"], task_scene=p["task_scene"], base_pose=self.base, base_z=bz,
                                  cfg=self.arm_cfg, follow_timing=timing, keep=True, where="hot/design")
@@ -484,8 +482,8 @@ class ExecutorNode(Node):
             self.pub_plan.publish(self._plan_msg(report))
             played = self._play(report, job)
             if played is not None:
-                out.update(success=False, cut=True, reason=job.cut_reason,
-                           message=job.cut_message + f"; playback stopped at {played:.2f} s of {report.duration_s:.2f} s")
+                out.update(success=False, cut=True, reason=job.cut_reason, message=job.cut_message
+                           + f"; playback stopped at {played:.2f} s of {report.duration_s:.2f} s")
         self._publish_report(out, job)
 
     def _plan_msg(self, report) -> JointTrajectory:
@@ -532,6 +530,17 @@ class ExecutorNode(Node):
 
     def _error(self, job, exc: BaseException):
         self._refuse(job, "error", f"{type(exc).__name__}: {str(exc)[:2000]}")
+
+    def _failed(self, job, exc: BaseException):
+        """An input's handling failed unexpectedly: its report says why. Should even that fail
+        (the context going away at shutdown, memory), the thread goes on regardless."""
+        try:
+            if job is None:
+                self.get_logger().error(f"screening: {type(exc).__name__}: {str(exc)[:2000]}")
+            else:
+                self._error(job, exc)
+        except Exception:
+            pass
 
     def _report_unnumbered(self, source: str, fields: dict):
         from hot_core.execution.queueing import Job
@@ -600,12 +609,13 @@ class ExecutorNode(Node):
         if running is not None:
             running.cut_with("shutdown", "the executor shut down")
         self.worker.join(timeout=timeout_s)   # an execution in hand ends at its next joint state
-        for job in sorted(waiting, key=lambda j: j.sequence):
+        waiting.sort(key=lambda j: j.sequence)
+        for job in waiting:
             self._refuse(job, "shutdown", f"not executed: the executor shut down with it waiting "
                                           f"({time.monotonic() - job.received:.2f} s after it arrived)")
         if waiting:
             self.get_logger().info(f"shut down with {len(waiting)} input(s) not executed: "
-                                   + ", ".join(f"{j.source} #{j.sequence}" for j in sorted(waiting, key=lambda j: j.sequence)))
+                                   + ", ".join(f"{j.source} #{j.sequence}" for j in waiting))
         try:
             from rclpy.duration import Duration as RclDuration
             self.pub_report.wait_for_all_acked(RclDuration(seconds=2.0))

@@ -118,8 +118,8 @@ class Peer:
         sub(JointState, "hot/arm/joint_states", self.joints.append, 10000)
         sub(JointTrajectory, CONTROLLER_TOPIC, self.commands.append, 100)
         self.pub_design = self.node.create_publisher(String, "hot/design", latched(design_depth))
-        self.pub_traj = self.node.create_publisher(MultiDOFJointTrajectory, "hot/trajectory",
-                                                   QoSProfile(depth=design_depth, reliability=ReliabilityPolicy.RELIABLE))
+        reliable = QoSProfile(depth=design_depth, reliability=ReliabilityPolicy.RELIABLE)
+        self.pub_traj = self.node.create_publisher(MultiDOFJointTrajectory, "hot/trajectory", reliable)
         self.ex = rclpy.executors.SingleThreadedExecutor(context=self.ctx)
         self.ex.add_node(self.node)
         self.procs = list(procs)
@@ -162,7 +162,3 @@ def wait_exit(proc: Executor, timeout: float = 60.0) -> str:
         proc.kill()
         proc.wait()
     return proc.output()
-
-
-def now() -> float:
-    return time.monotonic()

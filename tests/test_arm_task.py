@@ -288,9 +288,10 @@ def test_executor_node_reports_the_task_under_arm_execution():
     from trajectory_msgs.msg import JointTrajectory
 
     domain = domain_id(71)
+    # these Designs are not verified (no arm verdict): previewed on the simulated arm
     proc = subprocess.Popen([sys.executable, "-m", "hot_ros.executor", "--ros-args", "-p", "realtime_factor:=0.0",
-                             "-p", "task_scene:=true"], cwd=ROOT, env=ros_env(domain), stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                             "-p", "task_scene:=true", "-p", "preview_unverified:=true"], cwd=ROOT,
+                            env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     latched = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
     ctx = rclpy.Context()
     rclpy.init(context=ctx, domain_id=domain)

@@ -18,7 +18,8 @@ DOMAIN = domain_id(51)
 
 def _designer(out_dir, *params):
     args = [sys.executable, "-m", "hot_ros.designer", "--ros-args", "-p", "task:=holding", "-p", "calibration:=4",
-            "-p", "backend:=serial", "-p", f"output_dir:={out_dir}", "-p", "evaluator:=hot_core.run.evaluators:synthetic",
+            "-p", "backend:=serial", "-p", f"output_dir:={out_dir}",
+            "-p", "evaluator:=hot_core.run.evaluators:synthetic",
             "-p", "evaluator_options:='{\"sleep_s\": 0.2, \"success_rate\": 0.0}'"]
     for p in params:
         args += ["-p", p]

@@ -112,7 +112,13 @@ def test_installed_designer_and_executor_over_dds(install):
         ex.add_node(peer)
         end = time.monotonic() + 240
         # every latched topic the assertions below read, not just the last ones published
-        while time.monotonic() < end and not (got["report"] and got["status"] and got["path"] and got["markers"]
+        def design_status():
+            """The hot/arm/status of the Design's execution report, once both arrived."""
+            seqs = {str(x["sequence"]) for x in got["report"] if x.get("source") == "design"}
+            return next((a for a in reversed(got["status"]) for kv in a.status[0].values
+                         if kv.key == "sequence" and kv.value in seqs), None)
+
+        while time.monotonic() < end and not (design_status() is not None and got["path"] and got["markers"]
                                               and got["traj"] and got["design"] and got["plan"]
                                               and any(p.get("status") == "finished" for p in got["progress"])):
             ex.spin_once(timeout_sec=0.1)
@@ -126,9 +132,11 @@ def test_installed_designer_and_executor_over_dds(install):
         assert f["task"] == "torque_bolt" and f["phase"] == "reference" and f["success"] is True
         assert f["milestones"] == f["milestones_total"] == 3
         assert f["milestones_reached"] == ["align", "engage", "turn"] and "(align, engage, turn)" in f["message"]
-        # the design names its schema and carries a successful stage-1 evaluation
+        # the design names its schema and carries a successful stage-1 evaluation, certified and
+        # verified by the arm in its task scene: what the executor acts on by default
         design = got["design"][-1]
         assert design["schema"] == "hot.design" and design["version"] == 1 and design["evaluation"]["success"] is True
+        assert design["evaluation"]["certified"] is True and design["evaluation"]["arm"]["success"] is True
         traj = design["trajectory"]
         mdof, path = got["traj"][-1], got["path"][-1]
         assert mdof.header.frame_id == path.header.frame_id == "world" and mdof.joint_names == ["handle"]
@@ -145,10 +153,12 @@ def test_installed_designer_and_executor_over_dds(install):
         # the execution report: the arm turned the bolt in the task scene within limits
         r = [x for x in got["report"] if x.get("source") == "design"][-1]
         assert r["schema"] == "hot.execution_report" and r["refused"] is False and r["task"] == "torque_bolt"
+        assert r["verified"] is True, r
         assert r["success"] is True and r["task_success"] is True and r["milestones"] == r["milestones_total"] == 3, r
         assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
         assert abs(times[-1] - r["duration_s"]) < 0.05
-        arr = got["status"][-1]
+        # the status of that execution (the copy on hot/trajectory has its own, a skip)
+        arr = design_status()
         assert arr.header.frame_id == "world"
         keys = {kv.key for kv in arr.status[0].values}
         assert {"tracking_rms_m", "duration_s", "plan_seconds", "milestones"} <= keys

@@ -311,7 +311,8 @@ def _check_action(action, task: str, where: str) -> np.ndarray:
     for key, value in want.items():
         if key in action:
             got = action[key]
-            if isinstance(got, bool) or not isinstance(got, (int, float)) or abs(float(got) - value) > 1e-9 * max(1.0, value):
+            number = isinstance(got, (int, float)) and not isinstance(got, bool)
+            if not number or abs(float(got) - value) > 1e-9 * max(1.0, value):
                 raise InputRefused("disagreement", f"{where}.action.{key}: {got!r}, but the {task} task's is "
                                                    f"{value:g}: the action was not made for this task")
     try:
