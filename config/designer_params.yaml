@@ -2,7 +2,9 @@
 #   install/hot_ros/lib/hot_ros/designer --ros-args --params-file config/designer_params.yaml
 #   (after colcon build; ros2 run hot_ros designer ... on a ROS 2 install;
 #   python -m hot_ros.designer ... from the checkout)
-# 0 / -1 / empty mean "the default in config/run.yaml".
+# 0 / -1 / empty mean "the default in config/run.yaml". Every value is checked at start:
+# a wrong one (a type, a negative count, an unknown task, an existing run in output_dir
+# without resume: true) stops the node, exit status 2, with the parameter named.
 hot_designer:
   ros__parameters:
     task: torque_bolt

@@ -107,6 +107,10 @@ def test_hostile_inputs_each_get_one_report_and_the_node_stays_up(executor):
     send({"trajectory": _poses(36_001, 3600.0)}, "over_limit")
     send_traj(_poses(36_001, 3600.0), "over_limit")
     send({"trajectory": _poses(1001, 3600.0)}, "over_limit")
+    # the largest hot/trajectory the size cap lets through (80 bytes a point serialized: 200,000
+    # points, 16 MB, deserialized and refused by its length), and one beyond it (never deserialized)
+    send_traj(_poses(200_000, 100.0), "over_limit")
+    send_traj(_poses(220_000, 100.0), "too_large")
     # 3. NaN and infinity in every part of a Design
     for path, value in ((("trajectory", "t", 3), float("nan")), (("trajectory", "position", 7, 1), float("inf")),
                         (("trajectory", "quaternion", 2, 0), float("-inf")), (("action", "values", 2, 1), float("nan")),
