@@ -80,14 +80,14 @@ def check_parameters(p: dict) -> dict:
     import re
     from pathlib import Path
 
-    from hot_core import task_yaml_path
     from hot_core.run.backends import BACKENDS
+    from hot_core.tasks import load_task
     from hot_core.run.store import store_path
     out = dict(p)
     if not re.fullmatch(r"[A-Za-z0-9_]+", p["task"]):
         raise ParameterError("task", f"must be a task name (letters, digits, _), got {p['task']!r}")
     try:
-        task_yaml_path(p["task"])
+        load_task(p["task"])
     except ValueError as exc:
         raise ParameterError("task", str(exc)) from None
     for name, low in (("budget", 0), ("workers", 0), ("seed", 0), ("calibration", -1), ("progress_history", 1)):

@@ -193,7 +193,7 @@ class ExecutorNode(Node):
     def _check_start(self):
         from hot_core.arm.config import load_arm_config
         from hot_core.arm.interface import KINDS, interface_settings
-        from hot_core.tasks import TASKS
+        from hot_core.tasks import task_names
         p = self.p
         self.arm_cfg = load_arm_config()
         self.arm_kind = p["arm_interface"] or interface_settings(self.arm_cfg)["kind"]
@@ -221,8 +221,8 @@ class ExecutorNode(Node):
                 raise ParameterError("preview_unverified", f"previews run on the simulated arm only, not with "
                                                            f"arm_interface {self.arm_kind}")
         scene = self.settings["trajectories"]["scene"]
-        if scene and scene not in TASKS:
-            raise ParameterError("trajectory_scene", f"{scene!r} is not a known task ({', '.join(sorted(TASKS))})")
+        if scene and scene not in task_names():
+            raise ParameterError("trajectory_scene", f"{scene!r} is not a known task ({', '.join(task_names())})")
         if self.settings["trajectories"]["execute"] and p["task_scene"] and not scene:
             raise ParameterError("trajectory_scene", "execute_bare_trajectories needs the scene they are checked in "
                                                      "(trajectory_scene:=TASK), or task_scene:=false for free space")

@@ -27,7 +27,8 @@ def latched(depth: int = 1) -> QoSProfile:
 
 @functools.lru_cache(maxsize=None)
 def _verified(task: str) -> str:
-    from hot_core.design import reference_design, verification
+    from hot_core.design import verification
+    from hot_core.tasks import reference_design
     from hot_core.evaluate import certify, replay
     from hot_core.run.design_run import arm_verification
     d = reference_design(task)

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hot_core.design import reference_design
+from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError
 from hot_core.execution.inputs import (InputRefused, executor_settings, motion_key, nesting_depth,
                                        parse_document, screen_design, screen_trajectory)

@@ -25,11 +25,12 @@ def execute_in_scene(trajectory, task: str, *, base_pose=None, base_z: float | N
     from hot_core.arm.plan import plan_trajectory
     from hot_core.design import structure_geometry
     from hot_core.execution.task_scene import SCENE_PREFIX, SceneMerge, execution_timestep
-    from hot_core.grammar import grammar_for
-    from hot_core.sim.scene import load_task_config
+    from hot_core.library import load_library
+    from hot_core.tasks import load_task
     cfg = cfg or load_arm_config()
-    task_cfg = load_task_config(task)
-    handle = structure_geometry({"rotation_mode": "roll", "links": [], "groups": []}, grammar_for(task).lib)
+    task = load_task(task)
+    task_cfg = task.cfg
+    handle = structure_geometry({"rotation_mode": "roll", "links": [], "groups": []}, load_library())
     if base_z is None and base_pose is None:
         base_z = float(task_cfg["scene"]["ground_z"])
     merge = SceneMerge(task, handle, execution_timestep(cfg, task_cfg))
@@ -38,9 +39,9 @@ def execute_in_scene(trajectory, task: str, *, base_pose=None, base_z: float | N
                                follow_timing=follow_timing, scene_hook=merge, ground=SCENE_PREFIX + "ground")
         report = execute_plan(plan, scene_hook=merge)
     except TrajectoryRefused as exc:
-        return {"success": False, "refused": True, "scene": "task", "scene_task": task, "task": None, **exc.as_dict()}
+        return {"success": False, "refused": True, "scene": "task", "scene_task": task.name, "task": None, **exc.as_dict()}
     out = report.summary()
-    out.update(refused=False, scene="task", scene_task=task, task=None)
+    out.update(refused=False, scene="task", scene_task=task.name, task=None)
     if keep:
         out["report"] = report
     return out

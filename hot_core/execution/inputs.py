@@ -302,10 +302,10 @@ def _continuous(q: np.ndarray) -> np.ndarray:
 def _check_action(action, task: str, where: str) -> np.ndarray:
     """The action's knot values as an array of the task's shape, its horizon, knot count and
     step (where it states them) those of the task, or InputRefused."""
-    from hot_core.sim.scene import load_task_config
+    from hot_core.tasks import load_task
     if not isinstance(action, dict) or not isinstance(action.get("values"), list):
         raise InputRefused("invalid", f"{where}.action: must be an object with a list of knot 'values'")
-    cfg = load_task_config(task)
+    cfg = load_task(task).cfg
     want = {"knots": int(cfg["action"]["knots"]), "horizon_s": float(cfg["action"]["horizon_s"]),
             "timestep_s": float(cfg["sim"]["timestep"])}
     for key, value in want.items():
@@ -337,14 +337,14 @@ def screen_design(doc, settings: dict, *, preview_unverified: bool = False, wher
     stored trajectory that disagrees with the action's replay (disagreement); no motion at
     all (no_trajectory)."""
     from hot_core.design import Design, verification
-    from hot_core.tasks import TASKS
+    from hot_core.tasks import task_names
     if not isinstance(doc, dict):
         raise InputRefused("invalid", f"{where}: a Design must be a JSON object")
     try:
         design = Design.from_dict(doc, where)
     except (ValueError, TypeError, KeyError, IndexError, OverflowError) as exc:
         raise InputRefused("invalid", str(exc)) from None
-    if not isinstance(design.task, str) or design.task not in TASKS:
+    if not isinstance(design.task, str) or design.task not in task_names():
         raise InputRefused("invalid", f"{where}: task: {design.task!r} is not a known task")
     verified, why_not = verification(doc)
     if not verified and not preview_unverified:

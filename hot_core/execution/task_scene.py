@@ -399,7 +399,9 @@ class SceneMerge:
         if water:
             # the callback finds its parameters by this exact name
             spec.numeric(SCENE_PREFIX + "hot_water").name = "hot_water"
-        rename = {"tool": PREFIX + "tool", "handle_centre": HANDLE_SITE, "world": "world"}
+        rename = {"tool": PREFIX + "tool", "handle_centre": HANDLE_SITE, "world": "world",
+                  "handle": f"{PREFIX}tool/handle"}
+        rename.update({f"head_{i}": f"{PREFIX}tool/head{i - 1}" for i in range(1, len(self.geometry.bodies))})
         rename.update({f"marker_{g.label}": f"{PREFIX}marker/{g.label}" for g in self.geometry.groups})
         for s in sensors:
             se = spec.add_sensor()
