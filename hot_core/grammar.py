@@ -76,6 +76,7 @@ class TaskGrammar:
     rotation_modes: tuple[str, ...]
     rollout: dict
     library: Library
+    one_piece: bool = True
     source: object = field(default=None, compare=False, repr=False)   # the hot_core.tasks.Task it came from
 
     @property
@@ -114,10 +115,13 @@ def task_grammar(task, library: Library | None = None, **overrides) -> TaskGramm
     rollout = g.get("rollout", {"policy": "uniform"}) or {"policy": "uniform"}
     if not isinstance(rollout, dict) or rollout.get("policy") not in ("uniform", "depth_biased", "factorized"):
         raise ConfigError(path, "grammar.rollout.policy", "must be uniform, depth_biased or factorized")
+    one_piece = g.get("one_piece", True)
+    if not isinstance(one_piece, bool):
+        raise ConfigError(path, "grammar.one_piece", f"must be true or false, got {one_piece!r}")
     return TaskGrammar(task=task.name, path=str(path), assets=tuple(assets),
                        max_head_links=max_links, functions=tuple(str(f) for f in g["functions"]),
                        leaf_depth_delta=delta, rotation_modes=tuple(modes), rollout=rollout, library=library,
-                       source=task)
+                       one_piece=one_piece, source=task)
 
 
 # ----------------------------------------------------------------------------
@@ -474,7 +478,7 @@ class Grammar:
         if len(stack) == 1:
             if len(groups) == self.n_groups and n_links > 0:
                 heads = tuple(b >> 4 for b in bodies)  # sorted, since records sort by box first
-                if not self.one_piece(cbox, heads):
+                if self.tg.one_piece and not self.one_piece(cbox, heads):
                     return None
                 leaves = tuple(tuple(b >> 4 for b in bodies if (b >> 1) & 7 == i + 1 and b & 1)
                                for i in range(len(groups)))

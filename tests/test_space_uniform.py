@@ -242,7 +242,9 @@ def test_estimate_matches_the_exact_counts(small4):
         exact = sp.count().terminals
         est = estimate_terminals(sp, 3000, seed=2)
         assert abs(est["terminals"] - exact) <= 4 * est["terminals_stderr"], (est, exact)
-        assert est["terminals_stderr"] < 0.05 * exact
+        # walks that end in a tool End refuses (not one piece) count zero: a wider spread than
+        # a space without dead ends, still a few per cent
+        assert est["terminals_stderr"] < 0.08 * exact
         assert 0 < est["acceptance_rate"] < 1
 
 

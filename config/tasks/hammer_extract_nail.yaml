@@ -48,19 +48,20 @@ scene:
         type: slide
         axis: [0, 0, -1]
         range: [0.0, 0.025]            # reference limit [0, 2.5]
-        # A nail the arm can hammer: 28 N of dry friction is more than the arm's compliant wrist
-        # presses with (25 N, config/arm.yaml compliant_wrist.force_limit_max, the drive's force_cap
-        # below), so a press alone never drives it (tests/tasks/test_hammer_extract_nail.py), and
-        # a blow within the arm's acceleration drives it: the 1 kg moving mass at 0.4 m/s, a 10 cm
-        # stroke at 1 Hz under the drive's envelope, sinks it about 4-5 mm; four blows, 16-20 mm
-        frictionloss: 28.0
+        # A nail the arm can hammer: 19 N of dry friction is more than the arm's compliant wrist
+        # presses with in this task (18 N, the drive's force_cap below), so a press alone never
+        # drives it (tests/tasks/test_hammer_extract_nail.py), and
+        # a blow within the arm's acceleration drives it: the 1 kg moving mass (drive below) at
+        # 0.25 m/s, a 15 cm stroke at 1 Hz under the drive's envelope, sinks it 0.5-2.5 mm; six
+        # blows drive it past the 2 mm the milestone asks (thresholds.down_depth)
+        frictionloss: 19.0
         damping: 10.0                  # N s/m: further loss while it moves
         # The joint's inertia (the nail with the wood it drags). At 0.01 kg the contact with a
         # 1 kg hammer is soft in force terms (MuJoCo's contact is acceleration-based) and the
         # strike's outcome changed with the step; at 0.5 kg a nail launched at 1 m/s slides
         # 18 ms under its friction, nine steps at 2 ms: the depth a blow drives agrees from 2 ms
-        # to 0.5 ms, and the cap stays within the 1 mm limit.
-        armature: 0.5
+        # to 0.5 ms, and the cap stays within the 1 mm limit (0.3 kg: 10 ms, five steps).
+        armature: 0.3
       geoms:
         # steel shaft 0.4 x 0.4 x 6 and cap 1.8 x 1.8 x 0.4 at +3.2; nails never collide with the board.
         # The shank is smooth steel (mu 0.05, priority above the tool's so it is the value used).
@@ -75,7 +76,7 @@ scene:
         type: slide
         axis: [0, 0, 1]
         range: [0.0, 0.025]
-        frictionloss: 15.0             # N: pulling with the drive (25 N at most) extracts it; a brush does not
+        frictionloss: 10.0             # N: pulling with the drive (18 N at most) extracts it; a brush does not
         damping: 10.0
         armature: 0.1                  # at 0.01 kg a launched nail stopped within a step: a slide the step could not resolve
       geoms:
@@ -98,22 +99,26 @@ mount:
   root_pos: [0.123, 0.0, 0.0]               # reference root (12.3, 0, 0)
   root_quat: [0.0, 1.0, 0.0, 0.0]           # flipped 180 deg about X: root-frame y and z are mirrored
   handle_quat: [0.70710678, 0.0, 0.0, 0.70710678]   # handle along X, head end toward +X
-  # the RM75-B's gripper housing (config/arm.yaml) rides behind the grip end and collides in
-  # stage 1: with the handle level a few cm above the board, 6 of 10 stage-1 successes ran the
-  # gripper 4.6-24.5 mm into the board and the arm refused them
-  gripper_housing: true
+  # the RM75-B's gripper housing (config/arm.yaml) rides behind the grip end, where the arm
+  # carries it: along the drive's filtered set-points (arm.follow), which run on below the cap
+  # after a blow while the compliant wrist holds the tool back; stage 1 keeps it out of the scene
+  gripper_housing: setpoint
 drive:
-  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 25.0}
-  # the three slides together push with at most 25 N whichever way (hot_core/sim/passive.py): the
-  # RM75-B's compliant wrist cap (config/arm.yaml compliant_wrist.force_limit_max), so that what
-  # stage 1 presses with, the arm can press with
-  force_cap: 25.0
+  # the compliant unit's 1 kg moving mass, critically damped: with 2 kg a blow drove the nail
+  # twice as deep, but the arm could not carry it (joint 6 at its 10 N m, 15 mm of tracking)
+  slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 18.0}
+  # the three slides together push with at most 18 N whichever way (hot_core/sim/passive.py), and
+  # the arm's compliant wrist, which takes this drive's numbers, as well: what the RM75-B's 10 N m
+  # wrist joints hold with the hammer 0.4 m out and the blows' own accelerations on top (at the
+  # wrist's general 25 N, config/arm.yaml compliant_wrist.force_limit_max, joint 6 saturated
+  # through the blows and the arm lost 6.7 mm of tracking)
+  force_cap: 18.0
   hinge: {armature: 1.0e-3, kp: 1.6, kv: 0.08, force_limit: 1.0}
 action:
-  # reference 6000 steps x 1e-3 s; here 8.5 s, so that the hammering window (4 s) holds four
+  # reference 6000 steps x 1e-3 s; here 10.5 s, so that the hammering window (6 s) holds six
   # blows within the RM75-B's acceleration (envelope below)
-  horizon_s: 8.5
-  knots: 34
+  horizon_s: 10.5
+  knots: 42
   # reference scales x 30, y 15, z 30 (cm), roll 2.0625 rad; x and z trimmed to the
   # reachable workspace above the board (10 cm), y keeps room for the 15 cm transfer
   bounds: [0.10, 0.18, 0.10, 2.0625]
@@ -121,15 +126,20 @@ action:
   # acceleration about what joints 2-4's [EST] 6-7.5 rad/s^2 give 0.4-0.5 m from the shoulder,
   # the roll joint 7's (config/arm.yaml), and the speed a blow may hit the cap with and keep the
   # tool within 1 mm of it (MuJoCo's contact yields about v tau / e, tau 4 ms: 0.9 mm at 0.6 m/s)
-  envelope: {speed: [0.6, 0.6, 0.6, 3.5], accel: [3.0, 3.0, 3.0, 7.5], jerk: [60.0, 60.0, 60.0, 75.0], smoothing_s: 0.25}
+  # (at 3 m/s^2 joint 2 needed 1.6x its acceleration limit through the blows, at 2 m/s^2 1.2x,
+  # at 1.8 m/s^2 still some: the arm slowed them and they drove the nail half as deep)
+  envelope: {speed: [0.6, 0.6, 0.6, 3.5], accel: [1.5, 1.5, 1.5, 7.5], jerk: [30.0, 30.0, 30.0, 75.0], smoothing_s: 0.25}
 # `hot bench arm` times the planner on this synthetic motion with the reference tool
-arm: {bench_trajectory: strike}
+# the arm moves the wrist along the drive's set-points filtered by its time constant (the wrist then exerts the
+# drive's own force at the design's timing); along the tool's own path, each blow's stop at the cap was a
+# jump in speed the arm could only follow 1.4-1.8x slower, too slow to drive the nail
+arm: {follow: filtered_setpoints, wrist_limits: task_frame, bench_trajectory: strike}
 milestones:
   - {name: hammer_contact, end_knot: 4, credit: hammer}   # a hammer-group part on the cap
-  - {name: nail_down, end_knot: 20, credit: hammer}       # driven by the hammer group's blows
-  - {name: transfer, end_knot: 24}
-  - {name: engage, end_knot: 29}
-  - {name: extract, end_knot: 34, credit: extract}        # pried by the extract group's claw
+  - {name: nail_down, end_knot: 28, credit: hammer}       # driven by the hammer group's blows
+  - {name: transfer, end_knot: 32}
+  - {name: engage, end_knot: 37}
+  - {name: extract, end_knot: 42, credit: extract}        # pried by the extract group's claw
 thresholds:
   cap_top_down: [0.185, 0.03, -0.014]       # top face centre of the down-nail cap
   # up-nail cap: centre (0.185, -0.12, -0.019), 18 x 18 x 4 mm, shaft 4 x 4 mm. The hook zone is
@@ -142,13 +152,19 @@ thresholds:
   engage_point: [0.185, -0.1165, -0.0245]   # the IK start for engage: the slot around the shaft, just under the cap
   pre_engage_offset: [0.0, 0.025, 0.0]      # transfer: the hook zone moved 2.5 cm toward the tool
   contact_distance: 0.012                   # the hammer marker this close to the cap top while touching it
-  down_depth: 0.0159                        # reference 1.6 - 0.01 goal tolerance
-  down_target: 0.020                        # reference target down depth 2.0
+  # Reference 1.6 - 0.01 goal tolerance (16 mm); here 2 mm: what the arm's blows, within its
+  # [EST] acceleration and its wrist joints' 10 N m, drive a nail its compliant wrist cannot press
+  # in (nail_down above) in six blows, the optimizer's gate asking 1.5 mm more (the arm's blows
+  # drove it 65-85 % as deep as stage 1's). 16 mm would take about fifteen blows.
+  down_depth: 0.002
+  down_target: 0.0045
   credit_share: 0.9                         # of the down-nail's descent made after a hammer-group part, and no other part, last touched it
   # the nail_down stage's first guess: blows every strike_period knots, the set-point raised
   # strike_lift above where the tool rests on the cap, then strike_press below it (the drive pushes)
-  strike_lift: 0.09
-  strike_press: 0.10
+  # (the press 5 cm below the cap: the drive, at its 25 N, pushes on through the slide, and the
+  # gripper carried along the set-points stays clear of the ground)
+  strike_lift: 0.10
+  strike_press: 0.05
   strike_period: 4
   transfer_distance: 0.003                  # reference 0.3, to the shifted hook zone
   engage_distance: 0.001                    # distance to the hook zone (the zone already has the reference's 0.6 cm reach)
@@ -186,8 +202,8 @@ optimizer:
   # simulation steps per stage (the counts that stop stage 1; unused steps are not carried over).
   # What the former 20 core-s (shares 2 : 5 : 4 : 4 : 5) bought on the 2-core development machine
   # (medians of 50 random structures: 151k, 167k, 77k, 66k, 37k steps per core-s by stage); the
-  # hammering stage, four times as long since the nail needs blows, gets 25 generations of it
-  stage_budget_steps: [270000, 800000, 320000, 475000, 600000]
+  # hammering stage, eight times as long since the nail needs blows, gets 25 generations of it
+  stage_budget_steps: [270000, 1200000, 320000, 475000, 600000]
   # each stage's first guess ramps from where the tool is, not from the last set-point: after a
   # strike the drive's set-point sits tens of mm inside the cap and board (hot_core.optimize.stage1)
   ramp_from: tool

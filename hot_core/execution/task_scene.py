@@ -370,7 +370,7 @@ class SceneMerge:
 
     def __call__(self, spec: mujoco.MjSpec) -> None:
         from hot_core.sim.scene import build_spec
-        scene, info = build_spec(self.task, self.geometry)
+        scene, info = build_spec(self.task, self.geometry, timestep=self.timestep)
         self.cfg = info["cfg"]
         self.scene_joints = list(info["scene_joints"])
         for name in _OPTION_FIELDS:

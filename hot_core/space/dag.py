@@ -175,8 +175,9 @@ def _count_space(g: Grammar, progress, tick=None) -> SpaceCount:
             child_alive = ch < 0
         else:
             child_alive = (ch < 0) | alive_next[np.maximum(ch, 0)]
-        counts = np.add.reduceat(child_alive.astype(np.int64), off[:-1]) if len(ch) else np.zeros(len(off) - 1, np.int64)
-        counts[off[:-1] == off[1:]] = 0  # reduceat quirk on empty rows
+        # Live children per row; bincount copes with empty rows anywhere (reduceat does not).
+        rows = np.repeat(np.arange(len(off) - 1), np.diff(off))
+        counts = np.bincount(rows, weights=child_alive, minlength=len(off) - 1)
         alive = counts > 0
         # Only edges out of live nodes into live children count.
         live_edges = int(np.sum(np.where(np.repeat(alive, np.diff(off)), child_alive, False)))
@@ -522,5 +523,5 @@ def space_fingerprint(g: Grammar) -> str:
     # the number of function groups shapes the space, their labels do not (a group's label is
     # its position): tasks with the same grammar share one sweep, whatever they call their functions
     text = repr((RULES_VERSION, SWEEP_FORMAT, g.tg.assets, g.tg.max_head_links, len(g.tg.functions),
-                 g.tg.leaf_depth_delta, g.tg.rotation_modes, Path(g.lib.path).read_text()))
+                 g.tg.leaf_depth_delta, g.tg.rotation_modes, g.tg.one_piece, Path(g.lib.path).read_text()))
     return hashlib.sha256(text.encode()).hexdigest()[:16]

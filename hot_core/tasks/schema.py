@@ -96,6 +96,8 @@ SCHEMA = Key("mapping", "a task file", keys={
         "functions": Key("names", "function group labels, in order: group k carries label k", required=True),
         "leaf_depth_delta": Key("int", "most the depths of one group's leaves may differ", required=True),
         "rotation_modes": Key("names", "rotation modes the search offers (roll, pitch, yaw)"),
+        "one_piece": Key("bool", "End accepts only tools whose parts join by faces into one piece "
+                                 "(default true; false gives the reference enumeration, seam joints included)"),
         "rollout": Key("mapping", "how BASS completes a partial tool to a terminal", keys={
             "policy": Key("enum", "rollout policy", choices=("uniform", "depth_biased", "factorized")),
             "addlink_prob": Key("numbers", "depth_biased: probability of AddLink at each cursor depth"),
