@@ -86,7 +86,7 @@ def test_torque_reference_succeeds_under_arm_execution(torque):
 
 
 def test_the_torque_tool_meets_the_bolt_no_harder_than_in_stage_1(torque):
-    """The tool meets the bolt through the wrist's compliance, no harder than in stage 1 (issue 12's 1.5x bar)."""
+    """The tool meets the bolt through the wrist's compliance, no harder than in stage 1 (at most 1.5x its peak)."""
     assert 0 < torque["under_arm"]["peak_contact_force_n"] <= 1.5 * torque["stage1"]["peak_contact_force_n"]
 
 
@@ -149,14 +149,11 @@ def test_a_one_step_contact_dropout_does_not_make_a_peak():
     assert force_figures(rise, rise, 0.002, 0.01, until_step=40)["peak_contact_force_in_path_n"] == pytest.approx(22.0)
 
 
-HAMMER_UNDER_ARM = pytest.mark.xfail(strict=True, reason="issue 12 open: the stored hammer action (stage-1 seed 0: a "
-                                     "strike, then a pry by the straddling claw) reaches hammer_contact only under the "
-                                     "arm: the arm follows it ~3x slower and its strike no longer drives the nail")
-
-
-@pytest.mark.parametrize("task", ["sweep_balls", "scoop_balls", pytest.param("hammer_extract_nail", marks=HAMMER_UNDER_ARM)])
+@pytest.mark.parametrize("task", ["sweep_balls", "scoop_balls", "hammer_extract_nail"])
 def test_every_reference_tool_keeps_success_under_arm_execution(task):
-    """Issue 7's bar for each task's reference tool (TorqueBolt: the fixture above)."""
+    """Each task's reference tool with its stored action keeps its success under the arm,
+    tracked within 2 mm RMS, within the joint limits and clear of the scene (TorqueBolt: the
+    fixture above)."""
     r = execute_in_task(task, stored_design(task))
     assert r["refused"] is False
     assert r["ideal"]["success"] is True
@@ -366,7 +363,7 @@ def test_the_wrist_moved_along_the_filtered_set_points_exerts_the_drives_force()
 
 
 def test_the_wrist_never_pushes_harder_than_the_arm_holds():
-    """Hammer's drive pushes with 40 N per slide; the wrist on the RM75-B takes the drive's
+    """A drive pushing with 40 N per slide: the wrist on the RM75-B takes the drive's
     stiffness but at most compliant_wrist.force_limit_max (what its 10 N m wrist joints hold),
     and a drive below the cap (Hammer's 1 N m hinge) keeps its own limit."""
     import copy
@@ -376,8 +373,10 @@ def test_the_wrist_never_pushes_harder_than_the_arm_holds():
     from hot_core.execution.task_scene import task_wrist
     cfg = load_arm_config()
     cap = cfg.raw["compliant_wrist"]["force_limit_max"]
-    task_cfg = load_task("hammer_extract_nail").config()
-    _, _, sim, _ = replay("hammer_extract_nail", reference_design("hammer_extract_nail"), np.zeros((24, 4)))
+    task_cfg = copy.deepcopy(load_task("hammer_extract_nail").config())
+    task_cfg["drive"]["slide"]["force_limit"] = 40.0
+    knots = int(task_cfg["action"]["knots"])
+    _, _, sim, _ = replay("hammer_extract_nail", reference_design("hammer_extract_nail"), np.zeros((knots, 4)))
     wrist = task_wrist(cfg, sim.m, task_cfg)
     drive = task_cfg["drive"]
     assert drive["slide"]["force_limit"] > cap["slide"] and drive["hinge"]["force_limit"] < cap["hinge"]
@@ -390,7 +389,7 @@ def test_the_wrist_never_pushes_harder_than_the_arm_holds():
         Wrist.from_config(broken, drive=drive)
 
 
-@pytest.mark.parametrize("task", ["torque_bolt", "sweep_balls"])
+@pytest.mark.parametrize("task", ["torque_bolt", "sweep_balls", "hammer_extract_nail"])
 def test_stage_1_pushes_no_harder_than_the_arm_wrist(task):
     """Where stage 1's drive pushed harder than the wrist can, the arm met the scene with less
     than stage 1 had and lost successes (SweepBalls at 40 N: 3 of 29 on seeds 0-31; at 25 N none);

@@ -70,7 +70,11 @@ def test_the_set_point_probe_needs_an_arm_that_follows_the_set_points():
         build_model(load_task(TASK), geometry, overrides={"mount": {"gripper_housing": "setpoint"}, "arm": {"follow": "tool_path"}})
     with pytest.raises(ConfigError, match="mount.gripper_housing"):
         build_model(load_task(TASK), geometry, overrides={"mount": {"gripper_housing": "flange"}})
-    # the shipped Hammer: the housing rides on the tool and collides there
-    built = build_model(load_task(TASK), geometry)
+    # on the tool: the housing rides on the tool and collides there, and nothing probes
+    built = build_model(load_task(TASK), geometry, overrides={"mount": {"gripper_housing": "tool"}})
     assert built.gripper_probe is None
     assert any(built.model.geom(i).name == "gripper_housing" for i in range(built.model.ngeom))
+    # the shipped Hammer follows the drive's filtered set-points and probes the housing there
+    built = build_model(load_task(TASK), geometry)
+    assert built.gripper_probe is not None
+    assert not any(built.model.geom(i).name == "gripper_housing" for i in range(built.model.ngeom))

@@ -66,7 +66,8 @@ def test_limited_knots_reach_a_requested_hold(sweep):
 
 
 def test_no_envelope_is_plain_linear_interpolation():
-    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
+    built, sim, tk = _setup("torque_bolt", reference_design("torque_bolt").geometry(),
+                            overrides={"action": {"envelope": None}})
     assert sim.envelope is None
     X = _random_actions(sim, n=2)
     sp = sim.setpoints(X) - sim.q0

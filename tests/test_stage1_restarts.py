@@ -1,13 +1,13 @@
-"""A stalled stage-1 search starts again (optimizer.cma.restarts, issue 12's 15-of-16 bar):
-TorqueBolt's reference seed 12 stalled in its engage stage after 0.5 s and gave up; started
-again from the stage's first guess with another seed it passes and the action succeeds."""
+"""A stalled stage-1 search starts again (optimizer.cma.restarts): TorqueBolt's reference tool
+on seed 1 stalls in its engage stage and gives up without restarts; started again from the
+stage's first guess with another seed it passes and the action succeeds."""
 import copy
 
 from hot_core.tasks import reference_design
 from hot_core.evaluate import evaluate
 from hot_core.tasks import load_task
 
-TASK, SEED = "torque_bolt", 12
+TASK, SEED = "torque_bolt", 1
 
 
 def _without_restarts():

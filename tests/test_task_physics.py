@@ -1,4 +1,4 @@
-"""Task objects behave as the task means them (issue 11): the nails hold a Coulomb threshold
+"""Task objects behave as the task means them: the nails hold a Coulomb threshold
 (not a damper), the bolt turns only under torque and does not coast, and a tool-scene contact
 uses the friction the config states."""
 import json
@@ -106,34 +106,23 @@ def test_the_turning_bolt_meets_its_full_dry_friction_while_the_tool_turns_it():
     assert np.median(held) > 0.98 * seat and max(held) <= seat * (1 + 1e-6)
 
 
-def test_a_press_does_not_drive_the_down_nail_through_its_friction():
-    """A press with the drive's at most 40 N on the down-nail's cap leaves the 60 N nail in place:
-    only an impact drives it. The fixture is the stored action stage 1 found at 10 noslip
-    iterations, a 0.19 m/s press that sank the nail 21 mm through the under-resolved friction."""
-    press = json.loads((Path(__file__).parent / "fixtures" / "hammer_press_action.json").read_text())
-    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
-    tr = sim.rollout_action(np.asarray(press["values"])[None])
-    h = tk.marker(tr, "hammer")[0]
-    near = np.linalg.norm(h[1:] - tk.cap, axis=-1) < 0.02
-    speed = np.max(np.where(near, -np.diff(h[:, 2]) / sim.dt, 0.0))
-    assert speed < 0.5                                     # a press, not a strike
-    assert tk.scene_q(tr, "nail_down")[0].max() < 0.001    # and the nail stays (21 mm when friction leaked)
-
-
-def test_hammer_limit_counts_held_penetration_and_severe_every_step():
-    """A strike's brief sink into the cap (MuJoCo's contact compliance for a few ms) is not held
-    penetration; 1.2 mm held for 20 ms is, and the severe depth counts at every step."""
-    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
-    hold = int(round(float(tk.th["penetration_hold_s"]) / sim.dt))
-    assert hold >= 3
-    spike = np.zeros((1, 200))
-    spike[0, 50:50 + hold - 1] = 0.0024                  # 2.4 mm for one step less than the hold
-    assert tk.held_penetration(spike).max() == 0.0
-    held = np.zeros((1, 200))
-    held[0, 50:50 + 2 * hold] = 0.0012
-    assert tk.held_penetration(held).max() == pytest.approx(0.0012)
-    assert tk.held_penetration(held).max() > tk.thr("max_penetration")
-    assert tk.thr("severe_penetration") < 0.005         # a 5 mm spike stays infeasible (raw depth, penetration_verdict)
+def test_hammer_penetration_counts_at_every_step():
+    """No holding window: one step deeper than max_penetration anywhere in the rollout fails the
+    success, one step deeper than severe_penetration makes the rollout infeasible."""
+    stored = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
+    out, tr, sim, tk = replay("hammer_extract_nail", reference_design("hammer_extract_nail"),
+                              stored["hammer_extract_nail"]["values"])
+    feasible, within, why, _ = tk.penetration_verdict(tr)
+    assert feasible and within, why
+    body = next(iter(tk.b.contact_sensor))
+    a = tk.b.contact_sensor[body]
+    j = tr.sensor.shape[1] // 2
+    for depth, ok in ((0.5 * tk.thr("max_penetration"), (True, True)),
+                      (1.2 * tk.thr("max_penetration"), (True, False)),
+                      (1.2 * tk.thr("severe_penetration"), (False, False))):
+        tr.sensor[0, j, a], tr.sensor[0, j, a + 1] = 1.0, -depth     # one step, that deep
+        assert tk.penetration_verdict(tr)[:2] == ok, depth
+    assert tk.thr("severe_penetration") < 0.005         # a 5 mm spike stays infeasible
 
 
 def test_a_stage_guess_ramp_from_must_be_a_known_value():
@@ -159,9 +148,10 @@ def test_the_stored_hammer_success_pries_with_a_claw_that_straddles_the_shaft():
 
 def test_the_stored_hammer_success_holds_at_a_quarter_of_the_step():
     """The strike's outcome holds under finer steps: the stored success (optimized at 2 ms,
-    certified at 1 ms) succeeds at 0.5 and 0.25 ms, the down-nail at 0.25 ms at least 3/4 of
-    its 2 ms depth (with a 0.01 kg nail joint and a grippy cap rim a stored success went
-    28 -> 18 -> 10 -> 9.8 mm over 2, 1, 0.5, 0.25 ms and failed below 1 ms)."""
+    certified at 1 and 0.5 ms) succeeds at 0.25 ms too, and the down-nail's depth has converged
+    there (0.5 -> 0.25 ms within 15 %). The 2 ms step drives the nail further than the converged
+    depth (its dry friction relaxes over 4 ms, as long as the blow): the certification steps,
+    not stage 1's, decide whether a blow drove the nail."""
     stored = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
     values = stored["hammer_extract_nail"]["values"]
     depth = {}
@@ -169,4 +159,6 @@ def test_the_stored_hammer_success_holds_at_a_quarter_of_the_step():
         out, tr, sim, tk = replay("hammer_extract_nail", reference_design("hammer_extract_nail"), values, timestep=dt)
         assert out.success, dt
         depth[dt] = float(tk.scene_q(tr, "nail_down")[0, tk.knot_index(tk.stages[1].k1, 0)])
-    assert depth[0.00025] >= 0.75 * depth[0.002]
+    assert abs(depth[0.00025] - depth[0.0005]) <= 0.15 * depth[0.0005]
+    assert depth[0.00025] >= tk.thr("down_depth")
+    assert depth[0.002] >= depth[0.0005]          # the coarse step over-drives, never under-drives

@@ -57,8 +57,9 @@ def test_hammer_can_ask_for_the_drive_frame_and_a_bad_value_names_the_key():
     task = "hammer_extract_nail"
     built = build_model(load_task(task), reference_design(task).geometry())
     cfg = load_task(task).config()
-    assert task_wrist(load_arm_config(), built.model, cfg).limit_frame is None   # shipped: the wrist's own
-    w = task_wrist(load_arm_config(), built.model, dict(cfg, arm={"wrist_limits": "task_frame"}))
+    own = task_wrist(load_arm_config(), built.model, dict(cfg, arm={"wrist_limits": "wrist"}))
+    assert own.limit_frame is None                                    # the wrist's own box
+    w = task_wrist(load_arm_config(), built.model, cfg)               # shipped: the drive's frame
     assert np.allclose(w.limit_frame, cfg["mount"]["root_quat"])
     with pytest.raises(ConfigError, match="arm.wrist_limits"):
         task_wrist(load_arm_config(), built.model, dict(cfg, arm={"wrist_limits": "flange"}))
