@@ -92,6 +92,13 @@ class Design:
 
     # -- derived ---------------------------------------------------------------------
 
+    def tool(self):
+        """The tool every model of this Design is built from: its geometry, or with a stage-2
+        shape the ToolShape over it (hot_core.cage; ShapeError for a malformed shape)."""
+        from hot_core.cage import ToolShape
+        geometry = self.geometry()
+        return ToolShape.from_dict(geometry, self.shape) if self.shape else geometry
+
     def geometry(self) -> ToolGeometry:
         from hot_core.library import load_library
         return structure_geometry(self.structure, load_library())

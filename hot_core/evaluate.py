@@ -9,7 +9,6 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from hot_core.geometry import ToolGeometry
 from hot_core.tasks import load_task
 
 
@@ -39,20 +38,21 @@ class Evaluation:
         return d
 
 
-def _setup(task, geometry: ToolGeometry, timestep=None, overrides=None, edit_spec=None):
-    """(BuiltModel, Simulator, Rules) of the task scene holding `geometry`: the one model
-    builder of stage 1 and stage 2 (edit_spec(spec) swaps in stage 2's deformed heads).
-    Refuses (DesignInvalid) a geometry that hot_core.validate does not pass."""
+def _setup(task, tool, timestep=None, overrides=None):
+    """(BuiltModel, Simulator, Rules) of the task scene holding `tool` (a Design, a ToolGeometry
+    or a ToolShape: a Design's stage-2 shape is built too): the one model builder of stage 1,
+    stage 2, replay and certification. Refuses (DesignInvalid) a tool that hot_core.validate
+    does not pass."""
     from hot_core.sim.rollout import Simulator
     from hot_core.sim.scene import build_model
-    from hot_core.validate import validated_geometry
+    from hot_core.validate import validated_tool
     task = load_task(task)
-    validated_geometry(task, geometry)
-    rules = task.rules
-    built = build_model(task, geometry, timestep=timestep, overrides=overrides, edit_spec=edit_spec)
+    tool = validated_tool(task, tool)
+    built = build_model(task, tool, timestep=timestep, overrides=overrides)
     cfg = task.config(overrides)
     sim = Simulator.from_config(built, cfg, task.path)
-    return built, sim, rules(task, cfg, built, sim, geometry)
+    from hot_core.cage import geometry_of
+    return built, sim, task.rules(task, cfg, built, sim, geometry_of(tool))
 
 
 def action_doc(sim, action: np.ndarray) -> dict:
@@ -64,13 +64,12 @@ def action_doc(sim, action: np.ndarray) -> dict:
             "envelope": None if sim.envelope is None else sim.envelope.as_dict()}
 
 
-def replay(task, design, action_values, timestep=None, overrides=None, edit_spec=None):
+def replay(task, design, action_values, timestep=None, overrides=None):
     """Re-simulate a stored action (no optimization): (Outcome, Trace, Simulator, Rules).
-    task: a hot_core.tasks.Task or its name; edit_spec: stage 2's deformed heads (hot_core.shape.simulate)."""
-    from hot_core.validate import validated_geometry
+    task: a hot_core.tasks.Task or its name; design: a Design (its shape included), a
+    ToolGeometry or a ToolShape."""
     task = load_task(task)
-    geometry = validated_geometry(task, design)
-    built, sim, tk = _setup(task, geometry, timestep, overrides, edit_spec=edit_spec)
+    built, sim, tk = _setup(task, design, timestep, overrides)
     a = np.asarray(action_values["values"] if isinstance(action_values, dict) else action_values, dtype=float)
     if a.shape != (sim.K, 4):
         raise ValueError(f"action must have shape ({sim.K}, 4) for {task.name}, got {a.shape}")
@@ -78,12 +77,12 @@ def replay(task, design, action_values, timestep=None, overrides=None, edit_spec
     return tk.outcome(tr), tr, sim, tk
 
 
-def certify(task, design, action_values, overrides: dict | None = None, edit_spec=None) -> dict:
+def certify(task, design, action_values, overrides: dict | None = None) -> dict:
     """Re-simulate an action from scratch at each of the task's certification steps
     (sim.certify_timesteps: half and a quarter of the optimization step) and judge it again:
     a success that holds at every one is a certified one. The same knots at their same
-    times; only the physics' step changes. Stage 1 and stage 2 (with edit_spec, the deformed
-    heads) both certify here. Returns the verdict at the first step that fails (or the last),
+    times; only the physics' step changes. Stage 1 and stage 2 (a shaped tool) both certify
+    here. Returns the verdict at the first step that fails (or the last),
     with `runs`, one verdict per step tried."""
     from hot_core.sim.rollout import SimulationInvalid
     task = load_task(task)
@@ -91,7 +90,7 @@ def certify(task, design, action_values, overrides: dict | None = None, edit_spe
     runs = []
     for dt in [float(x) for x in sim_cfg.get("certify_timesteps") or [sim_cfg["timestep"]]]:
         try:
-            out, tr, _, tk = replay(task, design, action_values, timestep=dt, overrides=overrides, edit_spec=edit_spec)
+            out, tr, _, tk = replay(task, design, action_values, timestep=dt, overrides=overrides)
         except SimulationInvalid as exc:
             runs.append({"timestep_s": dt, "success": False, "milestones": 0, "reason": f"certification run invalid: {exc}"})
             break
@@ -124,7 +123,7 @@ def evaluate(task, design_or_geometry, optimizer: str | None = None, seed: int =
     task_name = task.name
     cfg = task.config(overrides)
     # an illegal tool is refused before any simulation: no evidence, and it must not stop a run
-    geometry, refused = check_tool(task, design_or_geometry)
+    tool, refused = check_tool(task, design_or_geometry)
     if refused:
         return Evaluation(task=task_name, valid=False, feasible=False, success=False, milestones=0,
                           milestones_total=len(cfg["milestones"]), progress=0.0, loss=float("inf"),
@@ -142,7 +141,7 @@ def evaluate(task, design_or_geometry, optimizer: str | None = None, seed: int =
         return Evaluation(**base)
 
     try:
-        built, sim, tk = _setup(task, geometry, overrides=overrides)
+        built, sim, tk = _setup(task, tool, overrides=overrides)
     except ValueError as exc:
         return done(valid=False, feasible=False, reason=f"model: {exc}")
     why = tk.feasibility()
@@ -164,7 +163,7 @@ def evaluate(task, design_or_geometry, optimizer: str | None = None, seed: int =
                "start": res.start}
     success, milestones, reason, certified = out.success, out.milestones if out.feasible else 0, out.reason, None
     if out.success:
-        cert = certify(task, geometry, res.action, overrides)
+        cert = certify(task, tool, res.action, overrides)
         details["certification"] = cert
         certified = cert["success"]
         if not certified:

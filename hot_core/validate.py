@@ -41,14 +41,15 @@ class DesignInvalid(ValueError):
 
 
 def check_tool(task, tool) -> tuple[ToolGeometry | None, str]:
-    """(geometry, "") for a legal tool; (None, "design: <why>") for an illegal one.
+    """(tool, "") for a legal tool, the ToolGeometry or with a stage-2 shape the ToolShape
+    (validated_tool); (None, "design: <why>") for an illegal one.
 
     `task` is the loaded hot_core.tasks.Task; `tool` a hot_core.design.Design, a ToolGeometry
     or "reference". Never raises for a bad tool; a TypeError is a caller passing something
     that is not a tool at all.
     """
     try:
-        return validated_geometry(task, tool), ""
+        return validated_tool(task, tool), ""
     except DesignInvalid as exc:
         return None, str(exc)
 
@@ -72,12 +73,33 @@ def validated_geometry(task, tool) -> ToolGeometry:
         geometry = _design_geometry(task, tool, grammar)
     elif isinstance(tool, ToolGeometry):
         geometry = tool
+    elif isinstance(getattr(tool, "geometry", None), ToolGeometry):     # a ToolShape: its boxes' rules
+        geometry = tool.geometry
     else:
         raise TypeError(f"a tool must be a Design, a ToolGeometry or 'reference', got {type(tool).__name__}")
     why = geometry_problem(grammar.tg, geometry)
     if why:
         raise DesignInvalid(PREFIX + why)
     return geometry
+
+
+def validated_tool(task, tool):
+    """What a model of the tool is built from, once every check holds: the geometry, or with
+    a Design's stage-2 shape (or a ToolShape given) the ToolShape over it (hot_core.cage).
+    DesignInvalid names the first broken rule, a malformed shape included."""
+    from hot_core.cage import ShapeError, ToolShape
+    from hot_core.design import Design
+    if isinstance(tool, ToolShape):
+        validated_geometry(task, tool.geometry)
+        return tool
+    geometry = validated_geometry(task, tool)
+    shape = tool.shape if isinstance(tool, Design) else None
+    if not shape:
+        return geometry
+    try:
+        return ToolShape.from_dict(geometry, shape)
+    except ShapeError as exc:
+        raise DesignInvalid(f"{PREFIX}shape: {exc}") from None
 
 
 def _design_geometry(task, design, grammar) -> ToolGeometry:

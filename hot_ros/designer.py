@@ -31,7 +31,7 @@ import time
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import PoseStamped, Transform, Twist
+from geometry_msgs.msg import Point, PoseStamped, Transform, Twist
 from nav_msgs.msg import Path as PathMsg
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
@@ -186,27 +186,40 @@ def _world_pose(traj):
 
 
 def markers_msg(design, frame_id: str, stamp) -> MarkerArray:
-    """Boxes of the tool (axis-aligned in the handle frame), placed at the trajectory's first pose."""
+    """The tool at the trajectory's first pose: the handle and each head as a box, or a head
+    stage 2 deformed as its convex hull (a triangle list), and a sphere per function marker."""
+    from hot_core.cage import markers, solids
+    tool = design.tool()
     geometry = design.geometry()
     p0, R0, q0 = _world_pose(design.trajectory)
     frame = frame_id if q0 is not None else "hot_tool"
     q = q0 if q0 is not None else [1.0, 0.0, 0.0, 0.0]
     arr = MarkerArray()
     arr.markers.append(Marker(action=Marker.DELETEALL, ns="hot_design"))
-    for i, b in enumerate(geometry.bodies):
-        m = Marker(ns="hot_design", id=i, type=Marker.CUBE, action=Marker.ADD)
+    parts = [(0, geometry.bodies[0].center, geometry.bodies[0].half_extents, None)]
+    parts += [(p.body, p.center, p.half, None if p.is_box else p.vertices[p.faces.ravel()]) for p in solids(tool)]
+    for i, center, half, triangles in parts:
+        b = geometry.bodies[i]
+        m = Marker(ns="hot_design", id=i, action=Marker.ADD,
+                   type=Marker.CUBE if triangles is None else Marker.TRIANGLE_LIST)
         m.header.frame_id, m.header.stamp = frame, stamp
-        c = p0 + R0 @ b.center
-        m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in c)
         m.pose.orientation.w, m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z = (float(v) for v in q)
-        m.scale.x, m.scale.y, m.scale.z = (float(2 * h) for h in b.half_extents)
+        if triangles is None:
+            c = p0 + R0 @ np.asarray(center, float)
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in c)
+            m.scale.x, m.scale.y, m.scale.z = (float(2 * h) for h in half)
+        else:                          # vertices in the handle frame, the pose at the handle
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in p0)
+            m.scale.x = m.scale.y = m.scale.z = 1.0
+            m.points = [Point(x=float(v[0]), y=float(v[1]), z=float(v[2])) for v in triangles]
         grey = 0.55 if i == 0 else 0.85
         m.color.r, m.color.g, m.color.b, m.color.a = grey, grey, 0.9 if b.group is not None else grey, 1.0
         arr.markers.append(m)
+    marks = markers(tool)
     for j, g in enumerate(geometry.groups):
         m = Marker(ns="hot_design_function", id=j, type=Marker.SPHERE, action=Marker.ADD)
         m.header.frame_id, m.header.stamp = frame, stamp
-        c = p0 + R0 @ g.marker
+        c = p0 + R0 @ marks[g.label]
         m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in c)
         m.pose.orientation.w = 1.0
         m.scale.x = m.scale.y = m.scale.z = 0.004

@@ -7,7 +7,7 @@ import trimesh
 from hot_core.cli import main
 from hot_core.tasks import reference_design
 from hot_core.shape import ToolShape
-from hot_core.shape.cage import face_corners
+from hot_core.cage import face_corners
 
 
 def test_hot_export_writes_closed_mm_solids(tmp_path, capsys):

@@ -7,7 +7,7 @@ from manifold3d import Manifold
 from hot_core.geometry import ToolGeometry
 from hot_core.shape import ShapeError, ToolShape
 import tool_fixtures
-from hot_core.shape.cage import face_corners
+from hot_core.cage import face_corners
 from hot_core.shape.export import export_mjcf, export_obj, export_stl, reference_volume
 
 

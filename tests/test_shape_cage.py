@@ -4,7 +4,7 @@ import pytest
 
 from hot_core.shape import ShapeError, ToolShape
 import tool_fixtures
-from hot_core.shape.cage import face_corners
+from hot_core.cage import face_corners
 from hot_core.shape.validity import check_shape, contact_area
 
 

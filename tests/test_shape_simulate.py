@@ -4,7 +4,7 @@ import pytest
 
 from hot_core.tasks import reference_design
 from hot_core.shape import ToolShape
-from hot_core.shape.cage import face_corners
+from hot_core.cage import face_corners
 from hot_core.shape.simulate import build_shaped, start_obstacles
 from hot_core.shape.validity import check_shape
 

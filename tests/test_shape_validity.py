@@ -7,7 +7,7 @@ import pytest
 from hot_core.geometry import ToolGeometry
 from hot_core.shape import ToolShape
 import tool_fixtures
-from hot_core.shape.cage import face_corners
+from hot_core.cage import face_corners
 from hot_core.shape.config import load_shape_settings
 from hot_core.shape.validity import SceneBox, check_shape, is_valid
 

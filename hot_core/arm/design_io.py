@@ -23,7 +23,7 @@ def design_payload(raw: dict, where: str = "design") -> tuple[dict, ToolGeometry
     tool = None
     if raw.get("schema") is not None:
         from hot_core.design import Design
-        tool = Design.from_dict(raw, where).geometry()
+        tool = Design.from_dict(raw, where).tool()      # its stage-2 shape included
     task = raw.get("task")
     return traj, tool, task if isinstance(task, str) else None
 

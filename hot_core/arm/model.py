@@ -36,6 +36,8 @@ import numpy as np
 
 from hot_core.arm.config import ArmConfig, load_arm_config
 from hot_core.rotations import quat_mul, quat_to_mat
+from hot_core.cage import add_solid, geometry_of, solids
+from hot_core.cage import markers as tool_markers
 from hot_core.geometry import ToolGeometry
 from hot_core.library import load_library
 
@@ -118,7 +120,7 @@ class ToolMount:
 
     @classmethod
     def from_config(cls, cfg: ArmConfig, tool: ToolGeometry | None = None) -> "ToolMount":
-        half = (float(tool.bodies[0].half_extents[1]) if tool is not None
+        half = (float(geometry_of(tool).bodies[0].half_extents[1]) if tool is not None
                 else float(cfg.tool_mount["default_handle_half_length_m"]))
         return cls(float(cfg.gripper["length_m"]), float(cfg.tool_mount["grip_inset_m"]), half)
 
@@ -202,20 +204,20 @@ def add_tool(parent, tool: ToolGeometry | None, cfg: ArmConfig, mount: ToolMount
         heads = []
         markers = {}
     else:
-        radius = float(tool.handle_radius)
-        half = float(tool.bodies[0].half_extents[1])
-        heads = list(tool.heads)
-        markers = {g.label: np.asarray(g.marker, float) for g in tool.groups}
+        geometry = geometry_of(tool)
+        radius = float(geometry.handle_radius)
+        half = float(geometry.bodies[0].half_extents[1])
+        heads = solids(tool)                 # boxes, or stage 2's deformed heads as convex meshes
+        markers = tool_markers(tool)
     # cylinders are built along local Z; this turn puts the axis on handle Y
     body.add_geom(name=PREFIX + "tool/handle", type=mujoco.mjtGeom.mjGEOM_CYLINDER,
                   size=[radius, half, 0], quat=[np.sqrt(0.5), -np.sqrt(0.5), 0, 0],
                   mass=density * np.pi * radius ** 2 * 2 * half,
                   contype=0, conaffinity=0, rgba=[0.9, 0.6, 0.2, 1])
-    for k, b in enumerate(heads):
-        he = np.asarray(b.half_extents, float)
-        body.add_geom(name=f"{PREFIX}tool/head{k}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                      size=he, pos=np.asarray(b.center, float), mass=density * 8 * np.prod(he),
-                      contype=TOOL_CONTYPE, conaffinity=0, rgba=[0.9, 0.5, 0.1, 1])
+    for k, part in enumerate(heads):
+        g = add_solid(spec, body, part, f"{PREFIX}tool/head{k}")
+        g.density = density                  # a deformed head's mass follows its volume
+        g.contype, g.conaffinity, g.rgba = TOOL_CONTYPE, 0, [0.9, 0.5, 0.1, 1]
     body.add_site(name=HANDLE_SITE, size=[0.004, 0, 0])
     for label, m in markers.items():
         body.add_site(name=f"{PREFIX}marker/{label}", pos=m, size=[0.003, 0, 0])
@@ -227,8 +229,8 @@ def build_arm_spec(cfg: ArmConfig | None = None, tool: ToolGeometry | None = Non
                    timestep: float | None = None, wrist: Wrist | None = None,
                    wrist_rigid: bool = False) -> mujoco.MjSpec:
     """An MjSpec of the RM75-B on a fixed base at (base_pos, base_quat) in the
-    world, with the gripper and `tool` (a ToolGeometry, or a bare default
-    handle when None) at the flange. One actuator per joint: a position servo
+    world, with the gripper and `tool` (a ToolGeometry or a ToolShape, its heads as
+    hot_core.cage.solids builds them, or a bare default handle when None) at the flange. One actuator per joint: a position servo
     whose set-point also carries velocity and torque feed-forward (see
     hot_core.arm.execute). wrist: a compliant Wrist between gripper and tool
     (None: the tool is rigid in the gripper, as planning assumes; with wrist_rigid the

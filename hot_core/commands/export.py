@@ -17,7 +17,7 @@ def register(sub):
 
 
 def run(args):
-    from hot_core.shape.cage import ShapeError
+    from hot_core.cage import ShapeError
     from hot_core.shape.export import as_shape, export_mjcf, export_obj, export_stl
     from hot_core.shape.io import load_design
 

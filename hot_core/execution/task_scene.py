@@ -364,13 +364,15 @@ def stage1_figures(sim, tr, s_pos: np.ndarray, window_s: float) -> dict:
 class SceneMerge:
     """scene_hook for execute_plan: the task scene (sim layer), tool drive removed, into the arm's spec."""
 
-    def __init__(self, task, geometry, timestep: float | None = None):
-        self.task, self.geometry, self.timestep = task, geometry, timestep
+    def __init__(self, task, tool, timestep: float | None = None):
+        # tool: a ToolGeometry or a ToolShape (hot_core.cage), the same the arm's model holds
+        from hot_core.cage import geometry_of
+        self.task, self.tool, self.geometry, self.timestep = task, tool, geometry_of(tool), timestep
         self.scene_joints: list[str] = []
 
     def __call__(self, spec: mujoco.MjSpec) -> None:
         from hot_core.sim.scene import build_spec
-        scene, info = build_spec(self.task, self.geometry, timestep=self.timestep)
+        scene, info = build_spec(self.task, self.tool, timestep=self.timestep)
         self.cfg = info["cfg"]
         self.scene_joints = list(info["scene_joints"])
         for name in _OPTION_FIELDS:
@@ -660,7 +662,8 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     cfg = cfg or load_arm_config()
     settings = _settings(cfg)
     task, design = _as_design(task, design)
-    geometry = design.geometry()
+    from hot_core.validate import validated_tool
+    tool = validated_tool(task, design)         # its stage-2 shape included
     total = len(task.milestones)
     base = {"task": task.name, "milestones_total": total}
     trajectory, ideal, tk, sim, tr = _ideal(task, design, settings, budget_steps, seed)
@@ -688,10 +691,10 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     base["stage1"] = stage1
     step = execution_timestep(cfg, task_cfg)
     try:
-        plan = plan_trajectory(plan_traj, geometry, base_pose=base_pose, base_z=base_z, cfg=cfg,
-                               follow_timing=follow_timing, wrist=wrist, scene_hook=SceneMerge(task, geometry, step),
+        plan = plan_trajectory(plan_traj, tool, base_pose=base_pose, base_z=base_z, cfg=cfg,
+                               follow_timing=follow_timing, wrist=wrist, scene_hook=SceneMerge(task, tool, step),
                                ground=SCENE_PREFIX + "ground")
-        merge = SceneMerge(task, geometry, step)
+        merge = SceneMerge(task, tool, step)
         observer = TaskObserver(merge, tk, sim, plan, settings)
         report = execute_plan(plan, scene_hook=merge, observer=observer)
     except TrajectoryRefused as exc:

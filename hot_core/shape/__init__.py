@@ -10,6 +10,6 @@ Entry points other code calls:
   simulate.task_rollout(task, geometry) -> rollout;  simulate.refine_design(design)
   export.export_stl / export_obj / export_mjcf / tool_mjcf / primitive_meshes
 """
-from hot_core.shape.cage import Cage, ShapeError, ToolShape, build_cages, convex_mesh
+from hot_core.cage import Cage, ShapeError, ToolShape, build_cages, convex_mesh
 
 __all__ = ["Cage", "ShapeError", "ToolShape", "build_cages", "convex_mesh"]

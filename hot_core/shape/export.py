@@ -20,7 +20,7 @@ import trimesh
 from manifold3d import Manifold, OpType
 
 from hot_core.geometry import ToolGeometry
-from hot_core.shape.cage import ShapeError, ToolShape, face_corners
+from hot_core.cage import ShapeError, ToolShape, face_corners
 from hot_core.shape.config import ExportSettings, load_shape_settings
 
 

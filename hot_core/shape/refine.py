@@ -28,7 +28,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from hot_core.shape.cage import ToolShape
+from hot_core.cage import ToolShape
 from hot_core.shape.config import RefineSettings, ValiditySettings, load_shape_settings
 from hot_core.shape.validity import SceneBox, check_shape
 

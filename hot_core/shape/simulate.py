@@ -1,11 +1,11 @@
 """The rollout that stage 2 needs, built on the simulation layer (hot_core.sim).
 
 `task_rollout(task, geometry)` returns `rollout(shape, action_init) ->
-(success, loss, action)`: it builds the task scene with the rigid tool
-(hot_core.sim.scene.build_spec), swaps every head box for a convex mesh geom of
-the deformed primitive (same density, so mass follows volume), moves the
-function markers with the deformation, re-optimizes the action with the
-stage-1 optimizer starting from `action_init`, and scores the result.
+(success, loss, action)`: it builds the task scene holding the ToolShape
+(hot_core.sim.scene.build_spec: every deformed head a convex mesh geom of the
+same density, so mass follows volume, the function markers moved with the
+deformation), re-optimizes the action with the stage-1 optimizer starting from
+`action_init`, and scores the result.
 
 The loss is the sum of the task's stage losses of the returned action, scored
 on the model that holds the deformed tool. A primitive that is still an
@@ -19,43 +19,14 @@ from __future__ import annotations
 import numpy as np
 
 from hot_core.geometry import ToolGeometry
-from hot_core.shape.cage import SIGNS, ToolShape
-
-
-def _set_shape(spec, shape: ToolShape) -> None:
-    import mujoco
-    for c in shape.cages:
-        g = spec.geom(f"head_{c.body}")
-        if g is None:
-            raise ValueError(f"the task scene has no geom head_{c.body} to deform")
-        p = shape.corners(c.body)
-        lo, hi = p.min(axis=0), p.max(axis=0)
-        if np.abs(p - ((lo + hi) / 2 + SIGNS * (hi - lo) / 2)).max() <= 1e-12:
-            # still an axis-aligned box (undeformed, or carried by a translation):
-            # keep MuJoCo's box collider, which stage 1 used, so the baseline is stage 1's model
-            g.size = (hi - lo) / 2
-            g.pos = (lo + hi) / 2
-            continue
-        v, f = shape.hull(c.body)
-        mesh = spec.add_mesh()
-        mesh.name = f"head_{c.body}_cage"
-        mesh.uservert = v.ravel().tolist()
-        mesh.userface = f.ravel().astype(int).tolist()
-        g.type = mujoco.mjtGeom.mjGEOM_MESH
-        g.meshname = mesh.name
-        # mesh vertices are already in the tool (handle) frame
-        g.pos = [0.0, 0.0, 0.0]
-    for grp in shape.geometry.groups:
-        site = spec.site(f"marker_{grp.label}")
-        if site is not None:
-            site.pos = shape.marker(grp.label)
+from hot_core.cage import ToolShape
 
 
 def build_shaped(task, shape: ToolShape):
-    """(built model, Simulator, Rules) for the task scene holding the deformed tool:
-    stage 1's model builder (hot_core.evaluate._setup) with the heads swapped for the shape's."""
+    """(built model, Simulator, Rules) for the task scene holding the deformed tool: the one
+    model builder (hot_core.evaluate._setup) on the ToolShape."""
     from hot_core.evaluate import _setup
-    return _setup(task, shape.geometry, edit_spec=lambda spec: _set_shape(spec, shape))
+    return _setup(task, shape)
 
 
 def start_obstacles(task, shape: ToolShape, ground: bool = True):
@@ -189,7 +160,7 @@ def refine_design(design, seed: int = 0, budget_steps: int | None = None, progre
     res = refine(shape0, x0, rollout, seed=seed, scene_boxes=boxes, poses=poses, progress=progress)
     # the refined design is certified as stage 1's are: re-simulated from scratch at the
     # certification step; one that does not hold there is not kept (the stage-1 design is)
-    cert = certify(task, geometry, res.action, edit_spec=lambda spec: _set_shape(spec, res.shape))
+    cert = certify(task, res.shape, res.action)
     if not cert["success"] and not res.shape.is_zero():
         res.shape, res.action = shape0, x0
     _, sim, tk = build_shaped(task, res.shape)

@@ -17,7 +17,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from hot_core.shape.cage import (EDGES, SIGNS, cross, ShapeError, ToolShape, convex_mesh, face_corners,
+from hot_core.cage import (EDGES, SIGNS, cross, ShapeError, ToolShape, convex_mesh, face_corners,
                                  mesh_volume, trilinear_jacobians)
 from hot_core.shape.config import ValiditySettings, load_shape_settings
 

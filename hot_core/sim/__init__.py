@@ -1,9 +1,10 @@
 """MuJoCo side of HOT: task scenes and tools built with mujoco.MjSpec (scene.py),
-batched rollouts and the action parameterization (rollout.py), and water for
-ScoopBalls (water.py). Every entry point takes the loaded task (hot_core.tasks.Task).
+batched rollouts and the action parameterization (rollout.py), and the passive
+forces (passive.py: water, the drive's force cap). Every entry point takes the loaded task (hot_core.tasks.Task).
 
 Entry points other code uses:
-    build_model(task, geometry, timestep=None, overrides=None, edit_spec=None) -> BuiltModel
+    build_model(task, tool, timestep=None, overrides=None) -> BuiltModel
+        (tool: a ToolGeometry or a ToolShape, hot_core.cage; Design.tool() gives either)
     Simulator(built, horizon_s, knots, bounds).rollout_action(action) -> Trace
     hot_core.evaluate.evaluate(task, design_or_geometry, ...) -> Evaluation
     hot_core.evaluate.replay(task, design, action) -> (Outcome, Trace, Simulator, Rules)

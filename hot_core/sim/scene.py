@@ -21,6 +21,7 @@ import numpy as np
 import yaml
 
 from hot_core.errors import ConfigError
+from hot_core.cage import add_solid, geometry_of, markers, solids
 from hot_core.geometry import ToolGeometry
 
 ROTATION_AXES = {"roll": (1.0, 0.0, 0.0), "pitch": (0.0, 1.0, 0.0), "yaw": (0.0, 0.0, 1.0)}
@@ -265,10 +266,12 @@ def _add_scene_geom(body, g: dict, path, defaults: dict):
     return geom
 
 
-def build_spec(task, geometry: ToolGeometry, timestep: float | None = None,
+def build_spec(task, tool, timestep: float | None = None,
                overrides: dict | None = None) -> tuple[mujoco.MjSpec, dict]:
-    """The MjSpec of a task's scene holding `geometry` (task: a loaded hot_core.tasks.Task;
-    its rules' CREDIT_BODIES get per-tool-part contact sensors)."""
+    """The MjSpec of a task's scene holding `tool` (a ToolGeometry, or a ToolShape: stage 2's
+    deformed heads; Design.tool() gives either) (task: a loaded hot_core.tasks.Task; its
+    rules' CREDIT_BODIES get per-tool-part contact sensors)."""
+    geometry, head_solids, head_markers = geometry_of(tool), solids(tool), markers(tool)
     credit_bodies = getattr(task.rules, "CREDIT_BODIES", ()) if task.simulated else ()
     cfg = task.config(overrides)
     path = task.path
@@ -414,24 +417,21 @@ def build_spec(task, geometry: ToolGeometry, timestep: float | None = None,
         g.solref, g.solimp = defaults["solref"], defaults["solimp"]
 
     solid(hg)
-    for i, b in enumerate(geometry.heads, start=1):
-        g = tool.add_geom()
-        g.name = f"head_{i}"
-        g.type = mujoco.mjtGeom.mjGEOM_BOX
-        g.size = np.asarray(b.half_extents, dtype=float)
-        g.pos = np.asarray(b.center, dtype=float)
+    for part in head_solids:
+        # a deformed head is a convex mesh of the same density: its mass follows its volume
+        g = add_solid(spec, tool, part, f"head_{part.body}")
         g.density = rho
         solid(g)
-        g.rgba = [0.2, 0.5, 0.9, 1.0] if b.group is None else [0.95, 0.45, 0.15, 1.0]
+        g.rgba = [0.2, 0.5, 0.9, 1.0] if geometry.bodies[part.body].group is None else [0.95, 0.45, 0.15, 1.0]
     info["gripper_housing"] = gripper_housing_mode(mount, path)
     if info["gripper_housing"] == "tool":
         # the arm's gripper housing moves with the tool: stage 1 keeps it out of the scene too
         # (its contacts count as the tool's: penetration and the severe limit), massless
         solid(_housing_geom(tool, h, *gripper_housing(float(h.half_extents[1]))))
-    for grp in geometry.groups:
+    for label, pos in head_markers.items():
         s = tool.add_site()
-        s.name = f"marker_{grp.label}"
-        s.pos = np.asarray(grp.marker, dtype=float)
+        s.name = f"marker_{label}"
+        s.pos = pos
         s.size = [0.0015, 0.0015, 0.0015]
         s.rgba = [1.0, 0.0, 0.0, 1.0]
     hs = tool.add_site()
@@ -515,12 +515,10 @@ def build_spec(task, geometry: ToolGeometry, timestep: float | None = None,
     return spec, info
 
 
-def build_model(task, geometry: ToolGeometry, timestep: float | None = None,
-                overrides: dict | None = None, edit_spec=None) -> BuiltModel:
-    """edit_spec(spec): changes the MjSpec before compiling (stage 2's deformed heads)."""
-    spec, info = build_spec(task, geometry, timestep, overrides)
-    if edit_spec is not None:
-        edit_spec(spec)
+def build_model(task, tool, timestep: float | None = None, overrides: dict | None = None) -> BuiltModel:
+    """The compiled task scene holding `tool` (ToolGeometry or ToolShape, see build_spec)."""
+    geometry = geometry_of(tool)
+    spec, info = build_spec(task, tool, timestep, overrides)
     m = spec.compile()
     if info["gripper_housing"] == "setpoint":
         info["gripper_probe"] = GripperProbe(spec, geometry, info["cfg"], task.path, m.nq)

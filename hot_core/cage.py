@@ -1,4 +1,11 @@
-"""Cage deformation of a tool's head primitives (stage 2).
+"""The solid tool: its head primitives as boxes, or deformed by stage 2's cages.
+
+A tool is a ToolGeometry (the grammar's boxes) or a ToolShape (the same tool
+with stage 2's corner offsets). `Design.tool()` gives the one a Design holds,
+and every model of the tool (the task scene, the arm's, the exports) takes its
+parts from `solids(tool)` and its markers from `markers(tool)`.
+
+Cage deformation of a tool's head primitives (stage 2).
 
 Every head primitive is a hexahedron with 8 corners (its cage). Corners are
 indexed in lexicographic sign order, x most significant: corner k has sign
@@ -501,3 +508,75 @@ def trilinear_jacobians(corners: np.ndarray) -> np.ndarray:
         dz = np.einsum("i,j,ijd->d", wx, wy, p[:, :, 1] - p[:, :, 0])
         dets.append(np.linalg.det(np.stack([dx, dy, dz], axis=1)))
     return np.array(dets)
+
+
+# ---- the tool as solids: what every model of it is built from -------------------------
+
+@dataclass(frozen=True)
+class Solid:
+    """A head primitive as a model builds it: a box (center, half extents) while it is still
+    axis-aligned, else the convex hull of its deformed corners (vertices, triangles), all in
+    the handle frame."""
+    body: int
+    center: np.ndarray | None = None
+    half: np.ndarray | None = None
+    vertices: np.ndarray | None = None
+    faces: np.ndarray | None = None
+
+    @property
+    def is_box(self) -> bool:
+        return self.vertices is None
+
+
+def geometry_of(tool) -> ToolGeometry:
+    """The ToolGeometry under a tool (itself, or a ToolShape's)."""
+    return tool.geometry if isinstance(tool, ToolShape) else tool
+
+
+def solids(tool) -> list[Solid]:
+    """Every head primitive of a tool, in body order (body index 1, 2, ...). An undeformed
+    primitive, or one only carried by a translation, stays a box: MuJoCo's box collider, as
+    stage 1 used, so a shape of zero offsets builds exactly stage 1's model."""
+    g = geometry_of(tool)
+    out = []
+    for i, b in enumerate(g.heads, start=1):
+        if isinstance(tool, ToolShape) and i in tool._by_body:
+            p = tool.corners(i)
+            lo, hi = p.min(axis=0), p.max(axis=0)
+            if np.abs(p - ((lo + hi) / 2 + SIGNS * (hi - lo) / 2)).max() > 1e-12:
+                v, f = tool.hull(i)
+                out.append(Solid(i, vertices=v, faces=f))
+                continue
+            out.append(Solid(i, center=(lo + hi) / 2, half=(hi - lo) / 2))
+            continue
+        out.append(Solid(i, center=np.asarray(b.center, float), half=np.asarray(b.half_extents, float)))
+    return out
+
+
+def markers(tool) -> dict[str, np.ndarray]:
+    """Each function group's marker in the handle frame, moved with a deformation."""
+    g = geometry_of(tool)
+    if isinstance(tool, ToolShape):
+        return {grp.label: tool.marker(grp.label) for grp in g.groups}
+    return {grp.label: np.asarray(grp.marker, float) for grp in g.groups}
+
+
+def add_solid(spec, body, solid: Solid, name: str):
+    """Add a head primitive to a MuJoCo MjSpec body as a box or a convex mesh geom named
+    `name` (its mesh `name`_hull); returns the geom for the caller's contact and mass settings."""
+    import mujoco
+    g = body.add_geom()
+    g.name = name
+    if solid.is_box:
+        g.type = mujoco.mjtGeom.mjGEOM_BOX
+        g.size = np.asarray(solid.half, float)
+        g.pos = np.asarray(solid.center, float)
+        return g
+    mesh = spec.add_mesh()
+    mesh.name = f"{name}_hull".replace("/", "_")
+    mesh.uservert = np.asarray(solid.vertices, float).ravel().tolist()
+    mesh.userface = np.asarray(solid.faces).ravel().astype(int).tolist()
+    g.type = mujoco.mjtGeom.mjGEOM_MESH
+    g.meshname = mesh.name
+    g.pos = [0.0, 0.0, 0.0]          # the vertices are in the handle frame already
+    return g
