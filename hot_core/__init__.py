@@ -47,6 +47,18 @@ def task_dirs() -> list[Path]:
     return [config_dir() / "tasks", *extra]
 
 
+def task_names() -> list[str]:
+    """Every task on the task path (config/tasks, then $HOT_TASK_PATH), first one of a name wins
+    (here, not in hot_core.tasks, which re-exports it: the package root sits below every layer)."""
+    seen = []
+    for d in task_dirs():
+        if d.is_dir():
+            for p in sorted(d.glob("*.yaml")):
+                if p.stem not in seen:
+                    seen.append(p.stem)
+    return seen
+
+
 def task_yaml_path(task: str, must_exist: bool = True) -> Path:
     """The one YAML file that defines a task (config/tasks/<task>.yaml, or a fixture on
     $HOT_TASK_PATH). must_exist: raise hot_core.errors.UnknownTask (a ValueError and a
@@ -58,7 +70,6 @@ def task_yaml_path(task: str, must_exist: bool = True) -> Path:
     path = task_dirs()[0] / f"{task}.yaml"
     if must_exist:
         from hot_core.errors import UnknownTask
-        from hot_core.tasks import task_names
         where = ", ".join(str(d) for d in task_dirs())
         raise UnknownTask(f"unknown task {task!r}: no {path.name} in {where}; known tasks: {', '.join(task_names())}")
     return path

@@ -66,8 +66,9 @@ class ReplayOracle:
             raise ValueError("replay oracle: missing must be 'invalid' or 'failure'")
         p = Path(path)
         if p.is_dir():
-            from hot_core.run.store import store_path
-            p = store_path(p)
+            # a design run's store (hot_core.run.store.STORE_NAME): named here, not imported, as
+            # the run layer imports the search, never the other way (.importlinter)
+            p = p / "run.sqlite"
         if not p.is_file():
             raise FileNotFoundError(f"replay record not found: {p}")
         self.records: dict[str, Outcome] = {}

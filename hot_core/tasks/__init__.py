@@ -30,22 +30,11 @@ from pathlib import Path
 
 import yaml
 
-from hot_core import task_dirs, task_yaml_path
+from hot_core import task_dirs, task_names, task_yaml_path  # noqa: F401 (task_names: re-exported)
 from hot_core.errors import ConfigError
 
 _LOADED: dict = {}   # resolved path -> (mtime_ns, Task)
 PHYSICS_SECTIONS = ("sim", "scene", "mount", "drive", "action", "thresholds", "loss", "optimizer")
-
-
-def task_names() -> list[str]:
-    """Every task on the task path (config/tasks, then $HOT_TASK_PATH), first one of a name wins."""
-    seen = []
-    for d in task_dirs():
-        if d.is_dir():
-            for p in sorted(d.glob("*.yaml")):
-                if p.stem not in seen:
-                    seen.append(p.stem)
-    return seen
 
 
 class Task:
