@@ -5,7 +5,7 @@ evaluation adds the action and trajectory, refinement adds the shape, export
 reads it, the designer node publishes it, the executor consumes it.
 
     {
-      "schema": "hot.design", "version": 1, "task": "torque_bolt",
+      "schema": "hot.design", "version": 1, "task": "NAME",
       "structure": {"rotation_mode": "roll",
                     "links": [{"asset", "parent", "parent_face", "parent_dock",
                                "child_face", "child_dock", "facing", "starts_group"}, ...],

@@ -182,7 +182,7 @@ def spline_timing(q: np.ndarray, dt: np.ndarray, lim: Limits, iterations: int = 
     if worst > 1.0:
         # A local stretch makes accelerations of its own (a moving joint slowed in one
         # segment and not the next), and these can grow it far beyond what the path needs:
-        # TorqueBolt's turn, at most 1.2x over a limit at its own timing, came out 3-5x slower.
+        # the bolt task's turn, at most 1.2x over a limit at its own timing, came out 3-5x slower.
         # The whole path slowed by its worst ratio is exactly within the limits; take it
         # where it is the shorter one.
         uniform = dt0 * worst * 1.001

@@ -20,7 +20,7 @@ comparison with stage 1 (stage1_figures): the peak tool-scene contact force
 (force_figures: net, over task_scene.force_window_s) and the tool's deviation
 from the drive's set-points. The two models must agree where their solvers
 have converged; the combined one can need more noslip sweeps than the sim's
-own (TorqueBolt: tests/test_solver_convergence.py).
+own (the bolt task's seated bolt: its tests in tests/tasks/).
 
 What is carried over from the sim model so that contact is the same physics:
   * the solver options (timestep, integrator, cone, impratio, gravity,
@@ -43,7 +43,7 @@ Mapping the execution onto Task.outcome (a Trace of the sim model):
     sim model). APPROXIMATION: rot is the twist of the handle's rotation about
     the hinge axis (swing-twist split); the arm can also tilt the tool a
     little off that axis, which the 4-DOF drive could not, and that tilt is
-    dropped. Only ScoopBalls reads rot in its milestones (the approach angle);
+    dropped. Only the scoop task reads rot in its milestones (the approach angle);
     the loss terms that read it are not evaluated here.
   * time: the planner slows the design where the arm's limits require (the
     reports' time_stretch, often 2-4x), so the task's knot instants are moved
@@ -270,7 +270,7 @@ def execution_timestep(cfg: ArmConfig, task_cfg: dict) -> float:
     task_scene.timestep): the task's first certification step (sim.certify_timesteps), at which a
     stage-1 success is re-simulated before it counts, its optimization step (sim.timestep),
     or a number of seconds (a finer step to probe a verdict with, `hot bench arm-tasks
-    --also-at`). A success the arm keeps only at the coarser step is not one: TorqueBolt's
+    --also-at`). A success the arm keeps only at the coarser step is not one: the bolt task's
     seed 1 had its jaw 1.48 mm from the head's centre at the end of engage at 2 ms, 2.29 mm
     at 1 ms and 2.46 mm at 0.5 ms (the milestone asks 2 mm)."""
     which = cfg.raw["task_scene"].get("timestep", "certify")
@@ -298,7 +298,7 @@ def tool_contact_forces(model: mujoco.MjModel, data: mujoco.MjData, tool_body: i
     back, what a force sensor at the wrist reads. normal sum: the normal forces of the
     contact points added up. It also counts a squeeze the tool puts on one body from two
     sides (a wrench's prongs on a bolt head), and it depends on how many points the
-    collider makes for one face (box on box: one to four): TorqueBolt's jaw read 103, 205
+    collider makes for one face (box on box: one to four): the bolt task's jaw read 103, 205
     and 233 N on three consecutive steps as its prongs went from three contact points to
     four and five, with the net force steady."""
     net = np.zeros(3)

@@ -1,6 +1,6 @@
 """A design run: calibration, then guided search, with real stage-1 evaluations.
 
-    run = DesignRun.create("torque_bolt", "runs/tb", budget=2000, workers=2, backend="local")
+    run = DesignRun.create("NAME", "runs/tb", budget=2000, workers=2, backend="local")
     summary = run.run()            # blocks; on_evaluation(event) is called per finished evaluation
     run = DesignRun.resume("runs/tb")   # after a crash or kill -9: same settings, nothing re-run
 
@@ -507,7 +507,7 @@ class DesignRun:
                 # a verdict on the terminal itself (no dock sequence builds it, or a part hangs on
                 # an edge): infeasible evidence, category 0, as a severe overlap is. As no evidence
                 # the DAG region holding such terminals kept its prior while real failures lowered
-                # the rest: BASS sent 96 % of a ScoopBalls run's guided proposals there.
+                # the rest: BASS sent 96 % of a run's guided proposals there (the scoop task's).
                 return Outcome(milestones=0, valid=True, feasible=False), ""
             return Outcome(milestones=0, valid=False), r.get("reason") or "invalid"
         try:

@@ -1,6 +1,6 @@
 """MuJoCo side of HOT: task scenes and tools built with mujoco.MjSpec (scene.py),
 batched rollouts and the action parameterization (rollout.py), and water for
-ScoopBalls (water.py). Every entry point takes the loaded task (hot_core.tasks.Task).
+a task with a pool (passive.py). Every entry point takes the loaded task (hot_core.tasks.Task).
 
 Entry points other code uses:
     build_model(task, geometry, timestep=None, overrides=None, edit_spec=None) -> BuiltModel

@@ -358,8 +358,8 @@ class Space:
 
     @property
     def cache_path(self) -> Path:
-        """Where the exact sweep is cached. Keyed by the grammar alone: SweepBalls and
-        TorqueBolt share one space and one sweep."""
+        """Where the exact sweep is cached. Keyed by the grammar alone: two tasks with
+        one grammar (the sweep and the bolt tasks) share one space and one sweep."""
         return cache_dir() / f"space-{space_fingerprint(self.grammar)}.npz"
 
     @property

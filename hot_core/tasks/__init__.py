@@ -3,7 +3,7 @@ and one small module with its rules (milestone gates and loss: a hot_core.tasks.
 subclass). It is found by its YAML alone and loaded once into one `Task` that every layer
 receives:
 
-    task = load_task("torque_bolt")        # a name on the task path, or the YAML's path
+    task = load_task("NAME")               # a name on the task path, or the YAML's path
     task.name, task.path, task.digest       # the digest of its parsed YAML and its rules' source
     task.cfg                                # the validated YAML, shared: read it, never write it
     task.config(overrides)                  # a private copy, sections updated with overrides
