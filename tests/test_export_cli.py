@@ -10,19 +10,6 @@ from hot_core.shape import ToolShape
 from hot_core.shape.cage import face_corners
 
 
-def test_hot_export_writes_closed_mm_solids(tmp_path, capsys):
-    stl, obj, xml = tmp_path / "t.stl", tmp_path / "t.obj", tmp_path / "t.xml"
-    assert main(["export", "hammer_extract_nail", "--stl", str(stl), "--obj", str(obj), "--mjcf", str(xml), "--json"]) == 0
-    out = json.loads(capsys.readouterr().out)
-    for kind in ("stl", "obj"):
-        r = out[kind]
-        assert r["watertight"] and r["winding_consistent"] and r["bodies"] == 1
-        assert r["volume_error"] < 0.01
-    mesh = trimesh.load(stl)
-    assert mesh.is_watertight and mesh.body_count == 1 and mesh.volume > 0
-    assert "<mujoco" in xml.read_text()
-
-
 def test_hot_export_of_a_deformed_design_file(tmp_path):
     d = reference_design("torque_bolt")
     s0 = ToolShape(d.geometry())

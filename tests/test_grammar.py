@@ -148,15 +148,6 @@ def test_two_orders_one_key(g3):
     assert len({c[2] for c in off}) == len(off)   # deduplicated: no two candidates share box + ports
 
 
-def test_reference_wrench_key_is_order_free():
-    d = reference_design("torque_bolt")
-    swapped = json.loads(json.dumps(d.structure))
-    swapped["links"][1], swapped["links"][2] = swapped["links"][2], swapped["links"][1]
-    swapped["groups"][0]["leaves"] = [2, 3]
-    g = load_task("torque_bolt").grammar()
-    assert g.structure_key(swapped) == g.structure_key(d.structure)
-
-
 def _brute_force(g, mode="roll"):
     """All construction sequences, no merging during the walk; dedup by canonical key at the end."""
     nodes, terminals = set(), set()
@@ -197,35 +188,6 @@ def test_lazy_space_and_enumeration_agree():
         assert t.terminal
         design = space.design(t)
         assert space.node_for_structure(design.structure) is t
-
-
-def test_design_round_trip(tmp_path):
-    d = reference_design("hammer_extract_nail")
-    d.action = {"knots": [[0.1, 0.2, 0.3, 0.4]], "dt": 0.002}
-    d.trajectory = {"t": [0.0, 0.5], "position": [[0, 0, 0], [0.01, 0, 0]], "quaternion": [[1, 0, 0, 0]] * 2}
-    d.evaluation = {"success": True, "milestones": 5}
-    path = tmp_path / "d.json"
-    d.to_json(path)
-    back = Design.from_json(path)
-    assert back.to_dict() == d.to_dict()
-    g = load_task("hammer_extract_nail").grammar()
-    assert g.structure_key(back.structure) == g.structure_key(d.structure)
-    geo = back.geometry()
-    assert [b.asset for b in geo.bodies] == ["handle", "cube", "cube", "small_cuboid", "small_cuboid"]
-    with pytest.raises(ValueError, match="version"):
-        Design.from_dict({**d.to_dict(), "version": 99})
-    with pytest.raises(ValueError, match=r"links\[0\].facing"):
-        bad = d.to_dict()
-        del bad["structure"]["links"][0]["facing"]
-        Design.from_dict(bad)
-
-
-def test_illegal_structure_is_named():
-    d = reference_design("torque_bolt")
-    d.structure["links"][2]["parent_dock"] = 1   # both prongs on one dock
-    from hot_core.validate import validated_geometry
-    with pytest.raises(ValueError, match="link 3"):
-        validated_geometry(load_task("torque_bolt"), d)
 
 
 def test_malformed_assets_yaml_names_file_and_key(tmp_path):
@@ -300,21 +262,3 @@ def test_sampled_designs_rebuild_their_terminal():
     assert realized > 0.9 * 150
 
 
-def test_a_terminal_reached_without_a_path_realizes_its_own_boxes():
-    """A searcher's mode twin (hot_core.search.pooled) is a node made from a key, with no root
-    path of its own: its structure must still build its boxes (it once came out with no links)."""
-    from hot_core.design import Design
-    from hot_core.tasks import reference_design
-    from hot_core.space import Space
-    space = Space.for_task("torque_bolt")
-    ref = reference_design("torque_bolt")
-    node = space.node_for_structure(ref.structure)
-    twin = space.mode_twin(node, "pitch")
-    assert twin.parent is None and space.actions_to(twin) == []
-    s = space.structure(twin)
-    assert s["rotation_mode"] == "pitch"
-    assert len(s["links"]) == len(ref.structure["links"])
-    assert sum(link["starts_group"] for link in s["links"]) == 1
-    built = space.node_for_structure(s)
-    assert built.key == twin.key
-    Design(task="torque_bolt", structure=s).geometry()

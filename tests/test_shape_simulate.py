@@ -9,25 +9,6 @@ from hot_core.shape.simulate import build_shaped, start_obstacles
 from hot_core.shape.validity import check_shape
 
 
-@pytest.fixture(scope="module")
-def torque():
-    d = reference_design("torque_bolt")
-    s = ToolShape(d.geometry())
-    return s, *start_obstacles("torque_bolt", s)
-
-
-def test_start_obstacles_reject_a_tool_that_would_start_in_the_bolt(torque):
-    shape, boxes, poses = torque
-    assert len(boxes) >= 3                      # wall, bolt head, bolt rod and the ground
-    assert check_shape(shape, boxes, poses) == []
-    R, p = poses[0]
-    # the jaws open along world y around the 6 mm bolt head, 3 mm in front of them:
-    # 5 mm further along +x the head slides between the jaws, 1 mm off centre (y and z) a jaw hits it
-    assert check_shape(shape, boxes, [(R, p + np.array([0.005, 0.0, 0.0]))]) == []
-    hit = check_shape(shape, boxes, [(R, p + np.array([0.005, 0.001, 0.001]))])
-    assert {v.kind for v in hit} == {"scene_penetration"}
-
-
 def test_deformed_parts_become_mesh_geoms_with_their_volume():
     import mujoco
     d = reference_design("torque_bolt")

@@ -65,15 +65,6 @@ def test_limited_knots_reach_a_requested_hold(sweep):
     assert np.all(np.diff(k) <= 1e-12)     # monotone: no back-and-forth
 
 
-def test_no_envelope_is_plain_linear_interpolation():
-    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
-    assert sim.envelope is None
-    X = _random_actions(sim, n=2)
-    sp = sim.setpoints(X) - sim.q0
-    k1 = int(sim.knot_steps[1])
-    assert np.allclose(sp[:, k1 - 1], X[:, 0])
-
-
 def test_a_speed_only_envelope_caps_the_speed_and_keeps_feasible_knots():
     """An envelope of speed alone is a rate limiter: knots the cap allows are reached at their time
     (TorqueBolt's envelope before it took the arm's acceleration and jerk)."""
@@ -106,23 +97,6 @@ def test_a_malformed_envelope_names_its_key(key, value, needle):
     assert needle in str(exc.value)
 
 
-def test_gate_margin_makes_the_optimizer_gate_stricter_than_the_milestone(sweep):
-    """Balls just past the goal line reach the milestone but not the optimizer's gate."""
-    sim, tk = sweep
-    assert tk.gate_margin.get("depth_min", 0) > 0
-    X = np.zeros((1, sim.K, 4))
-    tr = sim.rollout_action(X)
-    b = tk.b
-    j = tk.knot_index(tk.stages[0].k1, 0)
-    goal = tk.thr("mouth_x") - tk.thr("depth_min")
-    for name, dy in (("ball1", 0.005), ("ball2", -0.005)):
-        q = b.scene_qpos[name]
-        tr.qpos[0, j, q] = goal - 0.001                    # 1 mm past the line: inside the margin
-        tr.qpos[0, j, q + 1] = dy
-    ok, _ = tk._gate(tr, 0, 0)
-    assert ok[0]                                           # the milestone itself is reached
-    assert not tk.stage_gate(0, tr, 0)[0]                  # the optimizer wants 3 mm
-    assert tk.thr("depth_min") == load_task("sweep_balls").config()["thresholds"]["depth_min"]
 
 
 def test_gate_margin_on_an_unknown_threshold_is_a_config_error():

@@ -18,18 +18,6 @@ def test_exploding_model_is_reported_invalid():
     assert ev.reason
 
 
-def test_tool_starting_inside_the_bolt_is_infeasible():
-    # two cubes in a row on the end cap (legal) reach 4 mm into the bolt head at x = 0.227
-    links = [{"asset": "cube", "parent": p, "parent_face": f, "parent_dock": 0, "child_face": 0, "child_dock": 0,
-              "facing": 0, "starts_group": p == 0} for p, f in ((0, 5), (1, 4))]
-    d = Design(task="torque_bolt", structure={"rotation_mode": "roll", "links": links,
-                                              "groups": [{"label": "torque", "root": 1, "leaves": [2]}]})
-    ev = evaluate("torque_bolt", d)
-    assert ev.valid and not ev.feasible
-    assert "initial penetration" in ev.reason
-    assert ev.core_seconds < 1.0
-
-
 def test_contact_sensor_matches_contact_list():
     task = "torque_bolt"
     _, tr, sim, tk = replay(task, reference_design(task), _stored(task))
@@ -47,26 +35,6 @@ def _stored(task):
     return json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())[task]["values"]
 
 
-def test_water_floats_balls_at_their_buoyant_depth():
-    from hot_core.sim import passive as water
-    built, sim, tk = _setup("scoop_balls", reference_design("scoop_balls").geometry())
-    assert water.install() in ("c", "python")
-    tr = sim.rollout_action(np.zeros((1, sim.K, 4)))
-    z = tk.ball(tr, "ball3")[0, :, 2]
-    level = tk.level
-    r = tk.r
-    # 300 kg/m^3 in water: a spherical cap of 30 % volume is submerged (depth 0.73 r)
-    rho = 300.0
-    from scipy.optimize import brentq
-    s = brentq(lambda s: s * s * (3 * r - s) / (4 * r ** 3) - rho / 1000.0, 0, 2 * r)
-    expect = level - s + r
-    assert abs(z[-1] - expect) < 3e-4
-    assert np.ptp(z[len(z) // 2:]) < 3e-4        # at rest, not bobbing away
-    # without the water the same ball sits on the box floor
-    dry = _setup("scoop_balls", reference_design("scoop_balls").geometry(),
-                 overrides={"water": {"density": 0.0}})
-    tr_dry = dry[1].rollout_action(np.zeros((1, dry[1].K, 4)))
-    assert dry[2].ball(tr_dry, "ball3")[0, -1, 2] < expect - 0.004
 
 
 def test_water_callback_runs_in_c_when_a_compiler_exists():

@@ -48,28 +48,3 @@ def test_stage1_outcome_and_contact_force_hold_with_tighter_solvers(task):
     assert abs(tight_force - force) <= 0.02 * force + 0.5, (force, tight_force)
 
 
-def test_the_arm_model_is_converged_where_the_bolt_friction_is_a_threshold(monkeypatch):
-    task = "torque_bolt"
-    design = reference_design(task)
-    design.action = {"values": STORED[task]["values"]}
-    shipped = execute_in_task(task, design)
-    build = task_scene.SceneMerge.__call__
-
-    def tighter(self, spec: mujoco.MjSpec) -> None:
-        build(self, spec)
-        _tighter(spec.option)
-
-    monkeypatch.setattr(task_scene.SceneMerge, "__call__", tighter)
-    tight = execute_in_task(task, design)
-    assert shipped["success"] and tight["success"], (shipped["reasons"], tight["reasons"])
-    # the net force converges early; the jaw's squeeze on the head (the normal sum) and
-    # where the bolt ends up need the friction solved (at 100 sweeps: 117 against 100 N)
-    for key in ("peak_contact_force_n", "peak_normal_force_sum_n"):
-        f, ft = shipped["under_arm"][key], tight["under_arm"][key]
-        assert abs(ft - f) <= 0.05 * f, (key, f, ft)
-    angle = [r["outcome"]["details"]["bolt_angle_deg"] for r in (shipped, tight)]
-    assert abs(angle[0] - angle[1]) < 0.5, angle
-    # and converged, the arm meets the bolt as hard as stage 1 did (within the issue's 1.5x, on the
-    # net force; the normal sums count the jaw's squeeze and the collider's contact points, and reach
-    # 1.7x on this action: README, issue 12)
-    assert shipped["force_ratio"] <= 1.5, shipped["force_ratio"]

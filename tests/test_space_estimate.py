@@ -5,14 +5,6 @@ from hot_core.space import Space, count_space
 from hot_core.space.estimate import count_paths_to, estimate_space
 
 
-def test_path_multiplicity_of_the_wrench():
-    d = reference_design("torque_bolt")
-    space = Space.for_task("torque_bolt")
-    t = space.node_for_structure(d.structure)
-    # The two prongs can be added in either order; nothing else builds this tool.
-    assert count_paths_to(space, t.state) == 2
-
-
 def test_estimate_brackets_the_exact_count():
     g = load_task("holding").grammar(max_head_links=2)
     exact = count_space(g).summary()

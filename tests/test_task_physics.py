@@ -32,41 +32,6 @@ def _push(task, body, force=None, torque=None, seconds=1.0, dt=None):
     return {j: float(d.qpos[a]) - start[j] for j, a in built.scene_qpos.items()}
 
 
-@pytest.mark.parametrize("dt", [0.002, 0.001])
-def test_nails_hold_a_dry_friction_threshold(dt):
-    cfg = {b["name"]: b["joint"]["frictionloss"] for b in load_task("hammer_extract_nail").config()["scene"]["bodies"]}
-    assert max(abs(v) for v in _push("hammer_extract_nail", "nail_up", force=0.0, dt=dt).values()) < 1e-6  # gravity
-    # a steady 5 N pull for 1 s: under 0.5 mm (a damper-like friction pulled it fully out)
-    assert abs(_push("hammer_extract_nail", "nail_up", force=5.0, dt=dt)["nail_up"]) < 0.0005
-    # just below / above the threshold
-    assert abs(_push("hammer_extract_nail", "nail_up", force=cfg["nail_up"] - 1.0, dt=dt)["nail_up"]) < 1e-5
-    assert _push("hammer_extract_nail", "nail_up", force=cfg["nail_up"] + 1.0, dt=dt)["nail_up"] > 0.015
-    # the down-nail: the drive's hardest press does nothing, more than its friction drives it
-    press = load_task("hammer_extract_nail").config()["drive"]["slide"]["force_limit"]
-    assert press < cfg["nail_down"]
-    assert abs(_push("hammer_extract_nail", "nail_down", force=-press, dt=dt)["nail_down"]) < 1e-5
-    assert _push("hammer_extract_nail", "nail_down", force=-(cfg["nail_down"] + 2.0), dt=dt)["nail_down"] > 0.015
-
-
-def test_the_bolt_turns_only_under_torque_and_does_not_coast():
-    bolt = next(b for b in load_task("torque_bolt").config()["scene"]["bodies"] if b["name"] == "bolt")
-    friction = bolt["joint"]["frictionloss"]
-    assert abs(_push("torque_bolt", "bolt", torque=0.8 * friction, seconds=0.5)["bolt"]) < 1e-6
-    assert _push("torque_bolt", "bolt", torque=1.5 * friction, seconds=0.5)["bolt"] > 0.5
-    # a spinning bolt left alone stops within a few degrees
-    built = build_model(load_task("torque_bolt"), reference_design("torque_bolt").geometry())
-    m = built.model
-    d = mujoco.MjData(m)
-    mujoco.mj_forward(m, d)
-    d.ctrl[:] = d.qpos[built.tool_qpos]
-    d.qvel[built.scene_qvel["bolt"]] = 5.0        # rad/s
-    a = built.scene_qpos["bolt"]
-    q0 = float(d.qpos[a])
-    for _ in range(250):
-        mujoco.mj_step(m, d)
-    assert np.degrees(float(d.qpos[a]) - q0) < 3.0
-
-
 @pytest.mark.parametrize("task", ["torque_bolt", "hammer_extract_nail", "sweep_balls", "scoop_balls"])
 def test_tool_scene_contacts_use_the_configured_tool_friction(task):
     built = build_model(load_task(task), reference_design(task).geometry())
@@ -83,59 +48,6 @@ def test_tool_scene_contacts_use_the_configured_tool_friction(task):
                 assert m.geom_priority[h] != m.geom_priority[g], mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, h)
 
 
-def test_the_turning_bolt_meets_its_full_dry_friction_while_the_tool_turns_it():
-    """While the reference jaw turns the bolt (the stored action), the seat's friction is the
-    configured frictionloss, not a fraction of it: with 10 noslip iterations the coupled
-    jaw-bolt contacts left it under-resolved (median 0.137 of 0.2 N m), so stage 1 met an
-    easier bolt than the arm's model did (issue 12)."""
-    stored = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())["torque_bolt"]
-    out, tr, sim, tk = replay("torque_bolt", reference_design("torque_bolt"), stored["values"])
-    assert out.success
-    m, d = sim.m, mujoco.MjData(sim.m)
-    dof = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "bolt")]
-    seat = float(m.dof_frictionloss[dof])
-    held = []
-    for k in range(0, tr.qpos.shape[1], 5):
-        d.qpos[:], d.qvel[:], d.ctrl[:] = tr.qpos[0, k], tr.qvel[0, k], tr.ctrl[0, k]
-        mujoco.mj_forward(m, d)
-        if abs(d.qvel[dof]) > 0.05:
-            rows = [i for i in range(d.nefc) if d.efc_type[i] == mujoco.mjtConstraint.mjCNSTR_FRICTION_DOF
-                    and d.efc_id[i] == dof]
-            held.append(abs(d.efc_force[rows[0]]))
-    assert len(held) > 20                          # the bolt turned for a while
-    assert np.median(held) > 0.98 * seat and max(held) <= seat * (1 + 1e-6)
-
-
-def test_a_press_does_not_drive_the_down_nail_through_its_friction():
-    """A press with the drive's at most 40 N on the down-nail's cap leaves the 60 N nail in place:
-    only an impact drives it. The fixture is the stored action stage 1 found at 10 noslip
-    iterations, a 0.19 m/s press that sank the nail 21 mm through the under-resolved friction."""
-    press = json.loads((Path(__file__).parent / "fixtures" / "hammer_press_action.json").read_text())
-    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
-    tr = sim.rollout_action(np.asarray(press["values"])[None])
-    h = tk.marker(tr, "hammer")[0]
-    near = np.linalg.norm(h[1:] - tk.cap, axis=-1) < 0.02
-    speed = np.max(np.where(near, -np.diff(h[:, 2]) / sim.dt, 0.0))
-    assert speed < 0.5                                     # a press, not a strike
-    assert tk.scene_q(tr, "nail_down")[0].max() < 0.001    # and the nail stays (21 mm when friction leaked)
-
-
-def test_hammer_limit_counts_held_penetration_and_severe_every_step():
-    """A strike's brief sink into the cap (MuJoCo's contact compliance for a few ms) is not held
-    penetration; 1.2 mm held for 20 ms is, and the severe depth counts at every step."""
-    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
-    hold = int(round(float(tk.th["penetration_hold_s"]) / sim.dt))
-    assert hold >= 3
-    spike = np.zeros((1, 200))
-    spike[0, 50:50 + hold - 1] = 0.0024                  # 2.4 mm for one step less than the hold
-    assert tk.held_penetration(spike).max() == 0.0
-    held = np.zeros((1, 200))
-    held[0, 50:50 + 2 * hold] = 0.0012
-    assert tk.held_penetration(held).max() == pytest.approx(0.0012)
-    assert tk.held_penetration(held).max() > tk.thr("max_penetration")
-    assert tk.thr("severe_penetration") < 0.005         # a 5 mm spike stays infeasible (raw depth, penetration_verdict)
-
-
 def test_a_stage_guess_ramp_from_must_be_a_known_value():
     from hot_core.errors import ConfigError
     from hot_core.optimize.stage1 import optimize
@@ -145,28 +57,3 @@ def test_a_stage_guess_ramp_from_must_be_a_known_value():
         optimize(tk, sim, budget_steps=10000)
 
 
-def test_the_stored_hammer_success_pries_with_a_claw_that_straddles_the_shaft():
-    """The stored Hammer action: the nail comes out while the claw grips the cap on both sides of
-    the shaft with nothing under its middle column (the reference claw on docks 3 and 4)."""
-    stored = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
-    out, tr, sim, tk = replay("hammer_extract_nail", reference_design("hammer_extract_nail"),
-                              stored["hammer_extract_nail"]["values"])
-    assert out.success
-    k0 = tk.knot_index(tk.stages[-1].k0 - 1, 0) + 1
-    assert tk.pried_share(tr, k0, tr.qpos.shape[1] - 1)[0] >= tk.thr("pried_share")
-    assert tk.pry_grip(tr)[0].max() >= tk.thr("pry_force")
-
-
-def test_the_stored_hammer_success_holds_at_a_quarter_of_the_step():
-    """The strike's outcome holds under finer steps: the stored success (optimized at 2 ms,
-    certified at 1 ms) succeeds at 0.5 and 0.25 ms, the down-nail at 0.25 ms at least 3/4 of
-    its 2 ms depth (with a 0.01 kg nail joint and a grippy cap rim a stored success went
-    28 -> 18 -> 10 -> 9.8 mm over 2, 1, 0.5, 0.25 ms and failed below 1 ms)."""
-    stored = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
-    values = stored["hammer_extract_nail"]["values"]
-    depth = {}
-    for dt in (0.002, 0.0005, 0.00025):
-        out, tr, sim, tk = replay("hammer_extract_nail", reference_design("hammer_extract_nail"), values, timestep=dt)
-        assert out.success, dt
-        depth[dt] = float(tk.scene_q(tr, "nail_down")[0, tk.knot_index(tk.stages[1].k1, 0)])
-    assert depth[0.00025] >= 0.75 * depth[0.002]

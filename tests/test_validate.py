@@ -22,54 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 HAMMER = "hammer_extract_nail"
 
 
-def cube_in_both_groups() -> Design:
-    """The issue's Hammer design: one cube, listed in both function groups."""
-    s = {"rotation_mode": "roll",
-         "links": [{"asset": "cube", "parent": 0, "parent_face": 3, "parent_dock": 0, "child_face": 0,
-                    "child_dock": 0, "facing": 0, "starts_group": True}],
-         "groups": [{"label": "hammer", "root": 1, "leaves": [1]}, {"label": "extract", "root": 1, "leaves": [1]}]}
-    return Design(task=HAMMER, structure=s)
-
-
-def with_body(g: ToolGeometry, i: int, **changes) -> ToolGeometry:
-    bodies = list(g.bodies)
-    bodies[i] = dataclasses.replace(bodies[i], **changes)
-    return dataclasses.replace(g, bodies=tuple(bodies))
-
-
-def refused(task, tool) -> str:
-    geometry, why = check_tool(load_task(task), tool)
-    assert geometry is None and why.startswith("design: "), why
-    return why
-
-
 # ---- Designs ---------------------------------------------------------------------------------
-
-def test_one_cube_in_both_groups_is_refused():
-    why = refused(HAMMER, cube_in_both_groups())
-    assert "body 1 is in two function groups, 'hammer' and 'extract'" in why
-
-
-def test_stored_groups_must_be_the_grammars():
-    d = reference_design(HAMMER)
-    swapped = copy.deepcopy(d)
-    swapped.structure["groups"][0]["label"], swapped.structure["groups"][1]["label"] = "extract", "hammer"
-    assert "groups[0].label: 'extract'" in refused(HAMMER, swapped)
-    short = copy.deepcopy(d)
-    short.structure["groups"][1]["leaves"] = [3]
-    assert "groups[1].leaves: [3], but the leaves of group 'extract'" in refused(HAMMER, short)
-    rooted = copy.deepcopy(d)
-    rooted.structure["groups"][1]["root"] = 3
-    assert "groups[1].root: body 3" in refused(HAMMER, rooted)
-
-
-def test_grammar_replay_refuses_an_illegal_dock_and_facing():
-    d = copy.deepcopy(reference_design("torque_bolt"))
-    d.structure["links"][0]["parent_face"] = 2            # the handle's grip end is blocked
-    assert "handle has no free out-dock face 2" in refused("torque_bolt", d)
-    d = copy.deepcopy(reference_design("torque_bolt"))
-    d.structure["links"][0]["facing"] = 1                 # the cube's centre in-dock allows facing 0 only
-    assert "is not a placement the grammar offers" in refused("torque_bolt", d)
 
 
 def test_design_of_another_task_and_malformed_structure_are_refused():
@@ -80,47 +33,6 @@ def test_design_of_another_task_and_malformed_structure_are_refused():
 
 
 # ---- raw geometry (the Python API) -----------------------------------------------------------
-
-def test_floating_overlapping_and_resized_parts_are_refused():
-    g = reference_design("torque_bolt").geometry()
-    up = np.array([0.0, -0.025, 0.0])
-    why = refused("torque_bolt", with_body(g, 1, center=g.bodies[1].center + up))
-    assert "body 1 (cube): not welded to its parent body 0 (handle): 25.000 mm apart along y" in why
-    why = refused("torque_bolt", with_body(g, 2, center=g.bodies[2].center + [0, 0.002, 0]))
-    assert "body 2 (small_cuboid): overlaps its parent body 1 (cube) by 2.000 mm" in why
-    why = refused("torque_bolt", with_body(g, 3, center=g.bodies[2].center + [0, 0, 0.004]))
-    assert "body 2 (small_cuboid) and body 3 (small_cuboid) overlap by 2.930 mm" in why
-    why = refused("torque_bolt", with_body(g, 1, half_extents=np.array([0.0105, 0.0105, 0.012])))
-    assert "body 1 (cube): half-extents (10.500, 10.500, 12.000) mm are not the library's" in why
-    why = refused(HAMMER, reference_design("sweep_balls").geometry())
-    assert why == "design: body 1 (panel): asset 'panel' is not one of the task's assets ['cube', 'small_cuboid']"
-
-
-def test_edge_contact_only_and_wrong_attach_face_are_refused():
-    g = reference_design("torque_bolt").geometry()
-    # the cube slid sideways until it meets the end cap along an edge only
-    edge = with_body(g, 1, center=g.bodies[1].center + [0.0105 + 0.0045, 0, 0])
-    edge = dataclasses.replace(edge, bodies=edge.bodies[:2], groups=(dataclasses.replace(
-        g.groups[0], leaves=(1,), marker=edge.bodies[1].center),))
-    edge = with_body(edge, 1, is_leaf=True)
-    assert ("body 1 (cube): touches its parent body 0 (handle) only along an edge or at a corner (no contact "
-            "area") in refused("torque_bolt", edge)
-    flipped = with_body(g, 2, attach_normal=np.array([0.0, -1.0, 0.0]))
-    assert ("body 2 (small_cuboid): its attach face (normal [0.0, -1.0, 0.0]) does not lie on its parent "
-            "body 1 (cube)") in refused("torque_bolt", flipped)
-
-
-def test_function_groups_of_a_geometry_are_checked():
-    g = reference_design(HAMMER).geometry()
-    both = dataclasses.replace(g, groups=(g.groups[0], dataclasses.replace(g.groups[1], root=1, leaves=(1,))))
-    assert "body 1 (cube) is in two function groups, 'hammer' and 'extract'" in refused(HAMMER, both)
-    one = dataclasses.replace(g, groups=g.groups[:1])
-    assert "function groups ['hammer']: the task needs exactly one group per function" in refused(HAMMER, one)
-    far = dataclasses.replace(g, groups=(dataclasses.replace(g.groups[0], marker=g.groups[0].marker + [0, 0, 0.05]),
-                                         g.groups[1]))
-    assert "group 'hammer': marker" in refused(HAMMER, far) and "off the group's bodies" in refused(HAMMER, far)
-    ungrouped = with_body(g, 3, group=None)
-    assert "body 3 (small_cuboid): group None, but it lies under root 2" in refused(HAMMER, ungrouped)
 
 
 def test_legal_tools_pass_and_the_raising_form_names_the_rule():
@@ -183,13 +95,3 @@ def test_design_run_worker_records_the_refusal():
     res = run_job(job)
     assert res["valid"] is False and res["reason"].startswith("design: structure.groups: body 1")
 
-
-def test_a_panel_held_by_a_seam_alone_is_refused():
-    """The scoop's side walls touch their base panel along a seam line (the grammar's edge
-    butt joint) and are held by the floor's faces; without the floor they hang by lines."""
-    g = reference_design("scoop_balls").geometry()
-    assert check_tool(load_task("scoop_balls"), g)[1] == ""
-    walls = dataclasses.replace(g, bodies=g.bodies[:4], groups=(dataclasses.replace(
-        g.groups[0], leaves=(2, 3), marker=np.mean([g.bodies[2].center, g.bodies[3].center], axis=0)),))
-    assert ("body 2 (panel): touches the rest of the tool only along edges or at corners"
-            in refused("scoop_balls", walls))

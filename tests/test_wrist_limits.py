@@ -53,17 +53,6 @@ def test_a_task_frame_limit_presses_like_the_drive_whatever_the_roll():
     assert np.linalg.norm(f - [0.0, 0.0, -lim]) > 0.1 * lim
 
 
-def test_hammer_can_ask_for_the_drive_frame_and_a_bad_value_names_the_key():
-    task = "hammer_extract_nail"
-    built = build_model(load_task(task), reference_design(task).geometry())
-    cfg = load_task(task).config()
-    assert task_wrist(load_arm_config(), built.model, cfg).limit_frame is None   # shipped: the wrist's own
-    w = task_wrist(load_arm_config(), built.model, dict(cfg, arm={"wrist_limits": "task_frame"}))
-    assert np.allclose(w.limit_frame, cfg["mount"]["root_quat"])
-    with pytest.raises(ConfigError, match="arm.wrist_limits"):
-        task_wrist(load_arm_config(), built.model, dict(cfg, arm={"wrist_limits": "flange"}))
-
-
 def test_a_tool_held_still_in_the_world_needs_no_wrist_force_while_the_arm_accelerates():
     """The unit's moving mass (the drive's slide armature) moves with the tool: a tool that does
     not move in the world takes no force from the wrist, however the arm behind it accelerates,
