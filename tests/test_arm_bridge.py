@@ -1,7 +1,7 @@
 """The executor drives an arm through the joint_trajectory_controller interface over real DDS:
 the MuJoCo RM75-B runs as its own node (hot_ros.mujoco_arm) behind that interface, so the
 executor's bridge cannot tell it from a real arm. The arm's base pose is given (a real arm's
-is never searched), bare trajectories are checked in the TorqueBolt scene. Plans known to
+is never searched), bare trajectories are checked in a task's scene. Plans known to
 collide or to exceed a limit are refused, even from a Design that claims to be verified, and
 nothing reaches the arm's command topics; a job cut short tells the controller to hold."""
 import json
@@ -22,7 +22,7 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory  # noqa
 from hot_core.arm import plan_and_execute, synthetic  # noqa: E402
 from hot_core.arm.config import load_arm_config  # noqa: E402
 from hot_core.arm.interface import interface_settings  # noqa: E402
-from test_arm_task import colliding_design  # noqa: E402
+from task_path import any_simulated_task, colliding_design  # noqa: E402
 from test_executor_node import _multidof  # noqa: E402
 
 DOMAIN = domain_id(91)
@@ -35,9 +35,11 @@ def too_fast():
     return synthetic.line(length=0.4, duration=0.02)
 
 
-# the base the automatic placement picks for LINE in the TorqueBolt scene, given as a real arm's would be
+# bare trajectories are checked in the scene of a task from the task path (tests/task_path.py), and
+# the arm's base is given, as a real arm's would be: where the automatic placement puts it for LINE
+# in the bolt task's scene, whose mount the fixture task shares
 BASE = [-0.6165, 0.0, -0.1, 0.0]     # x, y, z, yaw_deg
-SCENE = "torque_bolt"
+SCENE = any_simulated_task()
 
 
 def forged_verified(design):
@@ -96,7 +98,7 @@ def test_bridge_refuses_unsafe_plans_and_drives_the_mujoco_arm_node(nodes):
 
         # 1. a plan known to put the arm into the table (from the given base it cannot even reach
         #    it), from a Design that claims to be verified: refused, nothing commanded
-        pub_design.publish(String(data=forged_verified(colliding_design()).to_json(indent=None)))
+        pub_design.publish(String(data=forged_verified(colliding_design(SCENE)).to_json(indent=None)))
         assert spin_until(lambda: len(reports) >= 1, 90), "no report"
         r = reports[-1]
         assert r["refused"] is True and r["success"] is False and r["reason"] in ("collision", "unreachable"), r

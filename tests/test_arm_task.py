@@ -1,59 +1,27 @@
 """The arm executes a Design inside its task scene (hot_core.execution.task_scene): the
-task's own milestones judge what the RM75-B, not the ideal drive, did."""
+task's own milestones judge what the RM75-B, not the ideal drive, did. The machinery on one task
+from the task path (tests/task_path.py any_simulated_task); each task's own execution (its
+stored success kept, its forces and timing under the arm): tests/tasks/test_NAME.py."""
 import json
-from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
 
-from hot_core.execution.task_scene import drive_coordinates, execute_in_task
-from hot_core.cli import main
+from hot_core.execution.task_scene import execute_in_task
 from hot_core.tasks import reference_design
 from hot_core.evaluate import replay
 from hot_core.tasks import load_task
+from task_path import any_simulated_task, colliding_design, stored_design
 
-STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
-
-
-def stored_design(task):
-    """The reference tool with its optimized action (no trajectory: execute_in_task replays it)."""
-    d = reference_design(task)
-    d.action = {"values": STORED[task]["values"]}
-    return d
-
-
-def still_design(task):
-    """The reference tool held at its start pose for the task's horizon."""
-    d = reference_design(task)
-    knots = int(load_task(task).config()["action"]["knots"])
-    _, tr, sim, _ = replay(task, d, np.zeros((knots, 4)))
-    path = sim.handle_path(tr, 0, 5)
-    n = len(path["t"])
-    d.trajectory = {"t": path["t"], "position": [path["position"][0]] * n,
-                    "quaternion": [path["quaternion"][0]] * n}
-    return d
-
-
-def colliding_design():
-    """The TorqueBolt reference tool held 1 cm above the table: the arm's wrist must go
-    through the table to hold it there, from any base placement."""
-    task = "torque_bolt"
-    d = reference_design(task)
-    cfg = load_task(task).config()
-    gz, x0, q0 = float(cfg["scene"]["ground_z"]), cfg["mount"]["root_pos"], cfg["mount"]["handle_quat"]
-    n = 20
-    d.trajectory = {"t": np.linspace(0.0, 1.0, n).tolist(), "position": [[x0[0], x0[1], gz + 0.01]] * n,
-                    "quaternion": [q0] * n}
-    return d
+TASK = any_simulated_task()   # tests/task_path.py: the cheapest simulated task on the task path
 
 
 def test_a_plan_that_runs_the_arm_into_the_table_is_refused_before_it_moves():
-    r = execute_in_task("torque_bolt", colliding_design())
+    r = execute_in_task(TASK, colliding_design(TASK))
     assert r["refused"] is True and r["success"] is False
     assert r["reason"] == "collision" and "scene/ground" in r["message"], r
     # every base placement was tried and found to collide
-    r2 = execute_in_task("torque_bolt", colliding_design(), base_pose=([-0.2, 0.0, -0.1], 0.0))
+    r2 = execute_in_task(TASK, colliding_design(TASK), base_pose=([-0.2, 0.0, -0.1], 0.0))
     assert r2["refused"] is True and r2["reason"] in ("collision", "unreachable"), r2
 
 
@@ -85,12 +53,6 @@ def test_a_one_step_contact_dropout_does_not_make_a_peak():
 
 
 
-def replayed_handle(task):
-    """(Trace, Task, handle positions (N, 3), quaternions (N, 4)) of the stored action's replay."""
-    _, tr, sim, tk = replay(task, reference_design(task), STORED[task]["values"])
-    b = tk.b
-    return (tr, tk, tr.sensor[0, :, b.handle_pos_sensor:b.handle_pos_sensor + 3],
-            tr.sensor[0, :, b.handle_quat_sensor:b.handle_quat_sensor + 4])
 
 
 
@@ -127,7 +89,7 @@ def test_executor_node_reports_the_task_under_arm_execution():
         ex = rclpy.executors.SingleThreadedExecutor(context=ctx)
         ex.add_node(peer)
         # a plan known to run the arm into the table: refused, nothing reaches the (simulated) arm
-        pub.publish(String(data=colliding_design().to_json(indent=None)))
+        pub.publish(String(data=colliding_design(TASK).to_json(indent=None)))
         end = time.monotonic() + 90
         while time.monotonic() < end and not reports:
             ex.spin_once(timeout_sec=0.05)
@@ -135,8 +97,8 @@ def test_executor_node_reports_the_task_under_arm_execution():
         assert reports and reports[-1]["refused"] is True and reports[-1]["reason"] == "collision", reports
         reports.clear()
         # the node reads a Design's trajectory: give it the one the ideal drive produced
-        d = stored_design("torque_bolt")
-        _, tr, sim, _ = replay("torque_bolt", d, d.action["values"])
+        d = stored_design(TASK)
+        _, tr, sim, _ = replay(TASK, d, d.action["values"])
         d.trajectory = sim.handle_path(tr, 0, 5)
         pub.publish(String(data=d.to_json(indent=None)))
         end = time.monotonic() + 90
@@ -145,9 +107,9 @@ def test_executor_node_reports_the_task_under_arm_execution():
             assert proc.poll() is None, proc.stdout.read()
         assert reports, "no execution report"
         r = reports[-1]
-        assert r["refused"] is False and r["task"] == "torque_bolt"
+        assert r["refused"] is False and r["task"] == TASK
         assert r["success"] is True and r["task_success"] is True, r.get("reasons")
-        assert r["milestones"] == r["milestones_total"] == 3
+        assert r["milestones"] == r["milestones_total"] == len(load_task(TASK).milestones)
         assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
         end = time.monotonic() + 10
         while time.monotonic() < end and not (plans and joints):
@@ -164,7 +126,7 @@ def test_the_wrist_moved_along_the_filtered_set_points_exerts_the_drives_force()
     w + (kv/kp) w' = s, pushes the tool with kp (s - x) - kv x', the sim drive's force."""
     from hot_core.arm.config import load_arm_config
     from hot_core.execution.task_scene import setpoint_series, task_wrist
-    task = "torque_bolt"
+    task = TASK
     d = stored_design(task)
     _, tr, sim, tk = replay(task, d, d.action["values"])
     wrist = task_wrist(load_arm_config(), sim.m, load_task(task).config())
@@ -195,7 +157,7 @@ def test_the_execution_step_is_the_certification_step_unless_configured_otherwis
     from hot_core.errors import ConfigError
     from hot_core.execution.task_scene import execution_timestep
     cfg = load_arm_config()
-    task_cfg = load_task("torque_bolt").config()
+    task_cfg = load_task(TASK).config()
     assert execution_timestep(cfg, task_cfg) == task_cfg["sim"]["certify_timesteps"][0]
     other = copy.copy(cfg)
     other.raw = copy.deepcopy(cfg.raw)
@@ -207,3 +169,30 @@ def test_the_execution_step_is_the_certification_step_unless_configured_otherwis
         other.raw["task_scene"]["timestep"] = bad
         with pytest.raises(ConfigError, match="task_scene.timestep"):
             execution_timestep(other, task_cfg)
+
+
+def test_the_wrist_never_pushes_harder_than_the_arm_holds():
+    """A drive that pushes harder than the RM75-B's wrist holds (compliant_wrist.force_limit_max,
+    what its 10 N m wrist joints hold) gets the drive's stiffness on the arm but at most the cap,
+    and a drive below the cap keeps its own limit."""
+    import copy
+    from hot_core.arm.config import load_arm_config
+    from hot_core.arm.model import Wrist
+    from hot_core.errors import ConfigError
+    from hot_core.execution.task_scene import task_wrist
+    name = any_simulated_task()
+    cfg = load_arm_config()
+    cap = cfg.raw["compliant_wrist"]["force_limit_max"]
+    task_cfg = load_task(name).config()
+    task_cfg["drive"]["slide"]["force_limit"] = cap["slide"] + 15.0
+    task_cfg["drive"]["hinge"]["force_limit"] = 0.5 * cap["hinge"]
+    _, _, sim, _ = replay(name, reference_design(name), np.zeros((int(task_cfg["action"]["knots"]), 4)))
+    wrist = task_wrist(cfg, sim.m, task_cfg)
+    drive = task_cfg["drive"]
+    assert wrist.slide["force_limit"] == cap["slide"] and wrist.hinge["force_limit"] == drive["hinge"]["force_limit"]
+    assert wrist.slide["kp"] == drive["slide"]["kp"]        # the drive's stiffness kept
+    broken = copy.copy(cfg)
+    broken.raw = copy.deepcopy(cfg.raw)
+    del broken.raw["compliant_wrist"]["force_limit_max"]
+    with pytest.raises(ConfigError, match="compliant_wrist.force_limit_max"):
+        Wrist.from_config(broken, drive=drive)

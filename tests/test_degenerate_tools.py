@@ -1,29 +1,30 @@
-"""Degenerate tools, per task: each must be refused before simulation or fail in it.
+"""Degenerate tools, on every task on the task path: each must be refused before simulation or
+fail in it.
 
-Per task: the bare handle, one cube, one small cuboid, one panel (refused as an
-illegal asset where the task has no panel), the reference tool with its head 10 mm
-off the handle, and the reference tool with its function facing away. The ones the
-grammar allows are real stage-1 evaluations (hot_core.evaluate.evaluate, seed 0,
-the task's own budget) that must not succeed; they carry the `simulation` marker
-(`pytest -m "not simulation"` leaves them out). The four reference tools are
-refused by nothing.
+Refused (every task with a reference tool): the bare handle (as a geometry and as a Design), the
+reference tool with its heads 10 mm off the handle, a part of an asset the task does not offer,
+and, for a task of several functions, one part that starts one group only. Legal but useless
+(every simulated task): one part per function of each asset the task offers, each on its own
+handle face (the end cap for a task of one function), facing 0, unless that is the reference
+tool itself: a real stage-1 evaluation (hot_core.evaluate.evaluate, seed 0, the task's own
+budget) that must not succeed; these carry the `simulation` marker (`pytest -m "not simulation"`
+leaves them out). Each task's own useless tools (its function turned away) are in
+tests/tasks/test_NAME.py. The reference tools are refused by nothing.
 """
 from __future__ import annotations
 
-import copy
 import dataclasses
 
 import pytest
+from task_path import TASKS, need_reference, need_simulated
 
 from hot_core.design import Design
-from hot_core.tasks import reference_design
 from hot_core.evaluate import evaluate
 from hot_core.geometry import ToolGeometry
 from hot_core.tasks import load_task
 from hot_core.validate import check_tool, grammar_groups
 
-TASKS = ("torque_bolt", "sweep_balls", "scoop_balls", "hammer_extract_nail")
-END_CAP, PLUS_X, MINUS_X, PLUS_Z = 5, 1, 3, 0    # handle faces (hot_facts section 1.3)
+END_CAP, PLUS_X, MINUS_X = 5, 1, 3    # handle faces (config/assets.yaml: 0 +Z, 1 +X, 3 -X, 5 -Y: the head end)
 
 
 def link(asset, parent, parent_face, facing=0, starts=False, parent_dock=0):
@@ -31,21 +32,29 @@ def link(asset, parent, parent_face, facing=0, starts=False, parent_dock=0):
             "child_face": 0, "child_dock": 0, "facing": facing, "starts_group": starts}
 
 
-def design(task, links, mode=None):
+def design(name, links):
     """A Design whose groups are what the grammar builds from the links."""
-    s = {"rotation_mode": mode or reference_design(task).structure["rotation_mode"], "links": links, "groups": []}
-    s["groups"] = grammar_groups(s, load_task(task).grammar().tg.functions)
-    return Design(task=task, structure=s)
+    task = load_task(name)
+    s = {"rotation_mode": task.reference_design().structure["rotation_mode"], "links": links, "groups": []}
+    s["groups"] = grammar_groups(s, task.grammar().tg.functions)
+    return Design(task=name, structure=s)
 
 
-def bare_handle(task) -> ToolGeometry:
-    g = reference_design(task).geometry()
+def one_per_function(name, asset) -> Design:
+    """One part of `asset` per function, each starting its group on its own handle face."""
+    n = len(load_task(name).functions)
+    faces = (END_CAP,) if n == 1 else (MINUS_X, PLUS_X, 0, 4)[:n]
+    return design(name, [link(asset, 0, f, 0, True) for f in faces])
+
+
+def bare_handle(name) -> ToolGeometry:
+    g = load_task(name).reference_design().geometry()
     return ToolGeometry(g.rotation_mode, g.bodies[:1], (), g.handle_radius)
 
 
-def head_off_handle(task, gap=0.010) -> ToolGeometry:
+def head_off_handle(name, gap=0.010) -> ToolGeometry:
     """The reference tool with every head moved `gap` metres straight off the handle."""
-    g = reference_design(task).geometry()
+    g = load_task(name).reference_design().geometry()
     bodies = list(g.bodies)
     groups = list(g.groups)
     for first in [i for i, b in enumerate(bodies) if b.parent == 0]:
@@ -61,90 +70,77 @@ def head_off_handle(task, gap=0.010) -> ToolGeometry:
     return ToolGeometry(g.rotation_mode, tuple(bodies), tuple(groups), g.handle_radius)
 
 
-def facing_away(task) -> Design:
-    """The reference tool with its function turned away from where the task needs it."""
-    ref = reference_design(task)
-    s = copy.deepcopy(ref.structure)
-    if task == "torque_bolt":        # the jaw's prongs on the cube's +X side face instead of its far face
-        for lk in s["links"][1:]:
-            lk["parent_face"] = PLUS_X
-    elif task == "sweep_balls":      # the panel turned 90 deg on the end cap: edge-on to the sweep
-        s["links"][0]["facing"] = 0
-    elif task == "scoop_balls":      # the box folded to the other side of its base panel
-        s["links"][1]["facing"] = s["links"][2]["facing"] = 3
-        s["links"][3]["facing"] = 1
-    else:                            # hammer head and claw swapped: claw on -X, hammer on +X
-        s["links"][0]["parent_face"], s["links"][1]["parent_face"] = PLUS_X, MINUS_X
-    return Design(task=task, structure=s)
-
-
-def one_panel(task) -> Design:
-    if task == "sweep_balls":        # the reference is one panel on the end cap: here on a side face
-        return design(task, [link("panel", 0, PLUS_Z, 0, True)])
-    return design(task, [link("panel", 0, END_CAP, 1, True)])
-
-
-def one_per_function(task, asset) -> Design:
-    """For a two-function task, 'one cube' is one part per function: two separate blocks."""
-    n = len(load_task(task).grammar().tg.functions)
-    faces = (MINUS_X, PLUS_X)
-    return design(task, [link(asset, 0, faces[k], 0, True) for k in range(n)])
+def _refused(name, tool, reason):
+    task = need_reference(name)
+    _, why = check_tool(task, tool)
+    assert why.startswith("design: ") and reason in why, why
+    if task.simulated:
+        ev = evaluate(name, tool, seed=0)
+        assert not ev.valid and not ev.success and ev.reason == why
+        assert ev.core_seconds < 1.0          # refused, not simulated
 
 
 # ---- refused before any simulation -------------------------------------------------------------
 
-REFUSED = [
-    *[(t, "bare handle (geometry)", lambda t=t: bare_handle(t), "the bare handle") for t in TASKS],
-    *[(t, "bare handle (Design)", lambda t=t: design(t, []), "design: structure.links: 0 links start") for t in TASKS],
-    *[(t, "head 10 mm off the handle", lambda t=t: head_off_handle(t), "10.000 mm apart") for t in TASKS],
-    ("hammer_extract_nail", "one cube", lambda: design("hammer_extract_nail", [link("cube", 0, END_CAP, 0, True)]),
-     "1 links start a function group"),
-    ("hammer_extract_nail", "one small cuboid",
-     lambda: design("hammer_extract_nail", [link("small_cuboid", 0, END_CAP, 0, True)]), "1 links start a function group"),
-    ("hammer_extract_nail", "one panel", lambda: design("hammer_extract_nail", [link("panel", 0, END_CAP, 1, True)]),
-     "'panel' is not one of the task's assets"),
-]
+@pytest.mark.parametrize("name", TASKS)
+def test_the_bare_handle_is_refused(name):
+    need_reference(name)
+    _refused(name, bare_handle(name), "the bare handle")
+    _refused(name, design(name, []), "design: structure.links: 0 links start")
 
 
-@pytest.mark.parametrize("task,what,build,reason", REFUSED, ids=[f"{t}-{w}" for t, w, _, _ in REFUSED])
-def test_degenerate_tool_is_refused_before_simulation(task, what, build, reason):
-    tool = build()
-    _, why = check_tool(load_task(task), tool)
-    assert why.startswith("design: ") and reason in why, why
-    ev = evaluate(task, tool, seed=0)
-    assert not ev.valid and not ev.success and ev.reason == why
-    assert ev.core_seconds < 1.0          # refused, not simulated
+@pytest.mark.parametrize("name", TASKS)
+def test_heads_10_mm_off_the_handle_are_refused(name):
+    need_reference(name)
+    _refused(name, head_off_handle(name), "10.000 mm apart")
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_a_part_the_task_does_not_offer_is_refused(name):
+    task = need_reference(name)
+    others = [a for a in ("cube", "panel", "small_cuboid") if a not in task.cfg["grammar"]["assets"]]
+    if not others:
+        pytest.skip(f"{name} offers every head asset")
+    g = load_task(name).reference_design().geometry()
+    wrong = dataclasses.replace(g, bodies=(g.bodies[0], dataclasses.replace(g.bodies[1], asset=others[0]), *g.bodies[2:]))
+    _refused(name, wrong, f"asset '{others[0]}' is not one of the task's assets")
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_one_part_for_a_task_of_several_functions_is_refused(name):
+    task = need_reference(name)
+    if len(task.functions) < 2:
+        pytest.skip(f"{name} has one function: one part can carry it")
+    asset = task.cfg["grammar"]["assets"][0]
+    _refused(name, design(name, [link(asset, 0, END_CAP, 0, True)]), "1 links start a function group")
 
 
 # ---- legal but useless: the real stage-1 evaluation must not succeed ---------------------------
 
-SIMULATED = [
-    *[(t, "one cube", lambda t=t: design(t, [link("cube", 0, END_CAP, 0, True)])) for t in TASKS[:3]],
-    *[(t, "one small cuboid", lambda t=t: design(t, [link("small_cuboid", 0, END_CAP, 0, True)])) for t in TASKS[:3]],
-    *[(t, "one panel", lambda t=t: one_panel(t)) for t in TASKS[:3]],
-    ("hammer_extract_nail", "one cube per function", lambda: one_per_function("hammer_extract_nail", "cube")),
-    ("hammer_extract_nail", "one small cuboid per function",
-     lambda: one_per_function("hammer_extract_nail", "small_cuboid")),
-    *[(t, "function facing away", lambda t=t: facing_away(t)) for t in TASKS],
-]
-
-
 @pytest.mark.simulation
-@pytest.mark.parametrize("task,what,build", SIMULATED, ids=[f"{t}-{w}" for t, w, _ in SIMULATED])
-def test_degenerate_tool_fails_in_simulation(task, what, build):
-    tool = build()
-    assert check_tool(load_task(task), tool)[1] == ""      # legal: the grammar builds it
-    ev = evaluate(task, tool, seed=0)
+@pytest.mark.parametrize("asset", ["cube", "panel", "small_cuboid"])
+@pytest.mark.parametrize("name", TASKS)
+def test_one_part_per_function_fails_in_simulation(name, asset):
+    task = need_simulated(name)
+    if asset not in task.cfg["grammar"]["assets"]:
+        pytest.skip(f"{name} does not offer {asset} (refused: test_a_part_the_task_does_not_offer_is_refused)")
+    tool = one_per_function(name, asset)
+    g = task.grammar()
+    if g.structure_key(tool.structure) == g.structure_key(task.reference_design().structure):
+        pytest.skip(f"one {asset} per function is {name}'s reference tool")
+    assert check_tool(task, tool)[1] == ""      # legal: the grammar builds it
+    ev = evaluate(name, tool, seed=0)
     assert ev.valid, ev.reason
-    assert not ev.success, f"{what} succeeds on {task}: {ev.milestones}/{ev.milestones_total} milestones"
+    assert not ev.success, f"one {asset} per function succeeds on {name}: {ev.milestones}/{ev.milestones_total}"
 
 
 # ---- the reference tools pass every check ------------------------------------------------------
 
-@pytest.mark.parametrize("task", TASKS)
-def test_reference_tool_is_refused_by_nothing(task):
-    ref = reference_design(task)
-    g, why = check_tool(load_task(task), ref)
+@pytest.mark.parametrize("name", TASKS)
+def test_reference_tool_is_refused_by_nothing(name):
+    task = need_reference(name)
+    ref = task.reference_design()
+    g, why = check_tool(task, ref)
     assert why == "" and len(g.bodies) == len(ref.structure["links"]) + 1
-    assert check_tool(load_task(task), ref.geometry())[1] == ""
-    assert check_tool(load_task(task), "reference")[1] == ""
+    assert check_tool(task, ref.geometry())[1] == ""
+    assert check_tool(task, "reference")[1] == ""

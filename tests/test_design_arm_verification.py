@@ -11,9 +11,9 @@ from hot_core import config_dir
 from hot_core.evaluate import Evaluation, replay
 from hot_core.run.design_run import DesignRun, arm_verification
 from hot_core.tasks import load_task
-from test_arm_task import colliding_design, stored_design
+from task_path import any_simulated_task, colliding_design, stored_design
 
-TASK = "torque_bolt"
+TASK = any_simulated_task()   # tests/task_path.py: the cheapest simulated task on the task path
 
 
 def still_success(task, design, seed=0, **_):
@@ -33,10 +33,10 @@ def still_success(task, design, seed=0, **_):
 def test_the_arm_confirms_a_real_success_and_refuses_a_colliding_one():
     d = stored_design(TASK).to_dict()
     v = arm_verification(TASK, d)
-    assert v["success"] is True and v["milestones"] == 3 and v["reason"] == "", v
+    assert v["success"] is True and v["milestones"] == len(load_task(TASK).milestones) and v["reason"] == "", v
     assert v["peak_contact_force_n"] > 0 and v["stage1_peak_contact_force_n"] > 0
     assert 0 < v["wall_s"] < 30
-    bad = arm_verification(TASK, colliding_design().to_dict())
+    bad = arm_verification(TASK, colliding_design(TASK).to_dict())
     assert bad["success"] is False and bad["refused"] is True and "collision" in bad["reason"], bad
 
 

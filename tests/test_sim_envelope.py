@@ -1,9 +1,13 @@
 """The drive's motion envelope (hot_core.sim.envelope) and the optimizer's gate margins:
-bounded, causal set-points, config errors that name the key, gates stricter than milestones."""
+bounded, causal set-points, config errors that name the key, gates stricter than milestones
+(each task's own margins: tests/tasks/). On every task with an action.envelope on the task
+path; the others are skipped, saying so."""
 import copy
 
 import numpy as np
 import pytest
+
+from task_path import TASKS, any_simulated_task, need_simulated
 
 from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError
@@ -12,11 +16,21 @@ from hot_core.sim.envelope import DriveEnvelope
 from hot_core.tasks import load_task
 
 
-@pytest.fixture(scope="module")
-def sweep():
-    built, sim, tk = _setup("sweep_balls", reference_design("sweep_balls").geometry())
-    assert sim.envelope is not None, "config/tasks/sweep_balls.yaml declares action.envelope"
-    return sim, tk
+_SIMS: dict = {}
+
+
+@pytest.fixture(params=TASKS)
+def sweep(request):
+    """(Simulator, Rules) of a task with a drive envelope."""
+    name = request.param
+    task = need_simulated(name)
+    if "envelope" not in task.cfg["action"]:
+        pytest.skip(f"{name} has no action.envelope")
+    if name not in _SIMS:
+        built, sim, tk = _setup(task, task.reference_design().geometry())
+        assert sim.envelope is not None, f"{task.path.name} declares action.envelope"
+        _SIMS[name] = sim, tk
+    return _SIMS[name]
 
 
 def _random_actions(sim, n=32, seed=0):
@@ -45,12 +59,13 @@ def test_a_stage_window_is_the_slice_of_the_whole_rollout(sweep):
     sim, _ = sweep
     X = _random_actions(sim, n=4, seed=1)
     full = sim.setpoints(X)
-    a, b = int(sim.knot_steps[3]), int(sim.knot_steps[7])
+    k0, k1 = sim.K // 4 + 1, (3 * sim.K) // 4 + 1
+    a, b = int(sim.knot_steps[k0]), int(sim.knot_steps[k1])
     assert np.allclose(sim.setpoints(X, a, b), full[:, a:b])
     Y = X.copy()
-    Y[:, 3:] += 0.01          # knots 4.. (0-based index 3 onward) change
+    Y[:, k0:] += 0.01         # knots k0 + 1.. (0-based index k0 onward) change
     changed = np.abs(sim.setpoints(Y) - full).max(axis=(0, 2)) > 0
-    assert not changed[:int(sim.knot_steps[3])].any()
+    assert not changed[:int(sim.knot_steps[k0])].any()
     assert changed.any()
 
 
@@ -65,18 +80,32 @@ def test_limited_knots_reach_a_requested_hold(sweep):
     assert np.all(np.diff(k) <= 1e-12)     # monotone: no back-and-forth
 
 
+def test_no_envelope_is_plain_linear_interpolation():
+    name = any_simulated_task()
+    built, sim, tk = _setup(name, reference_design(name).geometry(), overrides={"action": {"envelope": None}})
+    assert sim.envelope is None
+    X = _random_actions(sim, n=2)
+    sp = sim.setpoints(X) - sim.q0
+    k1 = int(sim.knot_steps[1])
+    assert np.allclose(sp[:, k1 - 1], X[:, 0])
+
+
 def test_a_speed_only_envelope_caps_the_speed_and_keeps_feasible_knots():
     """An envelope of speed alone is a rate limiter: knots the cap allows are reached at their time
-    (TorqueBolt's envelope before it took the arm's acceleration and jerk)."""
-    built, sim, tk = _setup("torque_bolt", reference_design("torque_bolt").geometry(),
-                            overrides={"action": {"envelope": {"speed": [0.3, 0.3, 0.3, 6.0]}}})
+    (the bolt task's envelope before it took the arm's acceleration and jerk)."""
+    name = any_simulated_task()
+    action = load_task(name).cfg["action"]
+    interval = float(action["horizon_s"]) / int(action["knots"])
+    cap = 0.5 * float(action["bounds"][3]) / interval        # random knots ask for up to 4x this
+    built, sim, tk = _setup(name, reference_design(name).geometry(),
+                            overrides={"action": {"envelope": {"speed": [0.3, 0.3, 0.3, cap]}}})
     env = sim.envelope
     assert env is not None and env.accel is None and env.smoothing_s == 0.0
     sp = sim.setpoints(_random_actions(sim)) - sim.q0
     v = np.abs(np.diff(sp, axis=1)).max(axis=(0, 1)) / sim.dt
     assert np.all(v <= env.speed * 1.001) and v[3] > 0.9 * env.speed[3]
     slow = np.zeros((1, sim.K, 4))
-    slow[0, :, 3] = np.linspace(0.1, 1.2, sim.K)          # 0.1 rad per knot interval: well under the cap
+    slow[0, :, 3] = np.linspace(1, sim.K, sim.K) * sim.bounds[3] / sim.K    # bounds / K per interval: under the cap
     sp = sim.setpoints(slow) - sim.q0
     steps = sim.knot_steps[1:] - 1
     assert np.allclose(sp[0, steps, 3], slow[0, :, 3])
@@ -90,17 +119,18 @@ def test_a_speed_only_envelope_caps_the_speed_and_keeps_feasible_knots():
     ("speeed", [1.0, 1.0, 1.0, 1.0], "action.envelope.speeed"),
 ])
 def test_a_malformed_envelope_names_its_key(key, value, needle):
-    action = copy.deepcopy(load_task("sweep_balls").config()["action"])
+    action = copy.deepcopy(load_task(any_simulated_task()).config()["action"])
+    action["envelope"] = {"speed": [0.3] * 4, "accel": [1.5] * 4, "jerk": [30.0] * 4, "smoothing_s": 0.1}
     action["envelope"][key] = value
     with pytest.raises(ConfigError) as exc:
-        DriveEnvelope.from_config(action, "sweep_balls.yaml", 0.15, 0.002)
+        DriveEnvelope.from_config(action, "task.yaml", 0.15, 0.002)
     assert needle in str(exc.value)
 
 
 
 
 def test_gate_margin_on_an_unknown_threshold_is_a_config_error():
-    task = load_task("sweep_balls")
+    task = load_task(any_simulated_task())
     built, sim, tk = _setup(task, reference_design(task).geometry())
     cfg = copy.deepcopy(tk.cfg)
     cfg["optimizer"]["gate_margin"] = {"no_such_threshold": 0.001}

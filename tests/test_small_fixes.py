@@ -9,6 +9,7 @@ from hot_core.arm.timing import Limits, check_limits
 from hot_core.cli import main
 from hot_core.run import DesignRun
 from hot_core.run.design_run import reason_key
+from hot_core.tasks import load_task, task_names
 
 
 def test_invalid_reasons_are_counted_by_the_key_they_name():
@@ -23,7 +24,8 @@ def test_invalid_reasons_are_counted_by_the_key_they_name():
 def test_one_list_of_known_tasks_and_fixtures_outside_config():
     with pytest.raises(ValueError) as ei:
         task_yaml_path("no_such_task")
-    assert str(ei.value).endswith("known tasks: hammer_extract_nail, scoop_balls, sweep_balls, torque_bolt, holding")
+    assert str(ei.value).endswith("known tasks: " + ", ".join(task_names()))
+    assert "holding" in task_names()
     # the test-only grammar fixture lives in tests/fixtures/tasks (HOT_TASK_PATH, tests/conftest.py)
     assert task_yaml_path("holding").parent.name == "tasks" and task_yaml_path("holding").parents[1].name == "fixtures"
 
@@ -50,12 +52,13 @@ def test_plot_finds_the_run_inside_a_demo_folder(tmp_path, capsys):
 
 
 def test_the_demo_executes_its_design_on_the_arm(tmp_path, capsys):
-    """The demo's last step, on the stored TorqueBolt reference design (its search is too long for a test)."""
+    """The demo's last step, on a stored reference design (its search is too long for a test)."""
     from hot_core.commands.demo import execute_on_arm
-    from test_arm_task import stored_design
-    r = execute_on_arm(stored_design("torque_bolt"), tmp_path)
+    from task_path import any_simulated_task, stored_design
+    task = any_simulated_task()
+    r = execute_on_arm(stored_design(task), tmp_path)
     assert r["refused"] is False and r["success"] is True, r.get("reasons")
-    assert json.loads((tmp_path / "execution_report.json").read_text())["milestones"] == 3
+    assert json.loads((tmp_path / "execution_report.json").read_text())["milestones"] == len(load_task(task).milestones)
     assert "arm execution: success=True" in capsys.readouterr().out
 
 

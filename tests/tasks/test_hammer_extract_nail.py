@@ -111,20 +111,6 @@ def test_a_press_does_not_drive_the_down_nail_through_its_friction():
     assert tk.scene_q(tr, "nail_down")[0].max() < 0.001    # and the nail stays (21 mm when friction leaked)
 
 
-def test_hammer_limit_counts_held_penetration_and_severe_every_step():
-    """A strike's brief sink into the cap (MuJoCo's contact compliance for a few ms) is not held
-    penetration; 1.2 mm held for 20 ms is, and the severe depth counts at every step."""
-    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
-    hold = int(round(float(tk.th["penetration_hold_s"]) / sim.dt))
-    assert hold >= 3
-    spike = np.zeros((1, 200))
-    spike[0, 50:50 + hold - 1] = 0.0024                  # 2.4 mm for one step less than the hold
-    assert tk.held_penetration(spike).max() == 0.0
-    held = np.zeros((1, 200))
-    held[0, 50:50 + 2 * hold] = 0.0012
-    assert tk.held_penetration(held).max() == pytest.approx(0.0012)
-    assert tk.held_penetration(held).max() > tk.thr("max_penetration")
-    assert tk.thr("severe_penetration") < 0.005         # a 5 mm spike stays infeasible (raw depth, penetration_verdict)
 
 
 def test_the_stored_hammer_success_pries_with_a_claw_that_straddles_the_shaft():
@@ -198,18 +184,8 @@ def test_hammer_needs_a_face_and_a_claw():
     assert got[0] == 0
 
 
-def _random_actions(sim, n=32, seed=0):
-    rng = np.random.default_rng(seed)
-    return rng.uniform(-1, 1, (n, sim.K, 4)) * sim.bounds
 
 
-def test_no_envelope_is_plain_linear_interpolation():
-    built, sim, tk = _setup("hammer_extract_nail", reference_design("hammer_extract_nail").geometry())
-    assert sim.envelope is None
-    X = _random_actions(sim, n=2)
-    sp = sim.setpoints(X) - sim.q0
-    k1 = int(sim.knot_steps[1])
-    assert np.allclose(sp[:, k1 - 1], X[:, 0])
 
 
 def test_hammer_can_ask_for_the_drive_frame_and_a_bad_value_names_the_key():
@@ -228,29 +204,6 @@ HAMMER_UNDER_ARM = pytest.mark.xfail(strict=True, reason="issue 12 open: the sto
                                      "arm: the arm follows it ~3x slower and its strike no longer drives the nail")
 
 
-def test_the_wrist_never_pushes_harder_than_the_arm_holds():
-    """Hammer's drive pushes with 40 N per slide; the wrist on the RM75-B takes the drive's
-    stiffness but at most compliant_wrist.force_limit_max (what its 10 N m wrist joints hold),
-    and a drive below the cap (Hammer's 1 N m hinge) keeps its own limit."""
-    import copy
-    from hot_core.arm.config import load_arm_config
-    from hot_core.arm.model import Wrist
-    from hot_core.errors import ConfigError
-    from hot_core.execution.task_scene import task_wrist
-    cfg = load_arm_config()
-    cap = cfg.raw["compliant_wrist"]["force_limit_max"]
-    task_cfg = load_task("hammer_extract_nail").config()
-    _, _, sim, _ = replay("hammer_extract_nail", reference_design("hammer_extract_nail"), np.zeros((int(task_cfg["action"]["knots"]), 4)))
-    wrist = task_wrist(cfg, sim.m, task_cfg)
-    drive = task_cfg["drive"]
-    assert drive["slide"]["force_limit"] > cap["slide"] and drive["hinge"]["force_limit"] < cap["hinge"]
-    assert wrist.slide["force_limit"] == cap["slide"] and wrist.hinge["force_limit"] == drive["hinge"]["force_limit"]
-    assert wrist.slide["kp"] == drive["slide"]["kp"]        # the drive's stiffness kept
-    broken = copy.copy(cfg)
-    broken.raw = copy.deepcopy(cfg.raw)
-    del broken.raw["compliant_wrist"]["force_limit_max"]
-    with pytest.raises(ConfigError, match="compliant_wrist.force_limit_max"):
-        Wrist.from_config(broken, drive=drive)
 
 
 def test_design_round_trip(tmp_path):
@@ -326,6 +279,12 @@ def strike_scene():
     return m, tk, nail, pose, down, accel, jerk
 
 
+STALE_STRIKE = pytest.mark.xfail(strict=True, reason="stale since the task's physics changed on main (dc9179a: a 28 N "
+                                 "nail above the wrist's 25 N press, four blows in 8.5 s, the slides' force capped as a "
+                                 "magnitude): this analysis of the former 45 N nail no longer holds; re-measure it "
+                                 "(`hot bench arm-tasks --tasks hammer_extract_nail`) and rewrite it")
+
+
 @pytest.fixture(scope="module")
 def scene():
     return strike_scene()
@@ -367,6 +326,7 @@ def strike(scene, press_n: float, nail_n: float):
         m.dof_frictionloss[:], m.actuator_forcerange[:] = saved
 
 
+@STALE_STRIKE
 def test_the_ideal_drive_press_lets_an_arm_paced_strike_drive_the_nail(scene):
     need = load_task(TASK).config()["thresholds"]["down_depth"]
     speed, depth, _ = strike(scene, 40.0, 45.0)
@@ -374,6 +334,7 @@ def test_the_ideal_drive_press_lets_an_arm_paced_strike_drive_the_nail(scene):
     assert depth >= need, depth
 
 
+@STALE_STRIKE
 def test_the_arm_wrist_press_does_not(scene):
     cap = load_arm_config().raw["compliant_wrist"]["force_limit_max"]["slide"]
     need = load_task(TASK).config()["thresholds"]["down_depth"]

@@ -27,7 +27,8 @@ from hot_core.tasks import load_task, reference_design
 from hot_core.tasks.torque_bolt import geometric_outcome
 
 TASK = "torque_bolt"
-SEED = 12      # a reference seed whose engage stalled before stage 1's restarts
+SEED = 1       # a reference seed whose engage search stalls without stage 1's restarts (seed 12 did before
+               # the task's physics changed on main; seeds 0-23 searched again: 1 is the first)
 
 
 def test_torque_reference_optimizes_to_success_quickly():
@@ -177,6 +178,8 @@ def _without_restarts():
 
 
 def test_a_stalled_engage_search_starts_again_and_passes():
+    """A stalled stage-1 search starts again (optimizer.cma.restarts, issue 12's 15-of-16 bar): started
+    again from the stage's first guess with another seed it passes and the action succeeds."""
     again = evaluate(TASK, reference_design(TASK), seed=SEED)
     assert again.success, again.reason
     once = evaluate(TASK, reference_design(TASK), seed=SEED, overrides=_without_restarts())
