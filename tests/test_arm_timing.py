@@ -75,7 +75,7 @@ def test_segments_join_with_continuous_velocity_and_acceleration():
 
 def cut_path(n=120, h=0.02, rate=2.0):
     """A design cut by its horizon: joint 7 turns at `rate` rad/s up to the last point
-    (as TorqueBolt's roll does), after a smooth start from rest."""
+    (as the bolt task's roll does), after a smooth start from rest."""
     t = np.arange(n) * h
     ramp = np.clip(t / 0.8, 0.0, 1.0)
     speed = rate * ramp ** 2 * (3 - 2 * ramp)                 # smoothstep up to `rate`

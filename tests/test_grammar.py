@@ -2,18 +2,16 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import yaml
 
 from hot_core.design import Design
-from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError
-from hot_core.grammar import Grammar
 from hot_core.tasks import load_task
 from hot_core.library import load_library
 from hot_core.space import Space, count_space
+from task_path import TASKS, need_reference
 
 
 def adds(g, state):
@@ -40,11 +38,14 @@ def end(g, state):
 
 @pytest.fixture(scope="module")
 def g3():
-    return load_task("torque_bolt").grammar()
+    """The grammar-only fixture's grammar with 3 head links: the full library, one group, the
+    three rotation modes (the bolt and the sweep tasks' grammar, whatever its group is called)."""
+    return load_task("holding").grammar(max_head_links=3)
 
 
 def test_published_small_grammar_counts():
-    # hot_facts.md section 10: 1 and 2 head links, one group, full library, three modes.
+    # the reference implementation's published counts: 1 and 2 head links, one group, the full
+    # library, three modes
     one = count_space(load_task("holding").grammar()).summary()
     assert (one["terminals"], one["nodes"], one["edges"]) == (120, 364, 363)
     two = count_space(load_task("holding").grammar(max_head_links=2)).summary()
@@ -106,7 +107,7 @@ def test_group_rules(g3):
     inner = add_by_label(g3, plain, "small_cuboid", 4, 0, starts=False)
     assert not [a for a, _ in g3.transitions(inner) if a[0] == "end"]      # a leaf outside every group
     # With one link left, a plain connector may only carry a group root.
-    g2 = load_task("torque_bolt").grammar(max_head_links=2)
+    g2 = load_task("holding").grammar(max_head_links=2)
     plain2 = add_by_label(g2, g2.initial_state("roll"), "cube", 5, 0, starts=False)
     assert adds(g2, plain2) and all(a[3] for a, _ in adds(g2, plain2))
     # Once the only group exists, no plain connector is offered outside it.
@@ -125,13 +126,13 @@ def test_leaf_depth_delta():
         s = add_by_label(g, g.initial_state("roll"), "cube", 5, 0, starts=True)
         s = end(g, add_by_label(g, s, "small_cuboid", 4, 1))     # a group leaf at depth 2
         return add_by_label(g, s, "cube", 1, 0)                   # a group body at depth 2
-    g0 = load_task("torque_bolt").grammar(max_head_links=4)
+    g0 = load_task("holding").grammar(max_head_links=4)
     u = cube_with_one_prong(g0)
     # delta 0: a child at depth 3 could only give leaves deeper than the recorded depth 2.
     assert not adds(g0, u)
     assert [a for a, _ in g0.transitions(u) if a[0] == "end"]   # a second leaf at depth 2 is fine
-    g1 = load_task("torque_bolt").grammar(max_head_links=4, leaf_depth_delta=1)
-    assert adds(g1, cube_with_one_prong(g1))                  # ScoopBalls' delta 1 allows depth 3
+    g1 = load_task("holding").grammar(max_head_links=4, leaf_depth_delta=1)
+    assert adds(g1, cube_with_one_prong(g1))                  # the scoop task's delta 1 allows depth 3
 
 
 def test_two_orders_one_key(g3):
@@ -228,8 +229,6 @@ def test_hot_space_cli_json():
     assert {"seconds", "peak_rss_mb", "nodes", "edges"} <= set(got)
     bad = subprocess.run([sys.executable, "-m", "hot_core.cli", "space", "no_such_task"], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown task" in bad.stderr
-    big = subprocess.run([sys.executable, "-m", "hot_core.cli", "space", "scoop_balls"], capture_output=True, text=True)
-    assert big.returncode == 2 and "--estimate" in big.stderr
 
 
 def test_sampled_designs_rebuild_their_terminal():
@@ -262,3 +261,25 @@ def test_sampled_designs_rebuild_their_terminal():
     assert realized > 0.9 * 150
 
 
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_a_reference_design_round_trips_through_json(name, tmp_path):
+    task = need_reference(name)
+    d = task.reference_design()
+    d.action = {"knots": [[0.1, 0.2, 0.3, 0.4]], "dt": 0.002}
+    d.trajectory = {"t": [0.0, 0.5], "position": [[0, 0, 0], [0.01, 0, 0]], "quaternion": [[1, 0, 0, 0]] * 2}
+    d.evaluation = {"success": True, "milestones": len(task.milestones)}
+    path = tmp_path / "d.json"
+    d.to_json(path)
+    back = Design.from_json(path)
+    assert back.to_dict() == d.to_dict()
+    g = task.grammar()
+    assert g.structure_key(back.structure) == g.structure_key(d.structure)
+    assert [b.asset for b in back.geometry().bodies] == ["handle"] + [lk["asset"] for lk in d.structure["links"]]
+    with pytest.raises(ValueError, match="version"):
+        Design.from_dict({**d.to_dict(), "version": 99})
+    with pytest.raises(ValueError, match=r"links\[0\].facing"):
+        bad = d.to_dict()
+        del bad["structure"]["links"][0]["facing"]
+        Design.from_dict(bad)

@@ -74,8 +74,9 @@ def test_signature_sharing_keeps_nodes_independent():
     assert t.indices()[ids[0]] == -np.inf
 
 
-def test_hazard_prior_reproduces_reference_torque_calibration():
-    # TorqueBolt calibration (hot_facts 8.3): category counts and continuation means
+def test_hazard_prior_reproduces_a_reference_calibration():
+    # the reference implementation's calibration of its bolt-turning task: its category counts and
+    # continuation means, as it printed them
     at_risk, survived, means = hazard_prior([3103, 2991, 2995, 15, 13, 14, 0, 0], 0.5)
     assert at_risk[0] == 9131 and survived[0] == 6028
     assert means == pytest.approx([0.66015, 0.50381, 0.01399, 0.63953, 0.51786, 0.03333, 0.5], abs=5e-6)

@@ -4,8 +4,12 @@ import pytest
 
 from hot_core.search import METHODS, Outcome, make_searcher
 from planted_oracle import SyntheticOracle
-from hot_core.search.runner import run_to_success
 from hot_core.search.toy import ToySpace
+from hot_core.tasks import load_task, task_names
+
+
+# a task on the task path whose rollout policy is depth_biased: its addlink and reuse tables
+DEPTH_BIASED = next(n for n in task_names() if load_task(n).cfg["grammar"].get("rollout", {}).get("policy") == "depth_biased")
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +26,7 @@ def oracle(small):
 @pytest.mark.parametrize("k", [1, 7])
 def test_every_terminal_once_then_exhausted(small, oracle, method, k):
     s = make_searcher(method, small, 20, seed=5, rollout="depth_biased" if k == 7 else "uniform",
-                      **({"task": "torque_bolt"} if k == 7 else {}))
+                      **({"task": DEPTH_BIASED} if k == 7 else {}))
     seen = []
     while True:
         props = s.propose(k)

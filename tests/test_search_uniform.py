@@ -35,7 +35,7 @@ def _chi2(space, keys, sizes, without_replacement):
 
 
 def test_calibration_draws_are_uniform_and_a_walk_is_not():
-    sp = Space.for_task("torque_bolt", max_head_links=2)
+    sp = Space.for_task("holding", max_head_links=2)   # the grammar-only fixture, 2 heads
     T = sp.terminal_count()
     sizes = collections.Counter(_cell(sp, sp.terminal_at(i)) for i in range(T))
     limit = chi2.ppf(1 - ALPHA, len(sizes) - 1)

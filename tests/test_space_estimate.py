@@ -1,8 +1,7 @@
 """The size estimator for spaces too large to sweep, checked where the exact answer is known."""
-from hot_core.tasks import reference_design
 from hot_core.tasks import load_task
 from hot_core.space import Space, count_space
-from hot_core.space.estimate import count_paths_to, estimate_space
+from hot_core.space.estimate import estimate_space
 
 
 def test_estimate_brackets_the_exact_count():

@@ -12,6 +12,7 @@ from hot_core.search.dag import Dag
 from hot_core.space import Space
 from hot_core.space.estimate import count_paths_to
 from hot_core.space.uniform import UniformSampler, estimate_terminals
+from task_path import TASKS
 
 ALPHA = 1e-3
 # A 4-head grammar whose exact sweep takes seconds (48,074 terminals per mode): panels and
@@ -72,7 +73,7 @@ def test_superset_count_is_the_space_where_nothing_can_overlap():
     assert len(s.modes) * s.p_super == sp.terminal_count() == 120
 
 
-@pytest.mark.parametrize("task,overrides", [("torque_bolt", {"max_head_links": 2}),
+@pytest.mark.parametrize("task,overrides", [("holding", {"max_head_links": 2}),
                                             ("holding", dict(SMALL4, max_head_links=3))])
 def test_superset_enumeration_is_exact(task, overrides):
     """Walking every superset path: the counts add up, every real path is one of them, and
@@ -86,7 +87,7 @@ def test_superset_enumeration_is_exact(task, overrides):
     assert sum(terms.values()) == out["real"]
 
 
-@pytest.mark.parametrize("task", ["scoop_balls", "hammer_extract_nail", "torque_bolt"])
+@pytest.mark.parametrize("task", TASKS)
 def test_overlap_is_the_only_box_dependent_rule(task):
     """Along random real walks, the grammar's legal actions are exactly the superset's
     actions minus those whose new box overlaps a placed body other than the cursor, and
@@ -238,7 +239,7 @@ def test_the_uniformity_test_can_fail(small4, exact4):
 
 
 def test_estimate_matches_the_exact_counts(small4):
-    for sp in (small4, Space.for_task("torque_bolt", max_head_links=2)):
+    for sp in (small4, Space.for_task("holding", max_head_links=2)):
         exact = sp.count().terminals
         est = estimate_terminals(sp, 3000, seed=2)
         assert abs(est["terminals"] - exact) <= 4 * est["terminals_stderr"], (est, exact)

@@ -6,7 +6,7 @@ enumerations, with more draws than the tests take (the README's figures):
 - the sweepable 4-head grammar of tests/test_space_uniform.py (partitions: mode x heads x
   N(T), and mode x which handle faces carry a box), 5,000 and 20,000 draws, and the
   p-values of a uniform walk and of a sampler without the 1/N(T) correction (5,000 each);
-- the swept 3-head space (TorqueBolt), the sampler itself (not the sweep's enumeration)
+- the swept 3-head space (the grammar-only fixture with 3 heads: the bolt task's grammar), the sampler itself (not the sweep's enumeration)
   against the sweep: mode x heads x handle faces, 20,000 draws (the sweep first, about
   45 s on a cold cache).
 """
@@ -54,7 +54,7 @@ def main(argv=None):
     print(json.dumps(out), flush=True)
     if args.skip_3head:
         return 0
-    sp = Space.for_task("torque_bolt")
+    sp = Space.for_task("holding", max_head_links=3)
     c = sp.count()
     cells = collections.Counter()
     for i in range(c.per_mode["terminals"]):
@@ -67,7 +67,7 @@ def main(argv=None):
     for _ in range(20000):
         _, _, k = s.sample(rng)
         draws[(k[1], len(k[2]), T._faces(sp, k))] += 1
-    out["3-head TorqueBolt, sampler, seed 7, 20000 draws (mode x heads x handle faces)"] = {
+    out["3-head space, sampler, seed 7, 20000 draws (mode x heads x handle faces)"] = {
         "cells": len(sizes), "p": T._chi2_p(draws, sizes), "seconds": round(time.perf_counter() - t, 1)}
     print(json.dumps(out), flush=True)
     return 0
