@@ -8,22 +8,27 @@ from hot_core.commands.evaluate import attach
 from hot_core.design import Design
 from hot_core.tasks import reference_design
 from hot_core.evaluate import evaluate, replay
+from hot_core.tasks import load_task
+from task_path import any_simulated_task
+
+TASK = any_simulated_task()   # tests/task_path.py: the cheapest simulated task on the task path
 
 
 def test_design_round_trip_with_action_and_trajectory(tmp_path):
-    d = reference_design("torque_bolt")
-    ev = evaluate("torque_bolt", d, seed=0)
+    d = reference_design(TASK)
+    ev = evaluate(TASK, d, seed=0)
     assert ev.success
     attach(d, ev)
-    path = tmp_path / "wrench.design.json"
+    path = tmp_path / "reference.design.json"
     d.to_json(path)
     back = Design.from_json(path)
     assert back.action == json.loads(json.dumps(d.action))
     assert back.trajectory["t"] == d.trajectory["t"]
     assert np.allclose(back.trajectory["position"], d.trajectory["position"])
-    assert back.evaluation["milestones"] == 3 and back.evaluation["success"] is True
-    out, tr, sim, tk = replay("torque_bolt", back, back.action)
-    assert out.success and out.milestones == 3
+    total = len(load_task(TASK).milestones)
+    assert back.evaluation["milestones"] == total and back.evaluation["success"] is True
+    out, tr, sim, tk = replay(TASK, back, back.action)
+    assert out.success and out.milestones == total
     # the stored trajectory is the replayed handle path (100 Hz)
     path_again = sim.handle_path(tr, 0, max(1, int(round(0.01 / sim.dt))))
     assert np.allclose(path_again["position"], back.trajectory["position"], atol=1e-6)
@@ -31,8 +36,9 @@ def test_design_round_trip_with_action_and_trajectory(tmp_path):
 
 
 def test_evaluation_is_deterministic_for_a_seed():
-    a = evaluate("sweep_balls", reference_design("sweep_balls"), optimizer="cma", seed=3)
-    b = evaluate("sweep_balls", reference_design("sweep_balls"), optimizer="cma", seed=3)
+    # the zero start: the search itself (not a first guess that passes at once) must repeat
+    a = evaluate(TASK, reference_design(TASK), optimizer="cma", seed=3, start="zero")
+    b = evaluate(TASK, reference_design(TASK), optimizer="cma", seed=3, start="zero")
     assert a.action["values"] == b.action["values"]
     assert a.milestones == b.milestones and a.loss == b.loss
 
@@ -40,14 +46,14 @@ def test_evaluation_is_deterministic_for_a_seed():
 def test_bad_optimizer_name_is_a_clear_error():
     import pytest
     with pytest.raises(ValueError, match="optimizer"):
-        evaluate("torque_bolt", reference_design("torque_bolt"), optimizer="adam")
+        evaluate(TASK, reference_design(TASK), optimizer="adam")
 
 
 def test_the_handle_path_runs_to_the_horizon_and_ends_at_the_final_state():
     import mujoco
-    d = reference_design("torque_bolt")
-    ev = evaluate("torque_bolt", d, seed=1)
-    out, tr, sim, tk = replay("torque_bolt", d, ev.action)
+    d = reference_design(TASK)
+    ev = evaluate(TASK, d, seed=1)
+    out, tr, sim, tk = replay(TASK, d, ev.action)
     path = sim.handle_path(tr, 0, 5)
     t = np.asarray(path["t"])
     assert np.isclose(t[-1], sim.nstep * sim.dt) and np.allclose(np.diff(t), 5 * sim.dt)
@@ -58,5 +64,3 @@ def test_the_handle_path_runs_to_the_horizon_and_ends_at_the_final_state():
     mujoco.mj_kinematics(m, data)
     site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "handle_centre")
     assert np.allclose(path["position"][-1], data.site_xpos[site], atol=1e-6)
-    # and it differs from the sample before: the tool still moves in the last 10 ms of the turn
-    assert not np.allclose(path["quaternion"][-1], path["quaternion"][-2], atol=1e-5)

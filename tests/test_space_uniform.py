@@ -14,6 +14,8 @@ from hot_core.space.estimate import count_paths_to
 from hot_core.space.uniform import UniformSampler, estimate_terminals
 from task_path import TASKS
 
+from hot_core.tasks import load_task
+
 ALPHA = 1e-3
 # A 4-head grammar whose exact sweep takes seconds (48,074 terminals per mode): panels and
 # small cuboids, one group, leaf depths within 1, two rotation modes.
@@ -92,6 +94,8 @@ def test_overlap_is_the_only_box_dependent_rule(task):
     """Along random real walks, the grammar's legal actions are exactly the superset's
     actions minus those whose new box overlaps a placed body other than the cursor, and
     every legal child has the abstract state the superset predicts."""
+    if load_task(task).cfg["grammar"]["max_head_links"] < 2:
+        pytest.skip(f"{task}: one head link, nothing can overlap")
     sp = Space.for_task(task)
     s, g = sp.uniform_sampler(), sp.grammar
     rng = np.random.default_rng(4)
