@@ -43,13 +43,15 @@ def _verified(task: str) -> str:
     return d.to_json(indent=None)
 
 
-def verified_design(task: str = "torque_bolt") -> dict:
+def verified_design(task: str | None = None) -> dict:
     """The task's reference tool with its stored action, replayed, certified and executed by
-    the arm in its task scene: a verified Design (hot_core.design.verification). About 1-2 s."""
-    return json.loads(_verified(task))
+    the arm in its task scene: a verified Design (hot_core.design.verification). About 1-2 s.
+    task: default any_simulated_task() (tests/task_path.py)."""
+    from task_path import any_simulated_task
+    return json.loads(_verified(task or any_simulated_task()))
 
 
-def unverified_design(task: str = "torque_bolt") -> dict:
+def unverified_design(task: str | None = None) -> dict:
     """The same tool and motion, with a stage-1 success the arm never verified."""
     d = verified_design(task)
     d["evaluation"].pop("arm")

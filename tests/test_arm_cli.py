@@ -9,9 +9,15 @@ from hot_core.tasks import reference_design
 
 KEYS = ("success", "tracking_rms_m", "limit_violations", "plan_seconds", "duration_s")
 
+from task_path import any_simulated_task  # noqa: E402
+
+from hot_core.tasks import load_task  # noqa: E402
+
+TASK = any_simulated_task()   # tests/task_path.py: the cheapest simulated task on the task path
+
 
 def test_execute_design_json(tmp_path, capsys):
-    d = reference_design("torque_bolt")
+    d = reference_design(TASK)
     d.trajectory = synthetic.twist(angle_deg=120.0, duration=2.0)
     path = tmp_path / "design.json"
     d.to_json(path)
@@ -20,13 +26,13 @@ def test_execute_design_json(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     for k in KEYS:
         assert k in out
-    assert out["success"] is True and out["refused"] is False and out["task"] == "torque_bolt"
+    assert out["success"] is True and out["refused"] is False and out["task"] == TASK
     assert out["tracking_rms_m"] <= 0.002 and out["limit_violations"] == 0
 
 
 def test_a_design_is_executed_in_its_task_scene_by_default(tmp_path, capsys):
-    """As the executor node does: the synthetic twist does not turn the bolt, so the task fails."""
-    d = reference_design("torque_bolt")
+    """As the executor node does: the synthetic twist is not the task's motion, so the task fails."""
+    d = reference_design(TASK)
     d.trajectory = synthetic.twist(angle_deg=120.0, duration=2.0)
     path = tmp_path / "design.json"
     d.to_json(path)
@@ -74,11 +80,11 @@ def test_bench_arm_json(capsys):
 def test_bench_arm_tasks_json(capsys):
     """`hot bench arm-tasks` on one seed: stage 1, then the arm in the task scene (and again at
     the optimization step, --also-at sim)."""
-    assert main(["bench", "arm-tasks", "--tasks", "sweep_balls", "--seeds", "1", "--workers", "1",
+    assert main(["bench", "arm-tasks", "--tasks", TASK, "--seeds", "1", "--workers", "1",
                  "--also-at", "sim", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     (s,) = out["summary"]
-    assert s["task"] == "sweep_balls" and s["seeds"] == 1
+    assert s["task"] == TASK and s["seeds"] == 1
     (row,) = out["rows"]
     assert row["ideal_success"] is True
     assert s["kept_under_arm"] == int(bool(row["success"]))
@@ -95,8 +101,9 @@ def test_bench_arm_tasks_json(capsys):
 
 def test_bench_arm_tasks_refuses_a_step_that_is_none(capsys):
     with pytest.raises(SystemExit):
-        main(["bench", "arm-tasks", "--tasks", "sweep_balls", "--seeds", "1", "--also-at", "fine"])
+        main(["bench", "arm-tasks", "--tasks", TASK, "--seeds", "1", "--also-at", "fine"])
     assert "a step is sim, certify or seconds" in capsys.readouterr().err
     # coarser than the task's own step: a config error naming the key, before any stage 1
-    assert main(["bench", "arm-tasks", "--tasks", "sweep_balls", "--seeds", "1", "--also-at", "0.004"]) != 0
+    coarser = 2 * float(load_task(TASK).cfg["sim"]["timestep"])
+    assert main(["bench", "arm-tasks", "--tasks", TASK, "--seeds", "1", "--also-at", str(coarser)]) != 0
     assert "task_scene.timestep" in capsys.readouterr().err

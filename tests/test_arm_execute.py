@@ -4,6 +4,7 @@ import json
 import mujoco
 import numpy as np
 import pytest
+from task_path import any_simulated_task
 
 from hot_core.arm import execute_plan, plan_and_execute, plan_trajectory, synthetic
 from hot_core.tasks import reference_design
@@ -11,7 +12,7 @@ from hot_core.tasks import reference_design
 
 @pytest.fixture(scope="module")
 def circle_report():
-    tool = reference_design("torque_bolt").geometry()
+    tool = reference_design(any_simulated_task()).geometry()
     return plan_and_execute(synthetic.circle(), tool)
 
 
@@ -104,14 +105,3 @@ def test_explicit_base_pose_is_used():
     assert r.success and r.base["auto"] is False
 
 
-def test_planning_moves_the_base_when_the_first_placement_is_near_a_singularity():
-    # this sweep, from the default placement, drives the wrist through q6 = 0;
-    # planning keeps the clearest of its candidate placements instead
-    from hot_core.arm import ArmIndex
-    from hot_core.arm.ik import PathIK
-    plan = plan_trajectory(synthetic.sweep(), reference_design("sweep_balls").geometry())
-    solver = PathIK(plan.model, ArmIndex.of(plan.model, plan.cfg), plan.cfg)
-    assert solver.clearance(plan.ik.q) > 0.3
-    assert np.min(np.abs(plan.ik.q[:, 5])) > np.radians(6)
-    r = execute_plan(plan)
-    assert r.success and r.tracking_max_m < 1e-3

@@ -1,5 +1,6 @@
 """The MuJoCo RM75-B against its published modified-DH table and the tool mount."""
 import mujoco
+from task_path import any_simulated_task
 import numpy as np
 import pytest
 
@@ -60,7 +61,7 @@ def test_limits_masses_and_actuators_are_the_published_ones(arm):
 
 def test_tool_mount_puts_the_handle_where_the_mount_says():
     cfg = load_arm_config()
-    tool = reference_design("torque_bolt").geometry()
+    tool = reference_design(any_simulated_task()).geometry()
     m = build_arm_spec(cfg, tool).compile()
     d = mujoco.MjData(m)
     ix = ArmIndex.of(m, cfg)

@@ -116,19 +116,20 @@ def test_designer_bad_parameter_is_a_clear_error_status_and_a_nonzero_exit(peer)
 
 
 def test_designer_refuses_an_illegal_design_file(tmp_path, peer):
-    """design_file names a Design the grammar cannot build (one cube in both Hammer groups):
-    an ERROR status with the reason, and no Design published."""
+    """design_file names a Design the grammar cannot build (a task's reference tool with its first
+    part on the handle's blocked grip end): an ERROR status with the reason, and no Design published."""
+    from task_path import any_simulated_task
+    from hot_core.tasks import reference_design
+    task = any_simulated_task()
     node, ex = peer
     progress, designs = [], []
     node.create_subscription(DiagnosticStatus, "hot/progress", lambda m: progress.append(m), LATCHED)
     node.create_subscription(String, "hot/design", lambda m: designs.append(m), LATCHED)
-    f = tmp_path / "both.design.json"
-    f.write_text(json.dumps({"schema": "hot.design", "version": 1, "task": "hammer_extract_nail", "structure": {
-        "rotation_mode": "roll",
-        "links": [{"asset": "cube", "parent": 0, "parent_face": 3, "parent_dock": 0, "child_face": 0,
-                   "child_dock": 0, "facing": 0, "starts_group": True}],
-        "groups": [{"label": "hammer", "root": 1, "leaves": [1]}, {"label": "extract", "root": 1, "leaves": [1]}]}}))
-    proc = _designer("task:=hammer_extract_nail", f"design_file:={f}")
+    f = tmp_path / "blocked.design.json"
+    d = reference_design(task)
+    d.structure["links"][0]["parent_face"] = 2
+    d.to_json(f)
+    proc = _designer(f"task:={task}", f"design_file:={f}")
     try:
         end = time.monotonic() + 60
         while time.monotonic() < end and not progress:
@@ -136,7 +137,7 @@ def test_designer_refuses_an_illegal_design_file(tmp_path, peer):
         assert progress, "no status for a refused design"
         st = status_dict(progress[-1])
         assert progress[-1].level == DiagnosticStatus.ERROR
-        assert progress[-1].message.startswith("refused: design: structure.groups: body 1 is in two function groups")
+        assert progress[-1].message.startswith("refused: design: grammar: link 1: handle has no free out-dock face 2")
         assert st["valid"] is False and st["status"] == "refused"
         for _ in range(10):
             ex.spin_once(timeout_sec=0.1)

@@ -4,10 +4,10 @@ agreement of a stored trajectory with its action), the bounded queue and the mat
 Design's copy on hot/trajectory."""
 import json
 import threading
-from pathlib import Path
 
 import pytest
 import yaml
+from task_path import any_simulated_task, stored_action
 
 from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError
@@ -16,7 +16,6 @@ from hot_core.execution.inputs import (InputRefused, executor_settings, motion_k
 from hot_core.execution.queueing import Job, JobQueue, Twins
 
 SETTINGS = executor_settings()
-STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
 
 
 def _refused(fn, *args, **kw) -> InputRefused:
@@ -25,10 +24,11 @@ def _refused(fn, *args, **kw) -> InputRefused:
     return info.value
 
 
-def claimed(task="torque_bolt") -> dict:
+def claimed(task=None) -> dict:
     """The reference tool with its stored action and every verdict claimed (the screen reads the claims)."""
+    task = task or any_simulated_task()
     d = reference_design(task)
-    d.action = {"values": STORED[task]["values"]}
+    d.action = {"values": stored_action(task)}
     d.evaluation = {"success": True, "certified": True, "arm": {"success": True}}
     return d.to_dict()
 

@@ -22,6 +22,9 @@ from trajectory_msgs.msg import JointTrajectory, MultiDOFJointTrajectory, MultiD
 
 from hot_core.arm import synthetic  # noqa: E402
 from hot_core.tasks import reference_design  # noqa: E402
+from task_path import any_simulated_task  # noqa: E402
+
+TASK = any_simulated_task()   # tests/task_path.py: the cheapest simulated task on the task path
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -77,8 +80,8 @@ def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):
                 assert node_proc.poll() is None, node_proc.stdout.read()
             return cond()
 
-        # 1. a Design with the TorqueBolt reference tool and a bolt-turning motion
-        design = reference_design("torque_bolt")
+        # 1. a Design with a task's reference tool and a twisting motion
+        design = reference_design(TASK)
         design.trajectory = synthetic.twist(angle_deg=90.0, duration=2.0)
         # as the designer does: the same motion also on hot/trajectory, which must not run twice
         # (hot/trajectory is volatile: wait until the node's subscription is matched)
@@ -91,7 +94,7 @@ def test_executor_node_plans_executes_refuses_and_keeps_running(node_proc):
         assert r["refused"] is False and r["success"] is True, json.dumps(r)[:2000]
         assert r["verified"] is False and "previewed" in r["preview"], r
         assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
-        assert r["task"] == "torque_bolt"
+        assert r["task"] == TASK
         # its copy on hot/trajectory was skipped, and said so
         skip = by_source["trajectory"]
         assert skip["refused"] is True and skip["reason"] == "duplicate", skip

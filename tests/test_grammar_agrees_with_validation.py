@@ -32,7 +32,7 @@ def test_walked_terminals_are_valid_tools(name):
 def test_a_seam_only_panel_is_not_a_terminal():
     """A panel butt-joined on a panel's edge that nothing else holds by a face touches the tool
     along a line: the grammar's End refuses the tool, as validation would."""
-    g = load_task("scoop_balls").grammar(max_head_links=2)
+    g = load_task("holding").grammar(max_head_links=2)   # the grammar-only fixture: panels, one group
     assert g.lib.quantum_m == 1e-6                            # boxes below in micrometres
     handle = g.box_id((-4500, -40000, -4500, 4500, 40000, 4500))
     base = g.box_id((-1000, -80000, -20000, 1000, -40000, 20000))        # a panel on the end cap: a face weld

@@ -1,7 +1,7 @@
 """The ROS 2 graph as a user runs it: `colcon build` of a copy of the package, the install
 space sourced (install/setup.bash), and the *installed* lib/hot_ros/designer, executor and
 hot (echo) run as separate processes over real DDS, from a directory with no config/ in
-sight. The designer publishes the TorqueBolt reference tool with its stage-1 trajectory (a
+sight. The designer publishes a task's reference tool with its stage-1 trajectory (a
 real MuJoCo evaluation), the executor plans and executes it on the RM75-B in the task
 scene; this test is an independent rclpy subscriber that checks every topic's contents,
 then stops the processes with SIGINT (exit 0, no traceback)."""
@@ -16,7 +16,13 @@ import time
 from pathlib import Path
 
 import pytest
-from processes import domain_id, ros_env
+from processes import ROOT, domain_id, ros_env
+from task_path import any_simulated_task
+
+from hot_core.tasks import load_task
+
+# a task from the task path (tests/task_path.py: the cheapest; HOT_TASK_PATH reaches the installed nodes)
+TASK = any_simulated_task()
 
 REPO = Path(__file__).resolve().parents[1]
 # 20: differs from the other tests' bases (26, 36, 67, 71, 84) by no difference between two
@@ -71,7 +77,8 @@ def test_colcon_build_installs_lib_hot_ros_executables(install):
     share = install / "hot_ros" / "share"
     assert (share / "hot_ros" / "package.xml").is_file()
     assert (share / "ament_index" / "resource_index" / "packages" / "hot_ros").is_file()
-    assert (share / "hot_ros" / "config" / "tasks" / "torque_bolt.yaml").is_file()
+    for product in sorted((ROOT / "config" / "tasks").glob("*.yaml")):     # every task of the product
+        assert (share / "hot_ros" / "config" / "tasks" / product.name).is_file(), product.name
     # the installed hot_core is the one imported, and it finds the installed config/
     probe = subprocess.run(_sourced(install, [sys.executable, "-c", "import hot_core; print(hot_core.__file__); "
                                               "print(hot_core.config_dir())"]),
@@ -89,7 +96,7 @@ def test_installed_designer_and_executor_over_dds(install):
     procs = {
         "executor": [lib / "executor", "--ros-args", "-p", "realtime_factor:=0.0"],
         "designer": [lib / "designer", "--ros-args", "--params-file", params, "-p", "reference:=true",
-                     "-p", "task:=torque_bolt"],
+                     "-p", f"task:={TASK}"],
         "echo": [lib / "hot", "echo", "--timeout", "200"],
     }
     procs = {k: subprocess.Popen(_sourced(install, v), cwd=cwd, env=_env(), stdout=subprocess.PIPE,
@@ -129,9 +136,10 @@ def test_installed_designer_and_executor_over_dds(install):
         final = [p for p in got["progress"] if p.get("status") == "finished"]
         assert final, f"no finished progress; got {got['progress'][-1:]}"
         f = final[-1]
-        assert f["task"] == "torque_bolt" and f["phase"] == "reference" and f["success"] is True
-        assert f["milestones"] == f["milestones_total"] == 3
-        assert f["milestones_reached"] == ["align", "engage", "turn"] and "(align, engage, turn)" in f["message"]
+        names = load_task(TASK).milestones
+        assert f["task"] == TASK and f["phase"] == "reference" and f["success"] is True
+        assert f["milestones"] == f["milestones_total"] == len(names)
+        assert f["milestones_reached"] == names and f"({', '.join(names)})" in f["message"]
         # the design names its schema and carries a successful stage-1 evaluation, certified and
         # verified by the arm in its task scene: what the executor acts on by default
         design = got["design"][-1]
@@ -150,11 +158,11 @@ def test_installed_designer_and_executor_over_dds(install):
         assert plan.header.frame_id == "world" and len(plan.joint_names) == 7 and len(plan.points) > 10
         times = [p.time_from_start.sec + p.time_from_start.nanosec * 1e-9 for p in plan.points]
         assert all(b > a for a, b in zip(times, times[1:])) and all(len(p.positions) == 7 for p in plan.points)
-        # the execution report: the arm turned the bolt in the task scene within limits
+        # the execution report: the arm did the task in its scene within limits
         r = [x for x in got["report"] if x.get("source") == "design"][-1]
-        assert r["schema"] == "hot.execution_report" and r["refused"] is False and r["task"] == "torque_bolt"
+        assert r["schema"] == "hot.execution_report" and r["refused"] is False and r["task"] == TASK
         assert r["verified"] is True, r
-        assert r["success"] is True and r["task_success"] is True and r["milestones"] == r["milestones_total"] == 3, r
+        assert r["success"] is True and r["task_success"] is True and r["milestones"] == r["milestones_total"] == len(names), r
         assert r["tracking_rms_m"] <= 0.002 and r["limit_violations"] == 0
         assert abs(times[-1] - r["duration_s"]) < 0.05
         # the status of that execution (the copy on hot/trajectory has its own, a skip)

@@ -1,5 +1,5 @@
-"""A design run with real MuJoCo stage-1 evaluations (TorqueBolt, a one-head grammar to
-keep the space small), then `hot plot` of it; and the plot's rolling fractions."""
+"""A design run with real MuJoCo stage-1 evaluations (a task from the task path, tests/task_path.py,
+with a one-head grammar to keep the space small), then `hot plot` of it; and the plot's rolling fractions."""
 import json
 import subprocess
 import sys
@@ -11,14 +11,17 @@ from hot_core.design import Design
 from hot_core.run import RunStore
 from hot_core.run.plot import rolling_fractions
 from processes import repo_env
+from task_path import any_simulated_task
 
 ROOT = Path(__file__).resolve().parents[1]
 
+TASK = any_simulated_task()
 
-def test_real_torque_bolt_run_and_plot(tmp_path):
+
+def test_real_run_and_plot(tmp_path):
     run_dir = tmp_path / "tb"
     out = subprocess.run(
-        [sys.executable, "-m", "hot_core.cli", "design", "torque_bolt", "--budget", "4", "--calibration", "2",
+        [sys.executable, "-m", "hot_core.cli", "design", TASK, "--budget", "4", "--calibration", "2",
          "--workers", "2", "--grammar", "max_head_links=1", "--evaluator-option", "budget_steps=150000",
          "--out", str(run_dir), "--json"],
         cwd=tmp_path, env=repo_env(), capture_output=True, text=True, timeout=300)  # MuJoCo's warning log lands here
@@ -27,7 +30,7 @@ def test_real_torque_bolt_run_and_plot(tmp_path):
     for key in ("task", "evaluations", "first_success_index", "successes", "invalid", "wall_seconds",
                 "best_design", "worker_utilization"):
         assert key in s
-    assert s["task"] == "torque_bolt" and s["evaluations"] == 4 and s["workers"] == 2
+    assert s["task"] == TASK and s["evaluations"] == 4 and s["workers"] == 2
     assert 0.0 < s["worker_utilization"] <= 1.0
     assert "eval/s" in out.stderr  # the live bar went to stderr
     store = RunStore(run_dir, create=False)
@@ -45,7 +48,7 @@ def test_real_torque_bolt_run_and_plot(tmp_path):
             traj = r["design"]["trajectory"]
             assert len(traj["t"]) == len(traj["position"]) == len(traj["quaternion"]) > 10
     best = Design.from_json(s["best_design"])
-    assert best.task == "torque_bolt" and best.provenance["eval_index"] in {r["eval_index"] for r in rows}
+    assert best.task == TASK and best.provenance["eval_index"] in {r["eval_index"] for r in rows}
     assert best.geometry().bodies  # a worker can rebuild the tool from the JSON alone
 
     png = tmp_path / "fig3.png"

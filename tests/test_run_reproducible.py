@@ -14,6 +14,9 @@ import time
 
 import pytest
 from processes import ROOT, repo_env
+from task_path import any_simulated_task
+
+TASK = any_simulated_task()   # tests/task_path.py: the cheapest simulated task on the task path
 
 SYNTH = ["--evaluator", "hot_core.run.evaluators:synthetic", "--evaluator-option", "sleep_s=0.02",
          "--evaluator-option", "jitter_s=0.12", "--evaluator-option", "success_rate=0.02"]
@@ -45,7 +48,7 @@ def _finish(proc, timeout=240):
 
 @pytest.mark.timeout(300)
 def test_parallel_runs_and_a_resumed_run_repeat_themselves(tmp_path):
-    args = ["torque_bolt", "--grammar", "max_head_links=2", "--budget", "48", "--calibration", "8",
+    args = [TASK, "--grammar", "max_head_links=2", "--budget", "48", "--calibration", "8",
             "--seed", "6", "--keep-going", *SYNTH]
     a = _finish(_design(*args, "--workers", "1", "--out", str(tmp_path / "a")))
     b = _finish(_design(*args, "--workers", "2", "--out", str(tmp_path / "b")))
@@ -73,11 +76,11 @@ def test_parallel_runs_and_a_resumed_run_repeat_themselves(tmp_path):
 
 @pytest.mark.timeout(400)
 def test_real_evaluations_repeat_with_one_or_two_workers_and_from_the_outcome_store(tmp_path):
-    """`hot design torque_bolt --seed 0` with real MuJoCo evaluations: with 1 worker and no
+    """`hot design TASK --seed 0` with real MuJoCo evaluations (a task from the task path): with 1 worker and no
     outcome store, with 2 workers filling a fresh store, and with 2 workers reading it back (a
     small budget and the 2-head grammar keep it to seconds)."""
     store = tmp_path / "outcomes.sqlite"
-    args = ["torque_bolt", "--seed", "0", "--budget", "12", "--calibration", "6", "--grammar", "max_head_links=2"]
+    args = [TASK, "--seed", "0", "--budget", "12", "--calibration", "6", "--grammar", "max_head_links=2"]
     runs = [_finish(_design(*args, "--workers", "1", "--outcome-store", "off", "--out", str(tmp_path / "a"))),
             _finish(_design(*args, "--workers", "2", "--outcome-store", str(store), "--out", str(tmp_path / "b"))),
             _finish(_design(*args, "--workers", "2", "--outcome-store", str(store), "--out", str(tmp_path / "c")))]

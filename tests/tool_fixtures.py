@@ -7,12 +7,9 @@ config/assets.yaml.
 """
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
 from hot_core.design import Design
-from hot_core.tasks import reference_design
 from hot_core.geometry import Body, Group, ToolGeometry
 
 HANDLE_HALF = np.array([0.0045, 0.04, 0.0045])
@@ -30,13 +27,19 @@ def handle() -> Body:
     return _body("handle", [0, 0, 0], HANDLE_HALF, -1, None)
 
 
+def _link(asset, parent, face, dock, starts=False):
+    return {"asset": asset, "parent": parent, "parent_face": face, "parent_dock": dock, "child_face": 0,
+            "child_dock": 0, "facing": 0, "starts_group": starts}
+
+
 def wrench() -> ToolGeometry:
-    """A cube on the -Y end cap, two prongs on its far face at x = +-7 mm (body 2 at +x):
-    the TorqueBolt reference tool built on the cube's other two off-centre docks, so its
-    prongs lie along handle x (the reference's lie along z)."""
-    structure = copy.deepcopy(reference_design("torque_bolt").structure)
-    structure["links"][1]["parent_dock"], structure["links"][2]["parent_dock"] = 4, 3
-    return Design(task="torque_bolt", structure=structure).geometry()
+    """A cube on the -Y end cap, two prongs on its far face at x = +-7 mm (body 2 at +x): a
+    two-prong wrench (the bolt task's reference tool built on the cube's other two off-centre
+    docks, so its prongs lie along handle x; the reference's lie along z)."""
+    structure = {"rotation_mode": "roll",
+                 "links": [_link("cube", 0, 5, 0, True), _link("small_cuboid", 1, 4, 4), _link("small_cuboid", 1, 4, 3)],
+                 "groups": [{"label": "torque", "root": 1, "leaves": [2, 3]}]}
+    return Design(task="holding", structure=structure).geometry()
 
 
 def side_paddle() -> ToolGeometry:

@@ -6,6 +6,8 @@ import pytest
 from sim_helpers import boxes, kept_under_arm, within_wrist
 from task_path import stored_design, still_design
 
+from hot_core.arm import synthetic
+from hot_core.arm import execute_plan, plan_trajectory
 from hot_core.design import Design
 from hot_core.evaluate import _setup, evaluate
 from hot_core.execution.task_scene import execute_in_task
@@ -87,3 +89,16 @@ def test_sweep_needs_a_wide_face_with_two_lips():
     assert geometric_outcome(boxes("pitch", [narrow], [True]), c)[0] == 1
     dig = (-0.001, -0.090, -0.020, 0.001, -0.040, 0.020)         # into the table
     assert geometric_outcome(boxes("pitch", [dig], [True]), c) == (0, 0.0)
+
+
+def test_planning_moves_the_base_when_the_first_placement_is_near_a_singularity():
+    # this sweep, from the default placement, drives the wrist through q6 = 0;
+    # planning keeps the clearest of its candidate placements instead
+    from hot_core.arm import ArmIndex
+    from hot_core.arm.ik import PathIK
+    plan = plan_trajectory(synthetic.sweep(), reference_design("sweep_balls").geometry())
+    solver = PathIK(plan.model, ArmIndex.of(plan.model, plan.cfg), plan.cfg)
+    assert solver.clearance(plan.ik.q) > 0.3
+    assert np.min(np.abs(plan.ik.q[:, 5])) > np.radians(6)
+    r = execute_plan(plan)
+    assert r.success and r.tracking_max_m < 1e-3

@@ -9,6 +9,7 @@ import json
 import mujoco
 import numpy as np
 import pytest
+import trimesh
 from sim_helpers import boxes, push, refused, replayed_handle, tighter, with_body
 from task_path import stored_action, stored_design, still_design
 
@@ -18,6 +19,7 @@ from hot_core.design import Design
 from hot_core.evaluate import evaluate, replay
 from hot_core.execution.task_scene import drive_coordinates, execute_in_task
 from hot_core.shape import ToolShape
+from hot_core.shape.cage import face_corners
 from hot_core.shape.simulate import start_obstacles
 from hot_core.shape.validity import check_shape
 from hot_core.sim.scene import build_model
@@ -462,3 +464,19 @@ def test_the_tool_still_turns_in_the_last_10_ms():
     out, tr, sim, tk = replay(TASK, reference_design(TASK), stored_action(TASK))
     path = sim.handle_path(tr, 0, 5)
     assert not np.allclose(path["quaternion"][-1], path["quaternion"][-2], atol=1e-5)
+
+
+def test_hot_export_of_a_deformed_design_file(tmp_path):
+    d = reference_design("torque_bolt")
+    s0 = ToolShape(d.geometry())
+    o = {b: v.copy() for b, v in s0.offsets.items()}
+    o[1][face_corners(1, -1).ravel()] += [0.0, -0.001, 0.0005]
+    d.shape = s0.with_offsets(o).projected().to_dict()
+    path = tmp_path / "d.json"
+    d.to_json(path)
+    stl = tmp_path / "d.stl"
+    assert main(["export", str(path), "--stl", str(stl)]) == 0
+    mesh = trimesh.load(stl)
+    assert mesh.is_watertight and mesh.body_count == 1
+    # the cube grew by 1 mm along -Y: about 21 x 21 x 1 mm^3 more than the rest tool (15694 mm^3)
+    assert 15694 + 300 < mesh.volume < 15694 + 600
