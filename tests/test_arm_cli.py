@@ -39,7 +39,7 @@ def test_a_design_is_executed_in_its_task_scene_by_default(tmp_path, capsys):
     assert main(["execute", str(path), "--json"]) == 1
     out = json.loads(capsys.readouterr().out)
     assert out["refused"] is False and out["execution_ok"] is True and out["task_success"] is False
-    assert out["milestones_total"] == 3
+    assert out["milestones_total"] == len(load_task(TASK).milestones)
 
 
 def test_execute_bare_trajectory_file_and_human_output(tmp_path, capsys):

@@ -9,7 +9,7 @@ import pytest
 import yaml
 from task_path import any_simulated_task, stored_action
 
-from hot_core.tasks import reference_design
+from hot_core.tasks import load_task, reference_design
 from hot_core.errors import ConfigError
 from hot_core.execution.inputs import (InputRefused, executor_settings, motion_key, nesting_depth,
                                        parse_document, screen_design, screen_trajectory)
@@ -72,12 +72,13 @@ def test_a_trajectory_is_checked_against_the_plan_limits_before_arrays_are_built
 def test_the_design_screen_runs_the_actions_motion_and_refuses_what_disagrees():
     doc = claimed()
     out = screen_design(doc, SETTINGS)
-    assert out["verified"] is True and len(out["doc"]["trajectory"]["t"]) == 301
+    assert out["verified"] is True and len(out["doc"]["trajectory"]["t"]) == 1 + round(
+        float(load_task(any_simulated_task()).cfg["action"]["horizon_s"]) / 0.01)   # the replayed path at 100 Hz
     # the stored trajectory, when present, must be the action's motion
     doc["trajectory"] = out["doc"]["trajectory"]
     assert screen_design(doc, SETTINGS)["doc"]["trajectory"] == doc["trajectory"]
     moved = json.loads(json.dumps(doc))
-    moved["trajectory"]["position"][150][0] += 0.002
+    moved["trajectory"]["position"][len(moved["trajectory"]["t"]) // 2][0] += 0.002
     e = _refused(screen_design, moved, SETTINGS)
     assert e.reason == "disagreement" and "2 mm" in str(e)
     turned = json.loads(json.dumps(doc))

@@ -49,7 +49,7 @@ def test_only_a_verified_design_is_commanded():
         assert peer.spin_until(lambda: len(peer.reports) >= 5 and peer.plans and peer.joints, 90), peer.reports
         r = peer.reports[4]
         assert r["source"] == "design" and r["refused"] is False and r["verified"] is True, r
-        assert r["success"] is True and r["task_success"] is True and r["milestones"] == 3, r.get("reasons")
+        assert r["success"] is True and r["task_success"] is True and r["milestones"] == good["evaluation"]["milestones"], r.get("reasons")
         peer.spin(1.0)
         assert len(peer.plans) == 1 and peer.commands == [] and len(peer.reports) == 5, peer.reports[5:]
         assert sorted(x["sequence"] for x in peer.reports) == [1, 2, 3, 4, 5]

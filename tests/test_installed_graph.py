@@ -186,4 +186,6 @@ def test_installed_designer_and_executor_over_dds(install):
     for name, p in procs.items():
         assert p.returncode == 0 and "Traceback" not in outs[name][1], f"{name} exited {p.returncode}: {outs[name]}"
     echo_out = outs["echo"][0]
-    assert "hot designer [reference]: finished after 1 evaluation: best 3/3 (align, engage, turn)" in echo_out, echo_out
+    names = load_task(TASK).milestones
+    assert (f"hot designer [reference]: finished after 1 evaluation: best {len(names)}/{len(names)} ({', '.join(names)})"
+            in echo_out), echo_out

@@ -13,6 +13,8 @@ from hot_core.run.plot import rolling_fractions
 from processes import repo_env
 from task_path import any_simulated_task
 
+from hot_core.tasks import load_task
+
 ROOT = Path(__file__).resolve().parents[1]
 
 TASK = any_simulated_task()
@@ -23,7 +25,7 @@ def test_real_run_and_plot(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "hot_core.cli", "design", TASK, "--budget", "4", "--calibration", "2",
          "--workers", "2", "--grammar", "max_head_links=1", "--evaluator-option", "budget_steps=150000",
-         "--out", str(run_dir), "--json"],
+         "--keep-going", "--out", str(run_dir), "--json"],
         cwd=tmp_path, env=repo_env(), capture_output=True, text=True, timeout=300)  # MuJoCo's warning log lands here
     assert out.returncode in (0, 1), out.stderr
     s = json.loads(out.stdout)
@@ -39,7 +41,8 @@ def test_real_run_and_plot(tmp_path):
     assert len(rows) == 4
     for r in rows:
         assert r["core_s"] > 0 and r["wall_s"] > 0 and ":" in r["worker"]
-        assert 0 <= r["milestones"] <= 3 and r["milestones_total"] == 3
+        total = len(load_task(TASK).milestones)
+        assert 0 <= r["milestones"] <= total and r["milestones_total"] == total
         ev = r["design"]["evaluation"]
         assert ev["optimizer"] == "cma" and ev["milestones"] == r["milestones"]
         # both verdicts are in the stored Design: certified only where stage 1 succeeded

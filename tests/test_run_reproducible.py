@@ -87,7 +87,8 @@ def test_real_evaluations_repeat_with_one_or_two_workers_and_from_the_outcome_st
     seqs = [[r[:7] for r in _sequence(tmp_path / k)] for k in "abc"]
     assert len(seqs[0]) == runs[0]["evaluations"] >= 6 and seqs[0] == seqs[1] == seqs[2]
     assert runs[0]["first_success_index"] == runs[1]["first_success_index"] == runs[2]["first_success_index"]
-    assert any(r[3] > 0 for r in seqs[0]), "no evaluation reached a milestone: the comparison says little"
+    # outcomes that differ (milestones, or progress within the first): the comparison says something
+    assert len({(r[3], r[6]) for r in seqs[0]}) > 3, "every evaluation ended alike: the comparison says little"
     assert runs[0]["outcome_store"] is None and runs[1]["from_outcome_store"] == 0
     assert runs[2]["from_outcome_store"] == runs[2]["evaluations"], runs[2]
     # every stored result is the one a fresh evaluation gave, loss and all, bit for bit

@@ -23,6 +23,6 @@ def test_deformed_parts_become_mesh_geoms_with_their_volume():
     m = built.model
     types = {m.geom(g).name: m.geom_type[g] for g in built.head_geoms}
     assert types[f"head_{last}"] == mujoco.mjtGeom.mjGEOM_MESH
-    assert {types[f"head_{i}"] for i in range(1, last)} == {mujoco.mjtGeom.mjGEOM_BOX}   # untouched parts keep stage 1's collider
+    assert {int(types[f"head_{i}"]) for i in range(1, last)} == {int(mujoco.mjtGeom.mjGEOM_BOX)}   # untouched parts keep stage 1's collider
     rho = 1240.0
     assert m.body_mass[built.tool_body] == pytest.approx(rho * (sum(s.volumes().values()) + np.pi * 0.0045 ** 2 * 0.08), rel=1e-3)
