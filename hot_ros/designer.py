@@ -28,6 +28,7 @@ import json
 import math
 import threading
 import time
+import numpy as np
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
@@ -178,7 +179,6 @@ def progress_msg(ev: dict) -> DiagnosticStatus:
 
 def _world_pose(traj):
     """First handle pose of a trajectory (position, rotation matrix), or the identity."""
-    import numpy as np
     from hot_core.rotations import quat_to_mat
     if not traj or not traj.get("t"):
         return np.zeros(3), np.eye(3), None

@@ -4,19 +4,18 @@ agreement of a stored trajectory with its action), the bounded queue and the mat
 Design's copy on hot/trajectory."""
 import json
 import threading
-from pathlib import Path
 
 import pytest
 import yaml
+from task_path import any_simulated_task, stored_action
 
-from hot_core.tasks import reference_design
+from hot_core.tasks import load_task, reference_design
 from hot_core.errors import ConfigError
 from hot_core.execution.inputs import (InputRefused, executor_settings, motion_key, nesting_depth,
                                        parse_document, screen_design, screen_trajectory)
 from hot_core.execution.queueing import Job, JobQueue, Twins
 
 SETTINGS = executor_settings()
-STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
 
 
 def _refused(fn, *args, **kw) -> InputRefused:
@@ -25,10 +24,11 @@ def _refused(fn, *args, **kw) -> InputRefused:
     return info.value
 
 
-def claimed(task="torque_bolt") -> dict:
+def claimed(task=None) -> dict:
     """The reference tool with its stored action and every verdict claimed (the screen reads the claims)."""
+    task = task or any_simulated_task()
     d = reference_design(task)
-    d.action = {"values": STORED[task]["values"]}
+    d.action = {"values": stored_action(task)}
     d.evaluation = {"success": True, "certified": True, "arm": {"success": True}}
     return d.to_dict()
 
@@ -72,12 +72,13 @@ def test_a_trajectory_is_checked_against_the_plan_limits_before_arrays_are_built
 def test_the_design_screen_runs_the_actions_motion_and_refuses_what_disagrees():
     doc = claimed()
     out = screen_design(doc, SETTINGS)
-    assert out["verified"] is True and len(out["doc"]["trajectory"]["t"]) == 301
+    assert out["verified"] is True and len(out["doc"]["trajectory"]["t"]) == 1 + round(
+        float(load_task(any_simulated_task()).cfg["action"]["horizon_s"]) / 0.01)   # the replayed path at 100 Hz
     # the stored trajectory, when present, must be the action's motion
     doc["trajectory"] = out["doc"]["trajectory"]
     assert screen_design(doc, SETTINGS)["doc"]["trajectory"] == doc["trajectory"]
     moved = json.loads(json.dumps(doc))
-    moved["trajectory"]["position"][150][0] += 0.002
+    moved["trajectory"]["position"][len(moved["trajectory"]["t"]) // 2][0] += 0.002
     e = _refused(screen_design, moved, SETTINGS)
     assert e.reason == "disagreement" and "2 mm" in str(e)
     turned = json.loads(json.dumps(doc))

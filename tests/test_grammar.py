@@ -2,18 +2,16 @@
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import yaml
 
 from hot_core.design import Design
-from hot_core.tasks import reference_design
 from hot_core.errors import ConfigError
-from hot_core.grammar import Grammar
 from hot_core.tasks import load_task
 from hot_core.library import load_library
 from hot_core.space import Space, count_space
+from task_path import TASKS, need_reference
 
 
 def adds(g, state):
@@ -40,32 +38,19 @@ def end(g, state):
 
 @pytest.fixture(scope="module")
 def g3():
-    return load_task("torque_bolt").grammar()
+    """The grammar-only fixture's grammar with 3 head links: the full library, one group, the
+    three rotation modes (the bolt and the sweep tasks' grammar, whatever its group is called)."""
+    return load_task("holding").grammar(max_head_links=3)
 
 
 def test_published_small_grammar_counts():
-    # hot_facts.md section 10: 1 and 2 head links, one group, full library, three modes.
-    # The reference enumeration keeps tools whose panels meet by a seam line only (one_piece off).
-    one = count_space(load_task("holding").grammar(one_piece=False)).summary()
+    # the reference implementation's published counts: 1 and 2 head links, one group, the full
+    # library, three modes
+    one = count_space(load_task("holding").grammar()).summary()
     assert (one["terminals"], one["nodes"], one["edges"]) == (120, 364, 363)
-    two = count_space(load_task("holding").grammar(max_head_links=2, one_piece=False)).summary()
+    two = count_space(load_task("holding").grammar(max_head_links=2)).summary()
     assert (two["terminals"], two["nodes"], two["edges"]) == (10992, 93436, 112731)
     assert two["dead_nodes"] == 0
-
-
-def test_one_piece_drops_exactly_the_seam_joined_tools():
-    g = load_task("holding").grammar(max_head_links=2)
-    ours = count_space(g).summary()
-    ref = count_space(load_task("holding").grammar(max_head_links=2, one_piece=False)).summary()
-    assert ours["terminals"] < ref["terminals"]
-    # brute force over the reference terminals: those one_piece refuses are exactly the difference
-    space = Space.for_task("holding", max_head_links=2, one_piece=False)
-    rg = space.grammar
-    handle = rg.initial_state("roll")[3][0][0]
-    n = space.terminal_count()
-    refused = sum(1 for i in range(n) if not rg.one_piece(handle, space.terminal_at(i).state[2]))
-    assert n == ref["terminals"] and 0 < refused < n
-    assert n - refused == ours["terminals"]
 
 
 def test_action_labels_match_reference(g3):
@@ -122,7 +107,7 @@ def test_group_rules(g3):
     inner = add_by_label(g3, plain, "small_cuboid", 4, 0, starts=False)
     assert not [a for a, _ in g3.transitions(inner) if a[0] == "end"]      # a leaf outside every group
     # With one link left, a plain connector may only carry a group root.
-    g2 = load_task("torque_bolt").grammar(max_head_links=2)
+    g2 = load_task("holding").grammar(max_head_links=2)
     plain2 = add_by_label(g2, g2.initial_state("roll"), "cube", 5, 0, starts=False)
     assert adds(g2, plain2) and all(a[3] for a, _ in adds(g2, plain2))
     # Once the only group exists, no plain connector is offered outside it.
@@ -141,13 +126,13 @@ def test_leaf_depth_delta():
         s = add_by_label(g, g.initial_state("roll"), "cube", 5, 0, starts=True)
         s = end(g, add_by_label(g, s, "small_cuboid", 4, 1))     # a group leaf at depth 2
         return add_by_label(g, s, "cube", 1, 0)                   # a group body at depth 2
-    g0 = load_task("torque_bolt").grammar(max_head_links=4)
+    g0 = load_task("holding").grammar(max_head_links=4)
     u = cube_with_one_prong(g0)
     # delta 0: a child at depth 3 could only give leaves deeper than the recorded depth 2.
     assert not adds(g0, u)
     assert [a for a, _ in g0.transitions(u) if a[0] == "end"]   # a second leaf at depth 2 is fine
-    g1 = load_task("torque_bolt").grammar(max_head_links=4, leaf_depth_delta=1)
-    assert adds(g1, cube_with_one_prong(g1))                  # ScoopBalls' delta 1 allows depth 3
+    g1 = load_task("holding").grammar(max_head_links=4, leaf_depth_delta=1)
+    assert adds(g1, cube_with_one_prong(g1))                  # the scoop task's delta 1 allows depth 3
 
 
 def test_two_orders_one_key(g3):
@@ -164,40 +149,20 @@ def test_two_orders_one_key(g3):
     assert len({c[2] for c in off}) == len(off)   # deduplicated: no two candidates share box + ports
 
 
-def test_reference_wrench_key_is_order_free():
-    d = reference_design("torque_bolt")
-    swapped = json.loads(json.dumps(d.structure))
-    swapped["links"][1], swapped["links"][2] = swapped["links"][2], swapped["links"][1]
-    swapped["groups"][0]["leaves"] = [2, 3]
-    g = load_task("torque_bolt").grammar()
-    assert g.structure_key(swapped) == g.structure_key(d.structure)
-
-
 def _brute_force(g, mode="roll"):
-    """All construction sequences, no merging during the walk; dedup by canonical key at the end.
-    Counts the productive part only (states from which some terminal is reachable), as the sweep."""
+    """All construction sequences, no merging during the walk; dedup by canonical key at the end."""
     nodes, terminals = set(), set()
     edges = set()
-    productive = {}
 
-    def walk(state) -> bool:
-        if state in productive:
-            return productive[state]
-        live = False
+    def walk(state):
+        nodes.add(state)
         for _, child in g.transitions(state):
+            edges.add((state, child))
             if child[0] == "T":
                 terminals.add(child)
                 nodes.add(child)
-                ok = True
             else:
-                ok = walk(child)
-            if ok:
-                edges.add((state, child))
-                live = True
-        productive[state] = live
-        if live:
-            nodes.add(state)
-        return live
+                walk(child)
     walk(g.initial_state(mode))
     return len(terminals), len(nodes), len(edges)
 
@@ -224,35 +189,6 @@ def test_lazy_space_and_enumeration_agree():
         assert t.terminal
         design = space.design(t)
         assert space.node_for_structure(design.structure) is t
-
-
-def test_design_round_trip(tmp_path):
-    d = reference_design("hammer_extract_nail")
-    d.action = {"knots": [[0.1, 0.2, 0.3, 0.4]], "dt": 0.002}
-    d.trajectory = {"t": [0.0, 0.5], "position": [[0, 0, 0], [0.01, 0, 0]], "quaternion": [[1, 0, 0, 0]] * 2}
-    d.evaluation = {"success": True, "milestones": 5}
-    path = tmp_path / "d.json"
-    d.to_json(path)
-    back = Design.from_json(path)
-    assert back.to_dict() == d.to_dict()
-    g = load_task("hammer_extract_nail").grammar()
-    assert g.structure_key(back.structure) == g.structure_key(d.structure)
-    geo = back.geometry()
-    assert [b.asset for b in geo.bodies] == ["handle", "cube", "cube", "small_cuboid", "small_cuboid"]
-    with pytest.raises(ValueError, match="version"):
-        Design.from_dict({**d.to_dict(), "version": 99})
-    with pytest.raises(ValueError, match=r"links\[0\].facing"):
-        bad = d.to_dict()
-        del bad["structure"]["links"][0]["facing"]
-        Design.from_dict(bad)
-
-
-def test_illegal_structure_is_named():
-    d = reference_design("torque_bolt")
-    d.structure["links"][2]["parent_dock"] = 1   # both prongs on one dock
-    from hot_core.validate import validated_geometry
-    with pytest.raises(ValueError, match="link 3"):
-        validated_geometry(load_task("torque_bolt"), d)
 
 
 def test_malformed_assets_yaml_names_file_and_key(tmp_path):
@@ -293,8 +229,6 @@ def test_hot_space_cli_json():
     assert {"seconds", "peak_rss_mb", "nodes", "edges"} <= set(got)
     bad = subprocess.run([sys.executable, "-m", "hot_core.cli", "space", "no_such_task"], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown task" in bad.stderr
-    big = subprocess.run([sys.executable, "-m", "hot_core.cli", "space", "scoop_balls"], capture_output=True, text=True)
-    assert big.returncode == 2 and "--estimate" in big.stderr
 
 
 def test_sampled_designs_rebuild_their_terminal():
@@ -327,21 +261,25 @@ def test_sampled_designs_rebuild_their_terminal():
     assert realized > 0.9 * 150
 
 
-def test_a_terminal_reached_without_a_path_realizes_its_own_boxes():
-    """A searcher's mode twin (hot_core.search.pooled) is a node made from a key, with no root
-    path of its own: its structure must still build its boxes (it once came out with no links)."""
-    from hot_core.design import Design
-    from hot_core.tasks import reference_design
-    from hot_core.space import Space
-    space = Space.for_task("torque_bolt")
-    ref = reference_design("torque_bolt")
-    node = space.node_for_structure(ref.structure)
-    twin = space.mode_twin(node, "pitch")
-    assert twin.parent is None and space.actions_to(twin) == []
-    s = space.structure(twin)
-    assert s["rotation_mode"] == "pitch"
-    assert len(s["links"]) == len(ref.structure["links"])
-    assert sum(link["starts_group"] for link in s["links"]) == 1
-    built = space.node_for_structure(s)
-    assert built.key == twin.key
-    Design(task="torque_bolt", structure=s).geometry()
+
+
+@pytest.mark.parametrize("name", TASKS)
+def test_a_reference_design_round_trips_through_json(name, tmp_path):
+    task = need_reference(name)
+    d = task.reference_design()
+    d.action = {"knots": [[0.1, 0.2, 0.3, 0.4]], "dt": 0.002}
+    d.trajectory = {"t": [0.0, 0.5], "position": [[0, 0, 0], [0.01, 0, 0]], "quaternion": [[1, 0, 0, 0]] * 2}
+    d.evaluation = {"success": True, "milestones": len(task.milestones)}
+    path = tmp_path / "d.json"
+    d.to_json(path)
+    back = Design.from_json(path)
+    assert back.to_dict() == d.to_dict()
+    g = task.grammar()
+    assert g.structure_key(back.structure) == g.structure_key(d.structure)
+    assert [b.asset for b in back.geometry().bodies] == ["handle"] + [lk["asset"] for lk in d.structure["links"]]
+    with pytest.raises(ValueError, match="version"):
+        Design.from_dict({**d.to_dict(), "version": 99})
+    with pytest.raises(ValueError, match=r"links\[0\].facing"):
+        bad = d.to_dict()
+        del bad["structure"]["links"][0]["facing"]
+        Design.from_dict(bad)

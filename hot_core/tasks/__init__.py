@@ -3,7 +3,7 @@ and one small module with its rules (milestone gates and loss: a hot_core.tasks.
 subclass). It is found by its YAML alone and loaded once into one `Task` that every layer
 receives:
 
-    task = load_task("torque_bolt")        # a name on the task path, or the YAML's path
+    task = load_task("NAME")               # a name on the task path, or the YAML's path
     task.name, task.path, task.digest       # the digest of its parsed YAML and its rules' source
     task.cfg                                # the validated YAML, shared: read it, never write it
     task.config(overrides)                  # a private copy, sections updated with overrides
@@ -30,22 +30,11 @@ from pathlib import Path
 
 import yaml
 
-from hot_core import task_dirs, task_yaml_path
+from hot_core import task_dirs, task_names, task_yaml_path  # noqa: F401 (task_names: re-exported)
 from hot_core.errors import ConfigError
 
 _LOADED: dict = {}   # resolved path -> (mtime_ns, Task)
 PHYSICS_SECTIONS = ("sim", "scene", "mount", "drive", "action", "thresholds", "loss", "optimizer")
-
-
-def task_names() -> list[str]:
-    """Every task on the task path (config/tasks, then $HOT_TASK_PATH), first one of a name wins."""
-    seen = []
-    for d in task_dirs():
-        if d.is_dir():
-            for p in sorted(d.glob("*.yaml")):
-                if p.stem not in seen:
-                    seen.append(p.stem)
-    return seen
 
 
 class Task:
