@@ -459,11 +459,15 @@ class TaskObserver:
     """observer for execute_plan: records the combined model's state each step;
     summary() judges it with the task's own outcome."""
 
-    def __init__(self, merge: SceneMerge, tk, sim, plan, settings: dict):
+    def __init__(self, merge: SceneMerge, tk, sim, plan, settings: dict, record_interval_s: float | None = None):
         self.merge, self.tk, self.sim, self.plan, self.settings = merge, tk, sim, plan, settings
         self.qpos, self.qvel, self.sensor, self.hpos, self.hquat = [], [], [], [], []
         self.model = None
         self.outcome = None
+        # optional, for watching the execution (hot_core.render): the combined model's whole
+        # qpos every record_interval_s, with its time; read only, it changes no result
+        self.record_interval_s = record_interval_s
+        self.recorded_t, self.recorded_qpos = [], []
         self.clearance = {"samples": 0, "overlap_samples": 0, "min_distance_m": float("inf"), "worst_pair": None}
         self.force = []          # the tool's net contact force on the scene at every step (N)
         self.normal_force = []   # and its contact points' normal forces added up (tool_contact_forces)
@@ -491,6 +495,8 @@ class TaskObserver:
         self._check_water(model)
         self._clearance_pairs(model)
         self.every = max(1, int(round(float(self.settings["clearance_interval_s"]) / model.opt.timestep)))
+        self.record_every = (max(1, int(round(self.record_interval_s / model.opt.timestep)))
+                             if self.record_interval_s else 0)
         self.step = 0
 
     def _check_water(self, model):
@@ -525,6 +531,9 @@ class TaskObserver:
         self.step += 1
         if self.step % self.every == 0:
             self._measure(model, data)
+        if self.record_every and (self.step - 1) % self.record_every == 0:
+            self.recorded_t.append(float(data.time))
+            self.recorded_qpos.append(data.qpos.copy())
 
     def _measure(self, model, data):
         c = self.clearance
@@ -636,7 +645,8 @@ def _tool_deviation(report, plan, trajectory, s_pos, sim) -> dict:
 
 def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float | None = None,
                     cfg: ArmConfig | None = None, follow_timing: bool | None = None,
-                    budget_steps: int | None = None, seed: int = 0, keep: bool = False) -> dict:
+                    budget_steps: int | None = None, seed: int = 0, keep: bool = False,
+                    record_interval_s: float | None = None) -> dict:
     """Plan the design's handle trajectory for the RM75-B, execute it in the
     task scene and judge the task's milestones on the result.
 
@@ -647,7 +657,9 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     the surface the base stands on (default: the scene's ground).
     keep: also return the ExecutionReport under "report" and the TaskObserver
     (its per-step record and the Trace handed to the task) under "observer"
-    (neither is JSON).
+    (neither is JSON). record_interval_s: with keep, the observer also records the
+    combined model's whole qpos every this many seconds (observer.recorded_t,
+    recorded_qpos; observer.model is the model) for rendering; it changes no result.
 
     Returns a JSON-ready dict: success (task achieved under arm execution,
     within tracking tolerance and limits, and without the arm's body running
@@ -692,7 +704,7 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
                                follow_timing=follow_timing, wrist=wrist, scene_hook=SceneMerge(task, geometry, step),
                                ground=SCENE_PREFIX + "ground")
         merge = SceneMerge(task, geometry, step)
-        observer = TaskObserver(merge, tk, sim, plan, settings)
+        observer = TaskObserver(merge, tk, sim, plan, settings, record_interval_s=record_interval_s)
         report = execute_plan(plan, scene_hook=merge, observer=observer)
     except TrajectoryRefused as exc:
         return {**base, "success": False, "refused": True, "task_success": False, "milestones": 0, **exc.as_dict()}
