@@ -10,6 +10,8 @@ also counts other processes' turns on the cores (`uptime` shows the load)."""
 import json
 import statistics
 
+from hot_core.commands._args import positive_int
+
 # synthetic trajectories run with the bare handle; the tasks add their own cases
 BARE = ("line", "circle")
 
@@ -33,7 +35,7 @@ def cases() -> list[tuple[str, str | None]]:
 
 def register(sub):
     p = sub.add_parser("arm", help="RM75-B executor: planning time, tracking RMS and limit margins")
-    p.add_argument("--repeat", type=int, default=3, help="plans per trajectory (the median time is reported)")
+    p.add_argument("--repeat", type=positive_int, default=3, help="plans per trajectory (the median time is reported)")
     p.add_argument("--design", action="append", default=[], metavar="DESIGN_JSON",
                    help="also run a Design file's trajectory with its tool (repeatable), e.g. the output of "
                         "`hot evaluate TASK --design reference`")

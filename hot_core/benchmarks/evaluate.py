@@ -9,21 +9,22 @@ import time
 
 import numpy as np
 
+from hot_core.commands._args import non_negative_int, positive_int
 from hot_core.optimize import optimizer_names
 
 
 def register(sub):
     p = sub.add_parser("evaluate", help="evaluate random structures of a task: core-seconds, invalid share, milestones")
     p.add_argument("task")
-    p.add_argument("--random", type=int, default=50, metavar="N", help="number of structures")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--random", type=non_negative_int, default=50, metavar="N", help="number of structures")
+    p.add_argument("--seed", type=non_negative_int, default=0)
     p.add_argument("--optimizer", choices=[*optimizer_names(), "all"], default=None,
                    help="stage-1 optimizer (default: the task's); 'all' runs each on the same structures")
-    p.add_argument("--budget", type=int, default=None, metavar="STEPS",
+    p.add_argument("--budget", type=positive_int, default=None, metavar="STEPS",
                    help="simulation steps per stage-1 optimization (default: the task's optimizer.budget_steps)")
     p.add_argument("--sampler", choices=["uniform", "walk"], default="uniform",
                    help="uniform over terminals (the exact sweep first on the 3-head spaces, exact rejection draws on the 4-head ones: hot_core.space.uniform) or a uniform random walk over actions")
-    p.add_argument("--reference", type=int, default=0, metavar="R", help="also evaluate the reference tool R times (seeds S..S+R-1)")
+    p.add_argument("--reference", type=non_negative_int, default=0, metavar="R", help="also evaluate the reference tool R times (seeds S..S+R-1)")
     p.add_argument("--start", choices=["kinematic", "zero", "both"], default=None,
                    help="where stage 1 starts each stage: the kinematic guesses (default), zero (hold the pose), or both side by side")
     p.add_argument("--json", action="store_true")

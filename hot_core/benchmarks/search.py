@@ -17,6 +17,7 @@ import time
 
 import numpy as np
 
+from hot_core.commands._args import non_negative_int, positive_int
 from hot_core.search import METHODS, make_searcher
 from hot_core.search.config import search_config, stages_for
 from hot_core.search.geometric import GeometricOracle
@@ -35,11 +36,11 @@ def register(sub):
     p.add_argument("--record", help="--oracle replay: a design run's directory, its run.sqlite, or a CSV")
     p.add_argument("--methods", default=None,
                    help=f"comma-separated, from {', '.join(METHODS)}")
-    p.add_argument("--seeds", type=int, default=int(cfg["seeds"]), help="seeds 0..K-1")
-    p.add_argument("--seed-offset", type=int, default=0)
-    p.add_argument("--budget", type=int, default=int(cfg["budget"]), help="evaluations before a run gives up")
-    p.add_argument("--calibration-budget", type=int, default=int(cfg["calibration_budget"]))
-    p.add_argument("--batch", type=int, default=1, help="proposals per round (parallel workers)")
+    p.add_argument("--seeds", type=positive_int, default=int(cfg["seeds"]), help="seeds 0..K-1")
+    p.add_argument("--seed-offset", type=non_negative_int, default=0)
+    p.add_argument("--budget", type=positive_int, default=int(cfg["budget"]), help="evaluations before a run gives up")
+    p.add_argument("--calibration-budget", type=non_negative_int, default=int(cfg["calibration_budget"]))
+    p.add_argument("--batch", type=positive_int, default=1, help="proposals per round (parallel workers)")
     p.add_argument("--searcher-option", action="append", default=[], metavar="KEY=VALUE",
                    help="passed to the searcher (e.g. mode_twins=false for pooled); repeatable")
     p.add_argument("--ablation", action="store_true", help="calibration budget x lookahead table (BASS only)")
@@ -97,8 +98,6 @@ def main(args) -> int:
     args.methods_given = args.methods is not None
     if args.methods is None:
         args.methods = ",".join(search_config()["bench"]["methods"])
-    if args.seeds < 1 or args.budget < 1 or args.calibration_budget < 0 or args.batch < 1:
-        raise ValueError("--seeds, --budget and --batch must be positive, --calibration-budget non-negative")
     if args.proposal_cost:
         return proposal_cost(args)
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]

@@ -40,7 +40,8 @@ def _number(kind, low: float, inclusive: bool, what: str):
         try:
             value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"{_MUST}{what}, got {text!r}") from None
+            raise argparse.ArgumentTypeError(f"{_MUST}{'an integer' if kind is int else 'a number'}, "
+                                             f"got {text!r}") from None
         if value != value or (value < low if inclusive else value <= low):   # value != value: NaN
             raise argparse.ArgumentTypeError(f"{_MUST}{what}, got {text}")
         return value
@@ -106,7 +107,7 @@ DESIGN_HELP = "a Design JSON file, or a task name for its reference tool"
 
 def is_design_file(spec: str) -> bool:
     """A DESIGN argument that names a file (an existing path, or one ending in .json) rather
-    than a task."""
+    than a task: the rule of hot_core.shape.io.load_design, which design_argument reads with."""
     p = Path(spec)
     return p.suffix == ".json" or p.exists()
 

@@ -2,8 +2,12 @@
 
 Designs a tool for the demo task from scratch (calibration, then BASS-guided
 search with real MuJoCo evaluations), then writes the best Design, its STL
-and the milestone plot into the output folder, and checks it on the arm. Each
-step calls the library (hot_core.run, hot_core.shape, hot_core.arm) directly.
+and the milestone plot into the output folder, checks it on the arm, and leaves a
+video of the arm using the tool (arm.mp4). Each step calls the library
+(hot_core.run, hot_core.shape, hot_core.arm, hot_core.render) directly.
+
+A fresh demo (no run in OUT/run yet) does not write over the outputs of another one
+unless --force is given; an interrupted demo continues and rewrites its own.
 """
 import json
 import sys
@@ -12,12 +16,20 @@ from pathlib import Path
 
 import yaml
 
+from hot_core.commands._args import add_force, writable
+
 
 def register(sub):
     p = sub.add_parser("demo", help="design a tool from scratch on embedded defaults (what `make demo` runs)")
     p.add_argument("--out", default="demo_out", help="output folder (default: demo_out)")
     p.add_argument("--config", default=None, help="demo settings YAML (default: config/demo.yaml)")
+    add_force(p)
     p.set_defaults(func=run)
+
+# what the demo writes into OUT (besides its run folder, OUT/run)
+OUTPUTS = ("design_summary.json", "best_design.json", "best_design.stl", "milestones.png", "execution_report.json",
+           "arm.mp4", "arm.gif")
+VIDEO_FPS, VIDEO_SIZE = 25, (960, 400)   # the arm video: frames per second, pixels (two views side by side)
 
 
 def _step(title):
@@ -30,6 +42,9 @@ def _settings(path: Path) -> dict:
     for key, kind in (("task", str), ("workers", int), ("budget", int), ("calibration", int), ("seed", int)):
         if not isinstance(cfg.get(key), kind) or isinstance(cfg.get(key), bool):
             raise ConfigError(path, key, f"missing or not a {kind.__name__}")
+    for key, low in (("workers", 0), ("budget", 1), ("calibration", 0), ("seed", 0)):
+        if cfg[key] < low:
+            raise ConfigError(path, key, f"must be at least {low}, got {cfg[key]}")
     return cfg
 
 
@@ -49,10 +64,12 @@ def run(args):
     run_dir = out / "run"
     t0 = time.time()
     _step(f"designing a {cfg['task']} tool from scratch ({cfg['workers']} workers, budget {cfg['budget']})")
-    out.mkdir(parents=True, exist_ok=True)
     if store_path(run_dir).exists():   # a demo that was interrupted continues where it stopped
         dr = DesignRun.resume(run_dir, workers=cfg["workers"])
     else:
+        for name in OUTPUTS:   # another demo's outputs are not written over
+            writable(out / name, args.force)
+        out.mkdir(parents=True, exist_ok=True)
         dr = DesignRun.create(cfg["task"], run_dir, budget=cfg["budget"], workers=cfg["workers"], seed=cfg["seed"],
                               calibration=cfg["calibration"])
     summary = dr.run()
@@ -77,6 +94,8 @@ def run(args):
     if summary["first_success_index"] is not None and cfg.get("execute_on_arm", True):
         _step("executing the best design on the RM75-B in the task scene (MuJoCo)")
         execute_on_arm(design, out, str(final))
+        _step("video of the arm using the tool")
+        render_arm(design, out)
     ok = summary["first_success_index"] is not None
     print(f"\n{'SUCCESS' if ok else 'NO SUCCESS'}: {final} ({time.time() - t0:.0f} s); outputs in {out}/")
     return 0 if ok else 1
@@ -98,3 +117,25 @@ def execute_on_arm(design, out, where: str = "design") -> dict:
         for why in r.get("reasons") or []:
             print(f"  {why}")
     return r
+
+
+def render_arm(design, out) -> Path | None:
+    """The arm executing the Design in its task scene, as a video (hot_core.render): out/arm.mp4,
+    or out/arm.gif where imageio has no ffmpeg. A machine that cannot render offscreen gets a
+    note instead, and the demo goes on."""
+    from hot_core.render import RenderUnavailable, arm_frames, write_animation
+    try:
+        frames, summary = arm_frames(design, VIDEO_FPS, VIDEO_SIZE)
+    except RenderUnavailable as exc:
+        print(f"no video: {exc}")
+        return None
+    if not frames:
+        print(f"no video: the arm refused the design ({summary.get('reason')}): {summary.get('message')}")
+        return None
+    try:
+        path = write_animation(frames, Path(out) / "arm.mp4", VIDEO_FPS)
+    except ValueError as exc:   # no ffmpeg for imageio: a GIF needs none
+        print(f"{exc}; writing a GIF")
+        path = write_animation(frames, Path(out) / "arm.gif", VIDEO_FPS)
+    print(f"{path}: {len(frames)} frames at {VIDEO_FPS} fps, the whole arm beside the contact")
+    return path

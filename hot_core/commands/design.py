@@ -7,6 +7,8 @@ import json
 import signal
 import time
 
+from hot_core.commands._args import non_negative_int, positive_float, positive_int
+
 
 def _interrupt(signum, frame):
     raise KeyboardInterrupt
@@ -15,23 +17,23 @@ def _interrupt(signum, frame):
 def register(sub):
     p = sub.add_parser("design", help="design a tool for a task from scratch (BASS over stage-1 evaluations)")
     p.add_argument("task", nargs="?", help="task name (config/tasks/TASK.yaml); not needed with --resume")
-    p.add_argument("--budget", type=int, metavar="N", help="evaluations in all, calibration included (config/run.yaml)")
-    p.add_argument("--workers", type=int, metavar="W", help="parallel evaluations (0 = one per core)")
+    p.add_argument("--budget", type=positive_int, metavar="N", help="evaluations in all, calibration included (config/run.yaml)")
+    p.add_argument("--workers", type=non_negative_int, metavar="W", help="parallel evaluations (0 = one per core)")
     p.add_argument("--backend", choices=("serial", "local", "ray"), help="where evaluations run (default: local)")
-    p.add_argument("--seed", type=int, metavar="S", help="seed of the search (every evaluation's stage-1 seed is "
+    p.add_argument("--seed", type=non_negative_int, metavar="S", help="seed of the search (every evaluation's stage-1 seed is "
                                                           "config/run.yaml seeds.evaluation)")
-    p.add_argument("--calibration", type=int, metavar="N", help="uniform random evaluations before guided search")
+    p.add_argument("--calibration", type=non_negative_int, metavar="N", help="uniform random evaluations before guided search")
     from hot_core.search import METHODS
     p.add_argument("--method", choices=METHODS, help="searcher (default: config/run.yaml's, bass2)")
     p.add_argument("--out", metavar="DIR", help="run directory (default: runs/TASK-sSEED)")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR (after a crash or kill -9)")
-    p.add_argument("--lag", type=int, metavar="N",
+    p.add_argument("--lag", type=positive_int, metavar="N",
                    help="proposals outstanding (config/run.yaml schedule.lag); a run setting: the same seed "
                         "and lag give the same run with any number of workers")
     p.add_argument("--outcome-store", metavar="PATH|off",
                    help="the outcome store read and written (default: the machine's, in the cache directory); "
                         "off: evaluate everything afresh")
-    p.add_argument("--timeout", type=float, metavar="SECONDS",
+    p.add_argument("--timeout", type=positive_float, metavar="SECONDS",
                    help="crash guard: wall time after which a hung worker is killed (evaluations stop on counts)")
     p.add_argument("--keep-going", action="store_true", help="spend the whole budget instead of stopping at the first success")
     p.add_argument("--evaluator", metavar="MODULE:FUNCTION",
@@ -62,14 +64,6 @@ def _options(pairs, flag="--evaluator-option"):
 def run(args):
     from hot_core.run import DesignRun
 
-    for name in ("budget", "calibration"):
-        v = getattr(args, name)
-        if v is not None and v < (1 if name == "budget" else 0):
-            raise ValueError(f"--{name} must be {'at least 1' if name == 'budget' else 'non-negative'}, got {v}")
-    if args.workers is not None and args.workers < 0:
-        raise ValueError(f"--workers must be 0 (all cores) or positive, got {args.workers}")
-    if args.lag is not None and args.lag < 1:
-        raise ValueError(f"--lag must be at least 1, got {args.lag}")
     store = None if args.outcome_store is None else (False if args.outcome_store == "off" else args.outcome_store)
     common = dict(budget=args.budget, workers=args.workers, backend=args.backend, timeout_s=args.timeout,
                   progress=not args.no_progress, outcome_store=store)

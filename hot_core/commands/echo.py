@@ -10,6 +10,8 @@ import os
 import sys
 import time
 
+from hot_core.commands._args import non_negative_float, non_negative_int
+
 END_STATUSES = ("finished", "exhausted", "stopped", "interrupted", "failed")
 LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 
@@ -19,8 +21,8 @@ def register(sub):
     p.add_argument("--topic", default="hot/progress", help="topic (diagnostic_msgs/DiagnosticStatus; default hot/progress)")
     p.add_argument("--follow", action="store_true",
                    help="keep listening after the run reports its end (e.g. for the next run); Ctrl-C stops")
-    p.add_argument("--count", type=int, default=0, metavar="N", help="exit after N messages (0: no limit)")
-    p.add_argument("--timeout", type=float, default=0.0, metavar="SECONDS",
+    p.add_argument("--count", type=non_negative_int, default=0, metavar="N", help="exit after N messages (0: no limit)")
+    p.add_argument("--timeout", type=non_negative_float, default=0.0, metavar="SECONDS",
                    help="give up (exit 1) when no message came within this long (0: wait until Ctrl-C)")
     p.add_argument("--json", action="store_true", help="one JSON object per message instead of text")
     p.set_defaults(func=run)
@@ -45,10 +47,6 @@ def line(d: dict) -> str:
 
 
 def run(args):
-    if args.count < 0:
-        raise ValueError(f"--count must be 0 or positive, got {args.count}")
-    if args.timeout < 0:
-        raise ValueError(f"--timeout must be 0 or positive, got {args.timeout}")
     try:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticStatus

@@ -1,5 +1,7 @@
-"""`hot execute DESIGN.json`: plan a Design's handle trajectory for the RM75-B
-(IK, ruckig) and run it on the MuJoCo arm, as the executor node does.
+"""`hot execute DESIGN`: plan a Design's handle trajectory for the RM75-B
+(IK, ruckig) and run it on the MuJoCo arm, as the executor node does. DESIGN is a Design
+JSON file, a bare {"trajectory": ...} file, or a task name for its reference tool (whose
+action stage 1 optimizes first).
 
 A Design of a known task is executed inside its task scene, a bare trajectory
 file (or --free-space) in free space: hot_core.execution.execute_design makes
@@ -8,15 +10,19 @@ the task's milestones achieved under the arm.
 
 Exit status: 0 executed within tolerance and limits (and the task achieved),
 1 executed but not, 2 refused (nothing was commanded: "hot: error: refused (REASON):
-..." on stderr, or the refusal as JSON with --json), a bad file or config."""
+..." on stderr, or the refusal as JSON with --json), a bad file or config. With --json every
+outcome, a bad file included, is one JSON object naming the DESIGN it read ("design")."""
 import json
 import math
 import sys
 
+from hot_core.commands._args import DESIGN_HELP, is_design_file
+
 
 def register(sub):
     p = sub.add_parser("execute", help="plan and run a Design's trajectory on the simulated RM75-B arm")
-    p.add_argument("design", help="Design JSON file; its 'trajectory' (handle poses in the task world) is executed")
+    p.add_argument("design", help=DESIGN_HELP + ", or a bare trajectory file; its 'trajectory' (handle poses in "
+                                                "the task world) is executed")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.add_argument("--full", action="store_true",
                    help="with --json: include the timed joint plan and the executed joint trajectory")
@@ -37,21 +43,38 @@ def register(sub):
     p.set_defaults(func=run)
 
 
+def _document(spec: str):
+    """What DESIGN names, for execute_design: a file's parsed JSON, or a task's reference Design."""
+    if not is_design_file(spec):
+        from hot_core.tasks import load_task
+        return load_task(spec).reference_design()
+    try:
+        with open(spec) as f:
+            text = f.read()
+    except OSError as exc:
+        raise FileNotFoundError(f"no such Design file: {spec}") from exc
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{spec}: not valid JSON: {exc}") from None
+
+
 def run(args):
     from hot_core.arm.errors import InvalidTrajectoryError
     from hot_core.execution import execute_design
 
-    try:
-        with open(args.design) as f:
-            text = f.read()
-    except OSError as exc:
-        raise FileNotFoundError(f"no such Design file: {args.design}") from exc
     base = None if args.base is None else (args.base[:3], math.radians(args.base[3]))
     try:
-        out = execute_design(text, task_scene=not args.free_space, base_pose=base, base_z=args.base_z,
-                             follow_timing=False if args.fastest else None, keep=args.full, where=args.design)
+        out = execute_design(_document(args.design), task_scene=not args.free_space, base_pose=base,
+                             base_z=args.base_z, follow_timing=False if args.fastest else None, keep=args.full,
+                             where=args.design)
     except InvalidTrajectoryError as exc:   # pragma: no cover - execute_design reports refusals itself
         out = {"success": False, "refused": True, **exc.as_dict()}
+    except (FileNotFoundError, ValueError) as exc:   # a missing or malformed file, an unknown task
+        if not args.json:
+            raise
+        out = {"success": False, "refused": True, "reason": "invalid", "message": str(exc)}
+    out["design"] = args.design
     report = out.pop("report", None)
     if args.full and report is not None:
         out.update({k: v for k, v in report.as_dict(full=True).items() if k in ("timed_plan", "joint_names", "executed")})
@@ -78,7 +101,12 @@ def run(args):
 
 
 def _refused(out: dict, args) -> int:
-    """A refusal reads like every other subcommand's error: "hot: error: ..." and exit 2."""
+    """A refusal reads like every other subcommand's error: "hot: error: ..." and exit 2; its
+    message names the DESIGN."""
+    msg = str(out.get("message") or "")
+    if args.design not in msg:
+        out["message"] = f"{args.design}: {msg}"
+    out["design"] = args.design
     if args.json:
         print(json.dumps(out, default=float))
     else:

@@ -1,17 +1,24 @@
 """`hot export DESIGN --stl FILE [--obj FILE] [--mjcf FILE]`: printable meshes of a tool.
 
 STL and OBJ are written in millimetres (what slicers expect); the MJCF is in
-metres, one body holding the handle and a mesh geom per deformed part."""
+metres, one body holding the handle and a mesh geom per deformed part. An existing file is
+not written over without --force.
+
+Exit status: 0 written, 1 the tool makes no printable solid (its parts not one piece, a
+mesh that is not closed), 2 a bad argument, an existing output, a missing or malformed Design."""
 import json
 import sys
+
+from hot_core.commands._args import DESIGN_HELP, add_force, design_argument, writable
 
 
 def register(sub):
     p = sub.add_parser("export", help="write a design's tool as STL/OBJ (millimetres) and MJCF")
-    p.add_argument("design", help="a Design JSON file, or a task name for its reference tool")
+    p.add_argument("design", help=DESIGN_HELP)
     p.add_argument("--stl", metavar="FILE", help="one watertight solid, binary STL, millimetres")
     p.add_argument("--obj", metavar="FILE", help="the same solid as OBJ, millimetres")
     p.add_argument("--mjcf", metavar="FILE", help="MJCF of the tool alone (metres), checked by MuJoCo's compiler")
+    add_force(p)
     p.add_argument("--json", action="store_true", help="print what was measured as one JSON object")
     p.set_defaults(func=run)
 
@@ -19,12 +26,16 @@ def register(sub):
 def run(args):
     from hot_core.shape.cage import ShapeError
     from hot_core.shape.export import as_shape, export_mjcf, export_obj, export_stl
-    from hot_core.shape.io import load_design
 
     if not (args.stl or args.obj or args.mjcf):
-        print("hot export: give at least one of --stl, --obj, --mjcf", file=sys.stderr)
+        print("hot export: error: give at least one of --stl, --obj, --mjcf", file=sys.stderr)
         return 2
-    design = load_design(args.design)
+    paths = [(flag, getattr(args, flag)) for flag in ("stl", "obj", "mjcf") if getattr(args, flag)]
+    if len({p for _, p in paths}) < len(paths):
+        raise ValueError("--stl, --obj and --mjcf must name different files")
+    for flag, path in paths:
+        writable(path, args.force, f"--{flag}")
+    design = design_argument(args.design)
     try:
         shape = as_shape(design)
         out = {"design": args.design, "dr_percent": shape.dr_percent()}
@@ -35,8 +46,8 @@ def run(args):
         if args.mjcf:
             export_mjcf(shape, args.mjcf)
             out["mjcf"] = {"path": args.mjcf, "compiles": True}
-    except ShapeError as exc:
-        print(f"hot export: {exc}", file=sys.stderr)
+    except ShapeError as exc:   # what was asked, a printable solid, was not achieved
+        print(f"hot export: {args.design}: {exc}", file=sys.stderr)
         return 1
     if args.json:
         print(json.dumps(out))
