@@ -282,9 +282,9 @@ def arm_frames(design, fps: int, size: tuple[int, int], base_pose=None, base_z: 
                                          prefer=profile)
     cams = [_camera(centre, wide_d, wide_az, wide_el), _camera(view["lookat"], close_d, close_az, view["elevation"])]
     out["views"] = {
-        "arm": {"lookat": [round(float(v), 4) for v in centre], "distance": round(wide_d, 4), "azimuth": wide_az,
+        "arm": {"lookat": [round(float(v), 4) for v in centre], "distance": round(wide_d, 4), "azimuth": round(wide_az, 1),
                 "elevation": wide_el, "in_sight": round(wide_score, 3)},
-        "contact": {"lookat": view["lookat"], "distance": round(close_d, 4), "azimuth": close_az,
+        "contact": {"lookat": view["lookat"], "distance": round(close_d, 4), "azimuth": round(close_az, 1),
                     "elevation": view["elevation"], "in_sight": round(close_score, 3)}}
     data = mujoco.MjData(model)
     opt = _options()

@@ -153,7 +153,7 @@ def test_hot_evaluate_file_writes_an_invalid_evaluation(tmp_path):
     f = tmp_path / "both.design.json"
     cube_in_both_groups().to_json(f)
     r = _hot("evaluate", HAMMER, "--design", str(f), "--json", "--out", str(tmp_path / "out.json"), cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 2, r.stderr   # refused before any simulation: a bad input, its refusal still written
     summary = json.loads(r.stdout)
     assert summary["valid"] is False and summary["success"] is False
     assert summary["reason"].startswith("design: structure.groups: body 1 is in two function groups")

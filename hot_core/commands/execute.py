@@ -52,7 +52,7 @@ def _document(spec: str):
         with open(spec) as f:
             text = f.read()
     except OSError as exc:
-        raise FileNotFoundError(f"no such Design file: {spec}") from exc
+        raise FileNotFoundError(f"{spec}: no such Design file") from exc
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
@@ -104,7 +104,7 @@ def _refused(out: dict, args) -> int:
     """A refusal reads like every other subcommand's error: "hot: error: ..." and exit 2; its
     message names the DESIGN."""
     msg = str(out.get("message") or "")
-    if args.design not in msg:
+    if not msg.startswith(args.design):
         out["message"] = f"{args.design}: {msg}"
     out["design"] = args.design
     if args.json:

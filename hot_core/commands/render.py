@@ -6,6 +6,7 @@ the RM75-B holding the tool executes the Design (as `hot execute` does), seen wh
 a close view of the tool-scene contact. A Design without an action is evaluated first."""
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
@@ -25,6 +26,8 @@ def register(sub):
     p.add_argument("--frames", type=positive_int, default=8, help="frames in a .png strip (default 8)")
     p.add_argument("--size", type=size, default=None, metavar="WIDTHxHEIGHT",
                    help="frame size in pixels (default 480x360; with --arm 960x400, two views side by side)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object: the file, its frames, the outcome and (with --arm) the views chosen")
     p.set_defaults(func=run)
 
 
@@ -50,19 +53,26 @@ def _render(args, design, out):
             raise ValueError(f"{args.design}: the arm refused the design ({summary.get('reason')}): "
                              f"{summary.get('message')}")
         write_animation(frames, out, args.fps, args.frames)
-        verdict = (f"executed by the arm: success {summary['success']}, "
-                   f"{summary['milestones']}/{summary['milestones_total']} milestones")
-        reasons = summary.get("reasons") or []
-        print(f"{out}: {len(frames)} frames; {verdict}" + (f" ({'; '.join(reasons)})" if reasons else ""))
-        return 0
-    if not design.action:
-        from hot_core.commands.evaluate import attach
-        from hot_core.evaluate import evaluate
-        ev = evaluate(design.task, design)
-        attach(design, ev)
+        result = {"out": str(out), "frames": len(frames), "arm": True,
+                  **{k: summary.get(k) for k in ("success", "milestones", "milestones_total", "reasons", "views")}}
+        verdict = (f"executed by the arm: success {result['success']}, "
+                   f"{result['milestones']}/{result['milestones_total']} milestones")
+    else:
         if not design.action:
-            raise ValueError(f"{args.design}: the evaluation produced no action ({design.evaluation.get('reason')})")
-    frames, outcome = replay_frames(design, design.action, args.fps, args.size or (480, 360))
-    write_animation(frames, out, args.fps, args.frames)
-    print(f"{out}: {len(frames)} frames; replayed: {outcome.milestones} milestones, success {outcome.success}")
+            from hot_core.commands.evaluate import attach
+            from hot_core.evaluate import evaluate
+            ev = evaluate(design.task, design)
+            attach(design, ev)
+            if not design.action:
+                raise ValueError(f"{args.design}: the evaluation produced no action ({design.evaluation.get('reason')})")
+        frames, outcome = replay_frames(design, design.action, args.fps, args.size or (480, 360))
+        write_animation(frames, out, args.fps, args.frames)
+        result = {"out": str(out), "frames": len(frames), "arm": False, "success": bool(outcome.success),
+                  "milestones": int(outcome.milestones), "reasons": [outcome.reason] if outcome.reason else []}
+        verdict = f"replayed: {result['milestones']} milestones, success {result['success']}"
+    if args.json:
+        print(json.dumps(result))
+    else:
+        reasons = result.get("reasons") or []
+        print(f"{out}: {len(frames)} frames; {verdict}" + (f" ({'; '.join(reasons)})" if reasons else ""))
     return 0
