@@ -64,3 +64,20 @@ def test_the_demo_leaves_a_video_of_the_arm(tmp_path):
     video = tmp_path / "arm.mp4"
     data = video.read_bytes()
     assert len(data) > 10_000 and data[4:8] == b"ftyp"   # an ISO media (MP4) file
+
+
+def test_recording_the_execution_for_a_render_changes_no_result(tmp_path):
+    from hot_core.design import Design
+    from hot_core.execution.task_scene import execute_in_task
+    design = Design.from_json(stored_torque_bolt(tmp_path))
+    plain = execute_in_task(None, design)
+    watched = execute_in_task(None, design, keep=True, record_interval_s=0.1)
+    observer = watched.pop("observer")
+    watched.pop("report")
+    for r in (plain, watched):   # what was timed on the clock differs from run to run
+        for key in ("wall_seconds", "plan_seconds", "plan_cpu_seconds", "execute_seconds", "plan_breakdown"):
+            r.pop(key)
+    assert json.dumps(plain, sort_keys=True, default=float) == json.dumps(watched, sort_keys=True, default=float)
+    t = np.asarray(observer.recorded_t)
+    assert len(observer.recorded_qpos) == len(t) and observer.recorded_qpos[0].shape == (observer.model.nq,)
+    assert np.allclose(np.diff(t), 0.1) and t[-1] > watched["duration_s"] - 0.1

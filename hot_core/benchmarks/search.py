@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from hot_core.commands._args import non_negative_int, positive_int
+from hot_core.commands._args import comma_separated, non_negative_int, positive_int
 from hot_core.search import METHODS, make_searcher
 from hot_core.search.config import search_config, stages_for
 from hot_core.search.geometric import GeometricOracle
@@ -44,8 +44,8 @@ def register(sub):
     p.add_argument("--searcher-option", action="append", default=[], metavar="KEY=VALUE",
                    help="passed to the searcher (e.g. mode_twins=false for pooled); repeatable")
     p.add_argument("--ablation", action="store_true", help="calibration budget x lookahead table (BASS only)")
-    p.add_argument("--calibration-budgets", help="ablation columns, comma-separated (default from config/search.yaml)")
-    p.add_argument("--lookahead", help="ablation rows, comma-separated lookahead depths (default from config)")
+    p.add_argument("--calibration-budgets", type=comma_separated(non_negative_int), help="ablation columns, comma-separated (default from config/search.yaml)")
+    p.add_argument("--lookahead", type=comma_separated(positive_int), help="ablation rows, comma-separated lookahead depths (default from config)")
     p.add_argument("--proposal-cost", action="store_true",
                    help="CPU per guided proposal in real runs, expansion included, 0 and N pending")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -190,9 +190,9 @@ def main(args) -> int:
 def ablation(args, world, seeds, opts, T, succ) -> int:
     cfg = dict(search_config()["bench"]["ablation"])
     if args.calibration_budgets:
-        cfg["calibration_budgets"] = [int(x) for x in args.calibration_budgets.split(",")]
+        cfg["calibration_budgets"] = args.calibration_budgets
     if args.lookahead:
-        cfg["lookahead"] = [int(x) for x in args.lookahead.split(",")]
+        cfg["lookahead"] = args.lookahead
     budget = args.budget
     rows = {}
     for look in cfg["lookahead"]:

@@ -55,6 +55,14 @@ positive_float = _number(float, 0.0, False, "a number above 0")
 non_negative_float = _number(float, 0.0, True, "a number of 0 or more")
 
 
+def comma_separated(item):
+    """A type for a comma-separated list whose every entry `item` (one of the helpers above) parses."""
+    def parse(text: str) -> list:
+        return [item(x.strip()) for x in text.split(",") if x.strip()]
+    parse.__name__ = f"comma-separated {item.__name__}"
+    return parse
+
+
 def size(text: str) -> tuple[int, int]:
     """WIDTHxHEIGHT in pixels, both at least 1."""
     w, x, h = text.lower().partition("x")
