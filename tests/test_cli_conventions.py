@@ -238,3 +238,12 @@ def test_refine_writes_beside_its_input_and_reports_the_loss_it_keeps(tmp_path, 
     assert source.read_bytes() != written.read_bytes()
     code, _, err = hot(["refine", str(source), "--budget", "2000"], capsys)
     assert code == 2 and f"{written} exists" in err
+
+
+def test_a_bad_input_leaves_no_output_folder_behind(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for argv in (["refine", "no_such_task"], ["render", "no_such_task"], ["evaluate", "no_such_task"],
+                 ["export", "no_such_task", "--stl", "out/t.stl"]):
+        code, _, err = hot(argv, capsys)
+        assert code == 2 and "unknown task 'no_such_task'" in err, err
+    assert not list(tmp_path.iterdir())

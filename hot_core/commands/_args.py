@@ -87,7 +87,8 @@ def add_force(p: argparse.ArgumentParser) -> None:
 
 def writable(path, force: bool = False, flag: str = "--out") -> Path:
     """`path` as a Path, once it is sure that writing it replaces nothing (or force is given);
-    its folder is created. Called before any work, so a refusal costs nothing."""
+    its folder is created. Called once the inputs have been read and before any work, so a
+    refusal costs nothing and a bad input leaves no folder behind."""
     path = Path(path)
     if path.is_dir():
         raise OutputExists(f"{flag} {path} is a folder, not a file")

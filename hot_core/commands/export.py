@@ -33,9 +33,9 @@ def run(args):
     paths = [(flag, getattr(args, flag)) for flag in ("stl", "obj", "mjcf") if getattr(args, flag)]
     if len({p for _, p in paths}) < len(paths):
         raise ValueError("--stl, --obj and --mjcf must name different files")
+    design = design_argument(args.design)
     for flag, path in paths:
         writable(path, args.force, f"--{flag}")
-    design = design_argument(args.design)
     try:
         shape = as_shape(design)
         out = {"design": args.design, "dr_percent": shape.dr_percent()}

@@ -52,8 +52,8 @@ def run(args):
     from hot_core.shape.simulate import refine_design
     from hot_core.validate import DesignInvalid
 
-    out = writable(args.out or default_output(args.design, "refined"), args.force)
     design = design_argument(args.design)
+    out = writable(args.out or default_output(args.design, "refined"), args.force)
     progress = None if args.json else Progress(load_shape_settings().refine.max_rollouts)
     if progress:
         note(f"refining {args.design} ({design.task}): up to {progress.max_rollouts} rollouts, each re-optimizing "

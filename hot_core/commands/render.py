@@ -36,8 +36,8 @@ def run(args):
     out = args.out or default_output(args.design, "arm" if args.arm else "replay", ".mp4")
     if Path(out).suffix.lower() not in FORMATS:
         raise ValueError(f"--out {out}: unsupported format; use {', '.join(FORMATS)}")
-    out = writable(out, args.force)
     design = design_argument(args.design)
+    out = writable(out, args.force)
     try:
         return _render(args, design, out)
     except RenderUnavailable as exc:   # the machine's GL setup: a configuration error
