@@ -7,9 +7,10 @@ Two renders, both in the Design's task scene:
   arm_frames(design, fps, size): the RM75-B arm holding the tool executes the Design
       (hot_core.execution.task_scene.execute_in_task, with the defaults
       hot_core.execution.execute_design uses), recorded at the video's frame rate. Each
-      frame shows two views side by side: the whole arm, and a close view of the contact
-      between the tool and the scene's moving parts (the bolt, the nails, the balls), aimed
-      at the task's render.lookat. Each view's azimuth is chosen where, over frames spread
+      frame shows two views side by side: the whole arm (in profile, across its reach), and
+      a close view of the contact between the tool and the scene's moving parts (the bolt,
+      the nails, the balls), aimed at the task's render.lookat. Each view's azimuth is chosen
+      among candidates where, over frames spread
       through the execution, the most of those parts and of the tool is in sight (the arm,
       the tool and the scene all drawn, against each drawn alone: visible_fraction). The
       tool is drawn in the palette colour farthest from every other colour in the model.
@@ -42,6 +43,7 @@ PROBE_SIZE = (160, 120)   # pixels of the segmentation renders that choose a vie
 PROBE_FRAMES = 8          # frames, spread over the execution, that a view is judged on
 AZIMUTH_STEP_DEG = 30.0   # candidate azimuths around the looked-at point
 HEADLIGHT = (0.35, 0.55)   # ambient, diffuse of the arm render's headlight (MuJoCo's: 0.1, 0.4)
+ARM_VIEW_ELEVATION_DEG = -20.0   # the whole-arm view looks down this much
 CONTACT_ZOOM = 1.3        # the contact view's distance, in units of the task's render.distance
 
 
@@ -270,7 +272,7 @@ def arm_frames(design, fps: int, size: tuple[int, int], base_pose=None, base_z: 
     close_az, close_score = choose_azimuth(model, probes, view["lookat"], close_d, view["elevation"], around, parts,
                                            prefer=view["azimuth"])
     centre, wide_d = _overview(model, probes, parts, view["lookat"], float(model.vis.global_.fovy), pw / h)
-    wide_el = -20.0
+    wide_el = ARM_VIEW_ELEVATION_DEG
     # the arm in profile: looking across its reach (base to the looked-at point), from the
     # side the contact view looks from
     reach = np.asarray(view["lookat"], float) - np.asarray(out["base"]["pos"], float)
