@@ -9,11 +9,11 @@ Two renders, both in the Design's task scene:
       hot_core.execution.execute_design uses), recorded at the video's frame rate. Each
       frame shows two views side by side: the whole arm (in profile, across its reach), and
       a close view of the contact between the tool and the scene's moving parts (the bolt,
-      the nails, the balls), aimed at the task's render.lookat. Each view's azimuth is chosen
-      among candidates where, over frames spread
-      through the execution, the most of those parts and of the tool is in sight (the arm,
-      the tool and the scene all drawn, against each drawn alone: visible_fraction). The
-      tool is drawn in the palette colour farthest from every other colour in the model.
+      the nails, the balls), aimed at the task's render.lookat. Each view's azimuth is the
+      candidate where, over frames spread through the execution, the most of those parts
+      and of the tool is in sight (the arm, the tool and the scene all drawn, against each
+      drawn alone: visible_fraction). The tool is drawn in the palette colour farthest from
+      every other colour in the model.
 
 write_animation(frames, path, fps) writes .gif, .mp4 (imageio's ffmpeg) or .png (a strip).
 
