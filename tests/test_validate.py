@@ -76,7 +76,7 @@ def test_hot_evaluate_file_writes_an_invalid_evaluation(tmp_path):
     f = tmp_path / "blocked.design.json"
     blocked().to_json(f)
     r = _hot("evaluate", TASK, "--design", str(f), "--json", "--out", str(tmp_path / "out.json"), cwd=tmp_path)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == 2, r.stderr   # refused before any simulation: a bad input, its refusal still written
     summary = json.loads(r.stdout)
     assert summary["valid"] is False and summary["success"] is False
     assert summary["reason"].startswith(BLOCKED)
