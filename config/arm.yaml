@@ -233,6 +233,13 @@ compliant_wrist:
   # brought joint 6 to 99 % of its 10 N m); hinge: the hinge's torque.
   force_limit_max: {slide: 25.0, hinge: 5.0}
   hinge_axis_handle: [0.0, 1.0, 0.0]   # free space: the compliant turn is about the handle's own axis
+  # The part this models, to be fitted between the RM75-B's gripper and the tool (docs/arm.md):
+  # a passive compliance unit, translational in three axes about a centred rest (springs and a
+  # damper: kp, kv above, the task's drive numbers), with a slip or breakaway limit at the
+  # force cap, and a compliant turn about the drive's axis. Its stroke: the arm's verdict fails
+  # an execution whose tool deflects further (the reference tools' executions deflect 0.6-10 mm,
+  # Hammer's blows 32 mm: the set-point runs on into the board after each blow).
+  stroke_m: 0.04
   # the unit's springs are preloaded for the weight of the tool and of its moving mass, as the
   # sim's drive holds the tool gravity-compensated (MuJoCo gravcomp on the tool body, whose
   # chain is the drive's alone); the arm carries that weight: the preload is a force on the

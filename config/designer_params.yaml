@@ -15,6 +15,7 @@ hot_designer:
     output_dir: ""       # runs/TASK-sSEED
     calibration: -1
     resume: false
+    refine: true         # stage 2 after the search; the refined, verified tool is published too
     reference: false     # true: publish the reference tool, no search
     design_file: ""
     timeout_s: 0.0

@@ -76,3 +76,15 @@ arm_verification:
   # evaluators whose results carry an action the arm can execute (a synthetic
   # evaluator's do not: its successes are not verified)
   evaluators: [hot_core.evaluate:evaluate]
+stage2:
+  # After the search ends with a verified success, a design run goes on as the paper's
+  # pipeline does (hot_core/run/refinement.py): the best `keep` certified, arm-verified
+  # successes (ranked by robustness when there are more: the share of stage-1 re-runs at
+  # robustness_seeds that succeed and certify, then the loss) are refined in shape and action
+  # (config/shape.yaml refine), certified and executed by the arm again; the best verified
+  # refined tool is written as RUN/refined_design.json and RUN/refined_design.stl.
+  enabled: true              # hot design --no-refine turns it off for one run
+  keep: 1                    # successes refined (hot design --keep-going collects more to choose from)
+  robustness_seeds: [1, 2]   # stage-1 seeds re-run per candidate, only when there are more than `keep`
+  seed: 0                    # seed of stage 2's perturbation directions and re-optimizations
+  budget_steps: null         # steps per action re-optimization (null: the task's optimizer.stage_budget_steps)

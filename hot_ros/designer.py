@@ -52,6 +52,8 @@ PARAMETERS = {
     "output_dir": ("", str, "run directory; empty: runs/TASK-sSEED"),
     "calibration": (-1, int, "uniform random evaluations before guided search; -1: config/run.yaml"),
     "resume": (False, bool, "continue the run stored in output_dir"),
+    "refine": (True, bool, "stage 2 after the search: the best verified success refined in shape and action, "
+                           "certified, executed by the arm and published (config/run.yaml stage2)"),
     "reference": (False, bool, "publish the task's reference tool instead of searching"),
     "design_file": ("", str, "publish this Design JSON instead of searching"),
     "evaluator": ("", str, "test hook: MODULE:FUNCTION replacing hot_core.evaluate:evaluate"),
@@ -321,7 +323,8 @@ class DesignerNode(Node):
         out = self.param("output_dir")
         common = dict(budget=int(self.param("budget")) or None, workers=int(self.param("workers")),
                       backend=self.param("backend"), timeout_s=float(self.param("timeout_s")) or None,
-                      progress=False, on_evaluation=self._on_evaluation, on_status=self._on_status)
+                      progress=False, on_evaluation=self._on_evaluation, on_status=self._on_status,
+                      on_refined=self._on_refined)
         if self.param("resume"):
             self.run = DesignRun.resume(out, **common)
         else:
@@ -329,7 +332,7 @@ class DesignerNode(Node):
             self.run = DesignRun.create(task, out, seed=seed, calibration=None if cal < 0 else cal,
                                         evaluator=self.param("evaluator") or None,
                                         evaluator_options=self.param("evaluator_options"),
-                                        grammar=self.param("grammar"), **common)
+                                        grammar=self.param("grammar"), refine=bool(self.param("refine")), **common)
         self.get_logger().info(f"design run for {task} in {out}: budget {self.run.budget}, "
                                f"{self.run.workers} {self.run.backend_name} worker(s)")
         if self.closing.is_set():
@@ -357,6 +360,13 @@ class DesignerNode(Node):
             self.get_logger().info(f"evaluation {event['eval_index']}: new best, {event['milestones']}/"
                                    f"{event['milestones_total']} milestones"
                                    + (" (success)" if event["success"] else ""))
+
+    def _on_refined(self, design):
+        from hot_core.design import Design
+        self._publish_design(Design.from_dict(design))
+        rep = design["evaluation"]["stage2"]
+        self.get_logger().info(f"stage 2: published the refined tool: loss {rep['loss_before']:.4g} -> "
+                               f"{rep['loss_after']:.4g}, DR {rep['dr_percent']:.2f} %, certified, kept by the arm")
 
     def _publish_one(self):
         from hot_core.design import Design

@@ -398,9 +398,10 @@ def _wrist_figures(plan, rec) -> dict | None:
     turn = quat_angle(rec["tool_quaternion"], rec["handle_quaternion"])
     f = rec["wrist_force"]
     lim = np.array([plan.wrist.slide["force_limit"]] * 3 + [plan.wrist.hinge["force_limit"]])
+    saturated = int(np.sum(np.any(np.abs(f) >= lim * (1 - 1e-9), axis=1)
+                           | (np.linalg.norm(f[:, :3], axis=1) >= (plan.wrist.force_cap or np.inf) * (1 - 1e-9))))
     return {"deflection_max_m": float(defl.max()), "deflection_rms_m": float(np.sqrt(np.mean(defl ** 2))),
             "turn_max_rad": float(turn.max()), "force_max_n": float(np.linalg.norm(f[:, :3], axis=1).max()),
             "torque_max_n_m": float(np.abs(f[:, 3]).max()),
-            "saturated_steps": int(np.sum(np.any(np.abs(f) >= lim * (1 - 1e-9), axis=1)
-                                          | (np.linalg.norm(f[:, :3], axis=1) >= (plan.wrist.force_cap or np.inf) * (1 - 1e-9)))),
+            "saturated_steps": saturated, "saturated_share": saturated / max(1, len(f)),
             **plan.wrist.as_dict()}

@@ -81,9 +81,20 @@ def run(args):
         print(f"hot demo: the design run produced no design ({summary['status']}); see {run_dir}", file=sys.stderr)
         return 1
     final = out / "best_design.json"
-    final.write_text(Path(summary["best_design"]).read_text())
+    tool = (summary.get("stage2") or {}).get("tool")
+    # the demo's tool: the refined one where stage 2 kept one (its Design names the stage-1
+    # design it came from), else the search's best
+    final.write_text(Path(tool["design"] if tool else summary["best_design"]).read_text())
     print(f"evaluations: {summary['evaluations']}, first success at: {summary['first_success_index']}, "
           f"successes: {summary['successes']}, wall: {summary['wall_seconds']} s")
+    if tool:
+        print(f"stage 2: refined from evaluation {summary['first_success_index']}'s tool: loss "
+              f"{tool['loss_before']:.4g} -> {tool['loss_after']:.4g} ({tool['loss_change_percent']:+.2f} %), "
+              f"DR {tool['dr_percent']:.2f} %, certified, kept by the arm")
+    elif summary.get("stage2"):
+        st2 = summary["stage2"]
+        why = "; ".join(x["why_not"] for x in st2.get("refined") or [] if x.get("why_not")) or st2.get("status")
+        print(f"stage 2: no refined tool kept ({why}); the stage-1 tool stands")
 
     _step("printable mesh")
     design = Design.from_json(final)
@@ -97,7 +108,8 @@ def run(args):
         _step("video of the arm using the tool")
         render_arm(design, out)
     ok = summary["first_success_index"] is not None
-    print(f"\n{'SUCCESS' if ok else 'NO SUCCESS'}: {final} ({time.time() - t0:.0f} s); outputs in {out}/")
+    kind = "refined, certified, arm-verified tool" if tool else "certified, arm-verified stage-1 tool"
+    print(f"\n{'SUCCESS: a ' + kind if ok else 'NO SUCCESS'}: {final} ({time.time() - t0:.0f} s); outputs in {out}/")
     return 0 if ok else 1
 
 
@@ -114,6 +126,8 @@ def execute_on_arm(design, out, where: str = "design") -> dict:
         print(f"arm execution: success={r['success']} milestones={r['milestones']}/{r['milestones_total']} "
               f"tracking_rms={1000 * r['tracking_rms_m']:.2f} mm limit_violations={r['limit_violations']} "
               f"slowed_by={r['time_stretch']:.2f}x")
+        from hot_core.commands.execute import print_mount
+        print_mount(r.get("mount") or {})
         for why in r.get("reasons") or []:
             print(f"  {why}")
     return r

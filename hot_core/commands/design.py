@@ -36,6 +36,9 @@ def register(sub):
     p.add_argument("--timeout", type=positive_float, metavar="SECONDS",
                    help="crash guard: wall time after which a hung worker is killed (evaluations stop on counts)")
     p.add_argument("--keep-going", action="store_true", help="spend the whole budget instead of stopping at the first success")
+    p.add_argument("--no-refine", action="store_true",
+                   help="stop after the search: no stage 2 (config/run.yaml stage2: the best verified successes "
+                        "refined in shape and action, certified and executed by the arm again)")
     p.add_argument("--evaluator", metavar="MODULE:FUNCTION",
                    help="test hook: evaluate with this callable instead of hot_core.evaluate:evaluate "
                         "(e.g. hot_core.run.evaluators:synthetic or :faulty)")
@@ -69,9 +72,9 @@ def run(args):
                   progress=not args.no_progress, outcome_store=store)
     if args.resume:
         if args.task or args.seed is not None or args.calibration is not None or args.evaluator or args.method \
-                or args.grammar or args.evaluator_option or args.lag is not None:
-            raise ValueError("--resume DIR continues a stored run: give no TASK, --seed, --calibration, --method "
-                             "or --evaluator (they are read from the run)")
+                or args.grammar or args.evaluator_option or args.lag is not None or args.no_refine:
+            raise ValueError("--resume DIR continues a stored run: give no TASK, --seed, --calibration, --method, "
+                             "--evaluator or --no-refine (they are read from the run)")
         dr = DesignRun.resume(args.resume, **common)
     else:
         if not args.task:
@@ -80,7 +83,8 @@ def run(args):
         dr = DesignRun.create(args.task, out, method=args.method, calibration=args.calibration, seed=args.seed,
                               evaluator=args.evaluator, evaluator_options=_options(args.evaluator_option),
                               stop_on_success=False if args.keep_going else None,
-                              grammar=_options(args.grammar, "--grammar"), lag=args.lag, **common)
+                              grammar=_options(args.grammar, "--grammar"), lag=args.lag,
+                              refine=False if args.no_refine else None, **common)
     t0 = time.monotonic()
     # SIGTERM (kill, a scheduler's stop) ends the run like Ctrl-C: workers stopped, summary written.
     signal.signal(signal.SIGTERM, _interrupt)
@@ -107,4 +111,15 @@ def _print_summary(s, wall):
     u = s["worker_utilization"]
     print(f"  {s['workers']} {s['backend']} worker(s), utilization {'n/a' if u is None else f'{u * 100:.1f} %'}, "
           f"{s['evaluations_per_s'] or 0:.2f} evaluations/s")
+    st2 = s.get("stage2")
+    if st2:
+        tool = st2.get("tool")
+        if tool:
+            print(f"  stage 2: refined tool {tool['design']} (STL {tool['stl']}): loss {tool['loss_before']:.4g} -> "
+                  f"{tool['loss_after']:.4g} ({tool['loss_change_percent']:+.2f} %), DR {tool['dr_percent']:.2f} %, "
+                  f"certified and kept by the arm")
+        else:
+            why = "; ".join(f"evaluation {x['eval_index']}: {x['why_not']}" for x in st2.get("refined") or []) \
+                or st2.get("status")
+            print(f"  stage 2: no refined tool kept ({why}); the stage-1 design stands")
     print(f"  run directory: {s['run_dir']} (hot plot {s['run_dir']}; hot design --resume {s['run_dir']})")

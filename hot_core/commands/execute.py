@@ -88,6 +88,7 @@ def run(args):
             ideal = out["ideal"] or {}
             print(f"{'task milestones':>22}: {out['milestones']} / {out['milestones_total']}"
                   + (f" (ideal drive: {ideal['milestones']})" if "milestones" in ideal else ""))
+            print_mount(out.get("mount") or {})
             c = out["arm_scene_clearance"]
             print(f"{'arm-scene clearance':>22}: "
                   + (f"{c['min_distance_m'] * 1e3:.1f} mm ({' / '.join(c['worst_pair'])})" if c["worst_pair"]
@@ -98,6 +99,21 @@ def run(args):
                       f"{s1['peak_contact_force_n']:.1f} N in stage 1 (net; contact points' normals "
                       f"added up: {ua['peak_normal_force_sum_n']:.1f} / {s1['peak_normal_force_sum_n']:.1f} N)")
     return 0 if out["success"] else 1
+
+
+def print_mount(m: dict):
+    """The tool's own headline: its error against the design's tool path, and the mount's work."""
+    mm = 1e3
+    if m.get("tool_path_error_rms_m") is not None:
+        print(f"{'tool path error':>22}: {m['tool_path_error_rms_m'] * mm:.2f} mm RMS, "
+              f"{m['tool_path_error_max_m'] * mm:.2f} mm max (the tool against the design's tool path)")
+    if m.get("kind") == "compliant":
+        print(f"{'compliant mount':>22}: deflected {m['deflection_max_m'] * mm:.1f} mm of its "
+              f"{m['stroke_m'] * mm:.0f} mm stroke; at its {m['force_cap_n']:.0f} N force cap for "
+              f"{m['time_at_force_cap_s']:.2f} s ({100 * m['share_at_force_cap']:.1f} % of the execution); "
+              f"{m['stiffness_n_per_m']:.0f} N/m (docs/arm.md)")
+    elif m.get("kind") == "rigid":
+        print(f"{'mount':>22}: rigid (no compliance between gripper and tool)")
 
 
 def _refused(out: dict, args) -> int:

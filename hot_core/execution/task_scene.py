@@ -622,6 +622,26 @@ def _jsonable(d):
     return d
 
 
+def mount_figures(cfg: ArmConfig, report, under_arm: dict) -> dict:
+    """The execution's headline about the tool, not the arm: how far the tool strayed from the
+    design's tool path, and what the compliant mount between gripper and tool did (how far it
+    deflected against its stroke, how long it pushed at its force cap). The arm's joint
+    tracking says how well the arm followed its plan; these say how well the tool followed the
+    design, and what a real mount must take (docs/arm.md)."""
+    w = report.wrist
+    head = {"tool_path_error_rms_m": under_arm.get("tool_path_error_rms_m"),
+            "tool_path_error_max_m": under_arm.get("tool_path_error_max_m")}
+    if w is None:
+        return {"kind": "rigid", **head}
+    stroke = float(cfg.raw["compliant_wrist"].get("stroke_m", float("inf")))
+    return {"kind": "compliant", **head,
+            "stiffness_n_per_m": w["slide"]["kp"], "damping_n_s_per_m": w["slide"]["kv"],
+            "force_cap_n": w.get("force_cap") or w["slide"]["force_limit"], "stroke_m": stroke,
+            "deflection_max_m": w["deflection_max_m"], "beyond_stroke": bool(w["deflection_max_m"] > stroke),
+            "time_at_force_cap_s": w["saturated_steps"] * report.timestep_s,
+            "share_at_force_cap": w["saturated_share"]}
+
+
 def _tool_deviation(report, plan, trajectory, s_pos, sim) -> dict:
     """Where the tool went under the arm, at the execution instants the plan maps the
     design's times to: against the tool's path in stage 1 (the design's trajectory)
@@ -728,7 +748,14 @@ def execute_in_task(task: str | None, design, *, base_pose=None, base_z: float |
     under_arm = force_figures(observer.force or [0.0], observer.normal_force or [0.0], dt,
                               float(settings["force_window_s"]), until_step=int(round(path_end / dt)))
     under_arm.update(_tool_deviation(report, plan, trajectory, s_pos, sim))
+    mount = mount_figures(cfg, report, under_arm)
+    if mount.get("beyond_stroke"):
+        reasons.append(f"the tool deflected {mount['deflection_max_m'] * 1e3:.1f} mm in its compliant mount, "
+                       f"beyond the mount's {mount['stroke_m'] * 1e3:.0f} mm stroke (config/arm.yaml "
+                       f"compliant_wrist.stroke_m)")
+        execution_ok = False
     out.update({
+        "mount": mount,
         "success": bool(execution_ok and outcome["success"] and not clear["overlap_samples"]),
         "refused": False,
         "task_success": bool(outcome["success"]),

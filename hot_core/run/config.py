@@ -38,4 +38,26 @@ def run_config(path: str | Path | None = None) -> dict:
     iv = data["progress"].get("status_interval_s")
     if not isinstance(iv, (int, float)) or iv < 0:
         raise ConfigError(p, "progress.status_interval_s", f"must be a non-negative number of seconds, got {iv!r}")
+    data["stage2"] = _stage2(data.get("stage2") or {}, p)
     return data
+
+
+def _stage2(s: dict, p) -> dict:
+    """The `stage2` section with its defaults, checked (a bad value names its key)."""
+    if not isinstance(s, dict):
+        raise ConfigError(p, "stage2", "must be a mapping")
+    out = {"enabled": s.get("enabled", True), "keep": s.get("keep", 1), "seed": s.get("seed", 0),
+           "robustness_seeds": s.get("robustness_seeds", [1, 2]), "budget_steps": s.get("budget_steps")}
+    if not isinstance(out["enabled"], bool):
+        raise ConfigError(p, "stage2.enabled", f"must be true or false, got {out['enabled']!r}")
+    for key, low in (("keep", 1), ("seed", 0)):
+        v = out[key]
+        if not isinstance(v, int) or isinstance(v, bool) or v < low:
+            raise ConfigError(p, f"stage2.{key}", f"must be an integer >= {low}, got {v!r}")
+    seeds = out["robustness_seeds"]
+    if not isinstance(seeds, list) or not all(isinstance(x, int) and not isinstance(x, bool) and x >= 0 for x in seeds):
+        raise ConfigError(p, "stage2.robustness_seeds", f"must be a list of non-negative integers, got {seeds!r}")
+    b = out["budget_steps"]
+    if b is not None and (not isinstance(b, int) or isinstance(b, bool) or b < 1):
+        raise ConfigError(p, "stage2.budget_steps", f"must be null or a positive integer, got {b!r}")
+    return out

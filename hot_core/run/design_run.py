@@ -33,7 +33,7 @@ BEST_NAME = "best_design.json"
 SUMMARY_NAME = "summary.json"
 LOCK_NAME = "run.lock"
 PERSISTED = ("task", "method", "calibration", "seed", "evaluator", "evaluator_options", "stop_on_success", "grammar",
-             "lag", "evaluation_seed")
+             "lag", "evaluation_seed", "refine")
 
 
 def _write_atomic(path: Path, text: str):
@@ -100,7 +100,7 @@ def _rank(row: dict):
 class DesignRun:
     def __init__(self, out_dir, settings: dict, *, workers=None, backend=None, timeout_s=None,
                  budget=None, progress: bool = True, on_evaluation=None, on_status=None, config=None,
-                 outcome_store=None):
+                 outcome_store=None, on_refined=None):
         self.cfg = run_config(config)
         d = self.cfg["defaults"]
         self.out_dir = Path(out_dir)
@@ -109,6 +109,8 @@ class DesignRun:
         self.settings["lag"] = int(self.settings.get("lag") or self.cfg["schedule"]["lag"])
         if self.settings.get("evaluation_seed") is None:
             self.settings["evaluation_seed"] = int(self.cfg["seeds"]["evaluation"])
+        if self.settings.get("refine") is None:
+            self.settings["refine"] = bool(self.cfg["stage2"]["enabled"])
         self.budget = int(budget if budget is not None else self.settings.get("budget", d["budget"]))
         if self.budget < 1:
             raise ValueError(f"budget must be at least 1 evaluation, got {self.budget}")
@@ -126,6 +128,7 @@ class DesignRun:
         self.progress = progress
         self.on_evaluation = on_evaluation
         self.on_status = on_status    # on_status(dict): the sweep, workers starting, a new phase
+        self.on_refined = on_refined  # on_refined(design dict): the run's refined, verified tool
         self._stop = threading.Event()
         load_evaluator(self.settings["evaluator"])  # a typo fails here, not in every worker
         av = self.cfg.get("arm_verification") or {}
@@ -139,10 +142,11 @@ class DesignRun:
     @classmethod
     def create(cls, task: str, out_dir, *, method=None, calibration=None, seed=None, evaluator=None,
                evaluator_options=None, stop_on_success=None, grammar=None, config=None, lag=None,
-               evaluation_seed=None, **kw) -> "DesignRun":
+               evaluation_seed=None, refine=None, **kw) -> "DesignRun":
         """A new run. grammar: overrides of the task grammar's limits (e.g. {"max_head_links": 2})
         for a smaller space, as Space.for_task takes them. lag: proposals outstanding
-        (config/run.yaml schedule.lag); evaluation_seed: every evaluation's stage-1 seed."""
+        (config/run.yaml schedule.lag); evaluation_seed: every evaluation's stage-1 seed; refine:
+        stage 2 after the search (config/run.yaml stage2.enabled)."""
         cfg = run_config(config)
         d = cfg["defaults"]
         from hot_core.tasks import load_task
@@ -157,7 +161,8 @@ class DesignRun:
                     "grammar": dict(grammar or {}),
                     "lag": int(lag if lag is not None else cfg["schedule"]["lag"]),
                     "evaluation_seed": int(evaluation_seed if evaluation_seed is not None
-                                           else cfg["seeds"]["evaluation"])}
+                                           else cfg["seeds"]["evaluation"]),
+                    "refine": bool(cfg["stage2"]["enabled"] if refine is None else refine)}
         if settings["calibration"] < 0:
             raise ValueError(f"calibration must be a non-negative integer, got {settings['calibration']}")
         if settings["lag"] < 1:
@@ -329,12 +334,109 @@ class DesignRun:
                 store.close()
             if self.outcomes is not None:
                 self.outcomes.close()
+        stage2 = None
+        if status in ("finished", "exhausted") and self.settings["refine"] and self.arm_verify \
+                and not self._stop.is_set():
+            try:
+                stage2 = self._stage2()
+            except KeyboardInterrupt:
+                status = "interrupted"
+                stage2 = {"status": "interrupted"}
         summary = self.summary(status=status, wall_seconds=time.monotonic() - t_run0, loop_seconds=loop_s,
                                startup_seconds=t_loop0 - t_run0, first_success_seconds=self._t_success,
                                busy_seconds=busy, replaced_workers=backend.replaced, recovered=recovered)
+        summary["stage2"] = stage2
         _write_atomic(self.out_dir / SUMMARY_NAME, json.dumps(summary, indent=1) + "\n")
         store.close()
         return summary
+
+    # -- stage 2 (hot_core.run.refinement) --------------------------------------------
+    def _stage2(self) -> dict:
+        """The best verified successes refined, certified and executed by the arm; the best
+        verified refined tool written as refined_design.json / .stl. Each finished step is
+        stored, so a resumed run skips it."""
+        from hot_core.run import refinement as R
+        cfg, store, task = self.cfg["stage2"], self.store, self.settings["task"]
+        t0 = time.monotonic()
+        cands = R.verified_successes(store)
+        if not cands:
+            return {"status": "no verified success to refine", "refined": []}
+        scores = store.stage2("robustness")
+        if len(cands) > cfg["keep"]:
+            for i, r in enumerate(cands):
+                if r["proposal_id"] not in scores and not self._stop.is_set():
+                    self._status("stage2", f"stage 2: robustness of success {i + 1}/{len(cands)} (evaluation "
+                                           f"{r['eval_index']}): stage 1 again at seeds {cfg['robustness_seeds']}")
+                    scores[r["proposal_id"]] = R.robustness(task, r["design"], cfg["robustness_seeds"],
+                                                            self.settings["evaluation_seed"])
+                    store.put_stage2(r["proposal_id"], "robustness", scores[r["proposal_id"]])
+        chosen = R.rank(cands, scores)[:cfg["keep"]]
+        done = store.stage2("refined")
+        for i, r in enumerate(chosen):
+            pid = r["proposal_id"]
+            if pid in done:
+                continue
+            if self._stop.is_set():
+                break
+            label = f"stage 2: refining success {i + 1}/{len(chosen)} (evaluation {r['eval_index']})"
+            self._status("stage2", f"{label}: shape and action, then certification and the arm",
+                         proposal_id=pid, eval_index=r["eval_index"])
+            bar = self._stage2_bar(label)
+
+            def progress(rec, bar=bar, pid=pid):
+                if rec.get("step") == "arm":
+                    self._status("stage2", "stage 2: the arm executes the refined tool in its task scene",
+                                 proposal_id=pid)
+                    return
+                if bar is not None:
+                    bar.update(1)
+                    bar.set_postfix_str(f"loss {rec.get('loss', float('nan')):.4g} "
+                                        f"{'accepted' if rec.get('accepted') else 'rejected'}", refresh=False)
+                if self.on_status is not None:
+                    self.on_status(dict(task=task, phase="stage2", status="running", budget=self.budget,
+                                        message=f"{label}: rollout {rec.get('proposal')}, loss {rec.get('loss')}",
+                                        proposal_id=pid, accepted=bool(rec.get("accepted"))))
+            try:
+                rec = R.refine_candidate(task, r["design"], cfg, progress=progress)
+            except ValueError as exc:           # nothing to refine (no head primitive, a stage-1 replay that fails)
+                rec = {"design": None, "verified": False, "why_not": str(exc), "report": None, "arm": None}
+            finally:
+                if bar is not None:
+                    bar.close()
+            rec["proposal_id"], rec["eval_index"] = pid, r["eval_index"]
+            store.put_stage2(pid, "refined", rec)
+            done[pid] = rec
+            rep = rec["report"] or {}
+            self._status("stage2", f"{label}: " + (
+                f"loss {rep.get('loss_before'):.4g} -> {rep.get('loss_after'):.4g} "
+                f"({rep.get('loss_change_percent'):+.2f} %), DR {rep.get('dr_percent'):.2f} %, "
+                + ("verified (certified, kept by the arm)" if rec["verified"] else f"not kept: {rec['why_not']}")
+                if rep else f"not refined: {rec['why_not']}"), proposal_id=pid, verified=rec["verified"])
+        refined = [done[r["proposal_id"]] for r in chosen if r["proposal_id"] in done]
+        good = [x for x in refined if x["verified"]]
+        out = {"status": "finished" if len(refined) == len(chosen) else "stopped", "candidates": len(cands),
+               "refined": [{k: x.get(k) for k in ("proposal_id", "eval_index", "verified", "why_not", "report")}
+                           for x in refined],
+               "robustness": {str(k): v for k, v in scores.items()}, "wall_seconds": round(time.monotonic() - t0, 3)}
+        if good:
+            best = min(good, key=lambda x: x["report"]["loss_after"])
+            out["tool"] = R.write_refined(self.out_dir, best)
+            out["tool"].update(proposal_id=best["proposal_id"], loss_before=best["report"]["loss_before"],
+                               loss_after=best["report"]["loss_after"],
+                               loss_change_percent=best["report"]["loss_change_percent"],
+                               dr_percent=best["report"]["dr_percent"], arm=best["arm"])
+            if self.on_refined is not None:
+                self.on_refined(best["design"])
+        return out
+
+    def _stage2_bar(self, label: str):
+        if not self.progress:
+            return None
+        from tqdm import tqdm
+        from hot_core.shape.config import load_shape_settings
+        return tqdm(total=load_shape_settings().refine.max_rollouts, file=sys.stderr, unit="rollout",
+                    desc=label.replace("stage 2: ", "stage 2 "), mininterval=float(self.cfg["progress"]["refresh_s"]),
+                    dynamic_ncols=True)
 
     # -- reproducible order ---------------------------------------------------------
     # The searcher is deterministic given the order of its calls (hot_core.search). With

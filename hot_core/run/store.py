@@ -4,8 +4,8 @@ hot_core.search.SearchStore owns the tables meta/events/proposals/evaluations
 (the searcher's replayable state). This module adds run_* tables beside them
 in the same file: the run's settings, every finished evaluation in full (the
 Design JSON with its action, trajectory and provenance, milestones, progress,
-loss, success, valid, timings, worker) and one row per session for
-utilization across resumes.
+loss, success, valid, timings, worker), one row per session for
+utilization across resumes, and each finished step of stage 2 (run_stage2).
 
 Crash order: a result is committed here *before* the searcher observes it. If
 the process dies between the two, the resumed run finds the proposal pending
@@ -42,6 +42,9 @@ CREATE TABLE IF NOT EXISTS run_sessions (
     loop_seconds REAL, busy_seconds REAL, status TEXT);
 CREATE TABLE IF NOT EXISTS run_parked (
     proposal_id INTEGER PRIMARY KEY, result TEXT NOT NULL, parked_at REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS run_stage2 (
+    proposal_id INTEGER NOT NULL, step TEXT NOT NULL, result TEXT NOT NULL, finished_at REAL NOT NULL,
+    PRIMARY KEY (proposal_id, step));
 """
 
 COLUMNS = ("proposal_id", "eval_index", "phase", "space_id", "valid", "feasible", "success", "milestones",
@@ -146,6 +149,16 @@ class RunStore:
 
     def count(self) -> int:
         return int(self.db.execute("SELECT COUNT(*) FROM run_evaluations").fetchone()[0])
+
+    # -- stage 2 (hot_core.run.refinement) ---------------------------------------
+    def put_stage2(self, proposal_id: int, step: str, result: dict):
+        """A finished stage-2 step of one stage-1 success ("robustness" or "refined")."""
+        self.db.execute("INSERT OR REPLACE INTO run_stage2 VALUES (?, ?, ?, ?)",
+                        (int(proposal_id), step, json.dumps(result, separators=(",", ":"), default=float), time.time()))
+
+    def stage2(self, step: str) -> dict[int, dict]:
+        return {int(pid): json.loads(r) for pid, r in
+                self.db.execute("SELECT proposal_id, result FROM run_stage2 WHERE step = ?", (step,))}
 
     # -- sessions -------------------------------------------------------------
     def begin_session(self, backend: str, workers: int, evaluations_before: int) -> int:
