@@ -11,7 +11,7 @@ import pkgutil
 import sys
 
 from hot_core import __version__, commands
-from hot_core.commands._args import Parser
+from hot_core.arguments import Parser
 from hot_core.errors import ConfigError
 
 EXIT_STATUS = """exit status (every command):

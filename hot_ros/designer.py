@@ -393,7 +393,7 @@ class DesignerNode(Node):
             if ev.success and ev.certified:
                 # as a design run does: a certified success counts once the arm executed it in its
                 # task scene (hot_core.design.verification, what the executor acts on)
-                from hot_core.run.design_run import arm_verification
+                from hot_core.execution import arm_verification
                 verdict = arm_verification(design.task, design.to_dict())
                 design.evaluation["arm"] = verdict
                 if not verdict["success"]:

@@ -30,7 +30,7 @@ def _verified(task: str) -> str:
     from hot_core.design import verification
     from hot_core.tasks import reference_design
     from hot_core.evaluate import certify, replay
-    from hot_core.run.design_run import arm_verification
+    from hot_core.execution import arm_verification
     d = reference_design(task)
     d.action = {"values": STORED[task]["values"]}
     out, tr, sim, _ = replay(task, d, d.action["values"])

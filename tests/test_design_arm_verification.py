@@ -9,7 +9,8 @@ import yaml
 
 from hot_core import config_dir
 from hot_core.evaluate import Evaluation, replay
-from hot_core.run.design_run import DesignRun, arm_verification
+from hot_core.execution import arm_verification
+from hot_core.run.design_run import DesignRun
 from hot_core.tasks import load_task
 from task_path import any_simulated_task, colliding_design, stored_design
 

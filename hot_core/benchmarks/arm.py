@@ -10,7 +10,7 @@ also counts other processes' turns on the cores (`uptime` shows the load)."""
 import json
 import statistics
 
-from hot_core.commands._args import positive_int
+from hot_core.arguments import positive_int
 
 # synthetic trajectories run with the bare handle; the tasks add their own cases
 BARE = ("line", "circle")

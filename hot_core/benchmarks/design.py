@@ -89,7 +89,8 @@ def _run(task, run_dir: Path, method: str, seed: int, budget: int, calibration: 
         dr = DesignRun.resume(run_dir, budget=budget, workers=workers, progress=progress)
     else:
         dr = DesignRun.create(task, run_dir, method=method, seed=seed, budget=budget, calibration=calibration,
-                              workers=workers, progress=progress, stop_on_success=stop_on_success, grammar=grammar)
+                              workers=workers, progress=progress, stop_on_success=stop_on_success, grammar=grammar,
+                              refine=False)        # the benchmark measures the search: no stage 2
     return dr.run()
 
 
@@ -132,8 +133,8 @@ def main(args) -> int:
     out_dir = Path(args.out or f"bench/design-{args.task}")
     progress = not args.no_progress
     t0 = time.time()
-    from hot_core.commands.design import _options
-    grammar = _options(args.grammar, "--grammar")
+    from hot_core.arguments import key_values
+    grammar = key_values(args.grammar, "--grammar")
     tinfo = _terminals(args.task, grammar)
     T = int(tinfo["terminals"])
     result = {"task": args.task, "terminals": T, "terminals_exact": tinfo["exact"], "budget": args.budget,

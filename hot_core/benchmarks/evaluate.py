@@ -9,7 +9,7 @@ import time
 
 import numpy as np
 
-from hot_core.commands._args import non_negative_int, positive_int
+from hot_core.arguments import non_negative_int, positive_int
 from hot_core.optimize import optimizer_names
 
 

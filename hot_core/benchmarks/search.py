@@ -17,7 +17,7 @@ import time
 
 import numpy as np
 
-from hot_core.commands._args import comma_separated, non_negative_int, positive_int
+from hot_core.arguments import comma_separated, non_negative_int, positive_int
 from hot_core.search import METHODS, make_searcher
 from hot_core.search.config import search_config, stages_for
 from hot_core.search.geometric import GeometricOracle

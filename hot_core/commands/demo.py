@@ -16,7 +16,7 @@ from pathlib import Path
 
 import yaml
 
-from hot_core.commands._args import add_force, writable
+from hot_core.arguments import add_force, writable
 
 
 def register(sub):

@@ -7,7 +7,7 @@ import json
 import signal
 import time
 
-from hot_core.commands._args import non_negative_int, positive_float, positive_int
+from hot_core.arguments import key_values, non_negative_int, positive_float, positive_int
 
 
 def _interrupt(signum, frame):
@@ -51,19 +51,6 @@ def register(sub):
     p.set_defaults(func=run)
 
 
-def _options(pairs, flag="--evaluator-option"):
-    out = {}
-    for item in pairs:
-        if "=" not in item:
-            raise ValueError(f"{flag} needs KEY=VALUE, got {item!r}")
-        k, v = item.split("=", 1)
-        try:
-            out[k.strip()] = json.loads(v)
-        except json.JSONDecodeError:
-            out[k.strip()] = v
-    return out
-
-
 def run(args):
     from hot_core.run import DesignRun
 
@@ -81,9 +68,9 @@ def run(args):
             raise ValueError("give a TASK (e.g. torque_bolt) or --resume DIR")
         out = args.out or f"runs/{args.task}-s{args.seed if args.seed is not None else 0}"
         dr = DesignRun.create(args.task, out, method=args.method, calibration=args.calibration, seed=args.seed,
-                              evaluator=args.evaluator, evaluator_options=_options(args.evaluator_option),
+                              evaluator=args.evaluator, evaluator_options=key_values(args.evaluator_option),
                               stop_on_success=False if args.keep_going else None,
-                              grammar=_options(args.grammar, "--grammar"), lag=args.lag,
+                              grammar=key_values(args.grammar, "--grammar"), lag=args.lag,
                               refine=False if args.no_refine else None, **common)
     t0 = time.monotonic()
     # SIGTERM (kill, a scheduler's stop) ends the run like Ctrl-C: workers stopped, summary written.

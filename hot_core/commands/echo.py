@@ -4,13 +4,14 @@ only). It says what it waits for, prints one readable line per status (milestone
 included), and exits 0 when the run reports its end (status finished, exhausted, stopped or
 failed) unless --follow; SIGINT and SIGTERM end it quietly with exit 0.
 
-rclpy is imported inside the handler: hot_core never needs ROS to import."""
+The listening is hot_ros.echo's (hot_core never imports ROS): `hot echo` hands over to it.
+status_dict and line read a message without importing its type."""
 import json
 import os
 import sys
 import time
 
-from hot_core.commands._args import non_negative_float, non_negative_int
+from hot_core.arguments import non_negative_float, non_negative_int
 
 END_STATUSES = ("finished", "exhausted", "stopped", "interrupted", "failed")
 LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
@@ -18,6 +19,12 @@ LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 
 def register(sub):
     p = sub.add_parser("echo", help="print milestone progress from the designer's ROS 2 topic")
+    add_arguments(p)
+    p.set_defaults(func=run)
+
+
+def add_arguments(p):
+    """The options of `hot echo` (and of hot_ros.echo, which does the listening)."""
     p.add_argument("--topic", default="hot/progress", help="topic (diagnostic_msgs/DiagnosticStatus; default hot/progress)")
     p.add_argument("--follow", action="store_true",
                    help="keep listening after the run reports its end (e.g. for the next run); Ctrl-C stops")
@@ -25,7 +32,6 @@ def register(sub):
     p.add_argument("--timeout", type=non_negative_float, default=0.0, metavar="SECONDS",
                    help="give up (exit 1) when no message came within this long (0: wait until Ctrl-C)")
     p.add_argument("--json", action="store_true", help="one JSON object per message instead of text")
-    p.set_defaults(func=run)
 
 
 def status_dict(msg) -> dict:
@@ -47,46 +53,17 @@ def line(d: dict) -> str:
 
 
 def run(args):
+    """Hand over to the ROS side (hot_ros.echo), in this process: hot_core never imports ROS."""
     try:
-        import rclpy
-        from diagnostic_msgs.msg import DiagnosticStatus
-        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
-        from rclpy.signals import SignalHandlerOptions
-    except ImportError as exc:
-        print(f"hot echo needs rclpy (ROS 2 Jazzy): {exc}", file=sys.stderr)
+        import importlib.util
+        found = importlib.util.find_spec("rclpy") is not None and importlib.util.find_spec("hot_ros") is not None
+    except ValueError:
+        found = False
+    if not found:
+        print("hot echo needs rclpy (ROS 2 Jazzy) and the hot_ros package", file=sys.stderr)
         return 2
-    from hot_core.stopping import stop_on_signals
-    # Latched like the publisher, so the last progress message arrives even after the fact.
-    qos = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL, reliability=ReliabilityPolicy.RELIABLE)
-    got = []
-
-    def on_msg(msg):
-        d = status_dict(msg)
-        got.append(d)
-        print(json.dumps(d) if args.json else line(d), flush=True)
-
-    rclpy.init(args=None, signal_handler_options=SignalHandlerOptions.NO)
-    stop = stop_on_signals()
-    node = rclpy.create_node("hot_echo")
-    topic = node.resolve_topic_name(args.topic)
-    node.create_subscription(DiagnosticStatus, args.topic, on_msg, qos)
-    print(f"hot echo: waiting for diagnostic_msgs/DiagnosticStatus on {topic} (ROS_DOMAIN_ID "
-          f"{os.environ.get('ROS_DOMAIN_ID', '0')}); start the designer (ros2 run hot_ros designer); "
-          f"Ctrl-C to stop", file=sys.stderr, flush=True)
-    start = time.monotonic()
-    rc = 0
-    try:
-        while not stop.is_set() and rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.1)
-            if args.count and len(got) >= args.count:
-                break
-            if got and not args.follow and got[-1].get("status") in END_STATUSES:
-                break
-            if args.timeout and not got and time.monotonic() - start > args.timeout:
-                print(f"hot echo: no message on {topic} within {args.timeout:g} s", file=sys.stderr)
-                rc = 1
-                break
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return rc
+    argv = [sys.executable, "-m", "hot_ros.echo", "--topic", args.topic, "--count", str(args.count),
+            "--timeout", str(args.timeout)] + (["--follow"] if args.follow else []) + (["--json"] if args.json else [])
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(sys.executable, argv)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from hot_core.commands._args import add_force, default_output, is_design_file, non_negative_int, positive_int, writable
+from hot_core.arguments import add_force, default_output, is_design_file, non_negative_int, positive_int, writable
 from hot_core.optimize import optimizer_names
 
 

@@ -16,7 +16,7 @@ import json
 import math
 import sys
 
-from hot_core.commands._args import DESIGN_HELP, is_design_file
+from hot_core.arguments import DESIGN_HELP, is_design_file
 
 
 def register(sub):

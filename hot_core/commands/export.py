@@ -9,7 +9,7 @@ mesh that is not closed), 2 a bad argument, an existing output, a missing or mal
 import json
 import sys
 
-from hot_core.commands._args import DESIGN_HELP, add_force, design_argument, writable
+from hot_core.arguments import DESIGN_HELP, add_force, design_argument, writable
 
 
 def register(sub):

@@ -1,5 +1,5 @@
 """`hot plot DIR [--out PNG]`: the paper's Fig. 3 for one design run."""
-from hot_core.commands._args import add_force, positive_int, writable
+from hot_core.arguments import add_force, positive_int, writable
 
 
 def register(sub):

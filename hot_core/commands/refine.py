@@ -9,7 +9,7 @@ refused before stage 2 (or one whose stage 1 does not succeed: nothing to refine
 import json
 import sys
 
-from hot_core.commands._args import (DESIGN_HELP, add_force, default_output, design_argument, non_negative_int, note,
+from hot_core.arguments import (DESIGN_HELP, add_force, default_output, design_argument, non_negative_int, note,
                                      positive_int, writable)
 
 

@@ -10,7 +10,7 @@ import json
 import sys
 from pathlib import Path
 
-from hot_core.commands._args import (DESIGN_HELP, add_force, default_output, design_argument, positive_int, size,
+from hot_core.arguments import (DESIGN_HELP, add_force, default_output, design_argument, positive_int, size,
                                      writable)
 
 

@@ -6,7 +6,7 @@ a space swept once, by this command, a design run or a benchmark, is read from t
 import json
 import sys
 
-from hot_core.commands._args import non_negative_int, positive_int
+from hot_core.arguments import non_negative_int, positive_int
 
 
 def register(sub):

@@ -8,6 +8,7 @@ scene and free space is made.
 from __future__ import annotations
 
 import json
+import time
 
 from hot_core.arm.errors import TrajectoryRefused
 
@@ -82,3 +83,23 @@ def execute_design(design, *, task_scene: bool = True, base_pose=None, base_z: f
     if keep:
         out["report"] = report
     return out
+
+
+def arm_verification(task: str, design: dict) -> dict:
+    """The arm's verdict on a success (of stage 1 or stage 2): the Design executed by the
+    arm in its task scene. JSON-ready; stored in the Design's evaluation["arm"]."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        out = execute_design(design, task_scene=True, where=f"{task} design")
+    except Exception as exc:   # a verification that crashes must not stop the run: the success is not verified
+        out = {"success": False, "refused": True, "reason": "error", "message": f"{type(exc).__name__}: {exc}"}
+    ua, s1 = out.get("under_arm") or {}, out.get("stage1") or {}
+    reasons = list(out.get("reasons") or ([f"refused ({out.get('reason')}): {out.get('message')}"]
+                                          if out.get("refused") else []))
+    return {"success": bool(out.get("success")), "refused": bool(out.get("refused")),
+            "reason": "; ".join(reasons), "milestones": out.get("milestones"),
+            "task_success": out.get("task_success"), "tracking_rms_m": out.get("tracking_rms_m"),
+            "tracking_max_m": out.get("tracking_max_m"), "limit_violations": out.get("limit_violations"),
+            "time_stretch": out.get("time_stretch"), "peak_contact_force_n": ua.get("peak_contact_force_n"),
+            "stage1_peak_contact_force_n": s1.get("peak_contact_force_n"),
+            "wall_s": round(time.perf_counter() - t0, 4), "cpu_s": round(time.process_time() - c0, 4)}

@@ -24,6 +24,7 @@ import threading
 import time
 from pathlib import Path
 
+from hot_core.execution import arm_verification
 from hot_core.run.backends import BACKENDS, make_backend
 from hot_core.run.config import run_config
 from hot_core.run.store import RunStore, find_run_dir, store_path
@@ -67,27 +68,6 @@ def reason_key(reason: str) -> str:
         if re.fullmatch(r"[a-z_]+(\.[a-z_]+)+", p):
             return p
     return parts[0][:60] or "invalid"
-
-
-def arm_verification(task: str, design: dict) -> dict:
-    """The arm's verdict on a stage-1 success (issue 12): the Design executed by the
-    arm in its task scene. JSON-ready; stored in the Design's evaluation["arm"]."""
-    from hot_core.execution import execute_design
-    t0, c0 = time.perf_counter(), time.process_time()
-    try:
-        out = execute_design(design, task_scene=True, where=f"{task} design")
-    except Exception as exc:   # a verification that crashes must not stop the run: the success is not verified
-        out = {"success": False, "refused": True, "reason": "error", "message": f"{type(exc).__name__}: {exc}"}
-    ua, s1 = out.get("under_arm") or {}, out.get("stage1") or {}
-    reasons = list(out.get("reasons") or ([f"refused ({out.get('reason')}): {out.get('message')}"]
-                                          if out.get("refused") else []))
-    return {"success": bool(out.get("success")), "refused": bool(out.get("refused")),
-            "reason": "; ".join(reasons), "milestones": out.get("milestones"),
-            "task_success": out.get("task_success"), "tracking_rms_m": out.get("tracking_rms_m"),
-            "tracking_max_m": out.get("tracking_max_m"), "limit_violations": out.get("limit_violations"),
-            "time_stretch": out.get("time_stretch"), "peak_contact_force_n": ua.get("peak_contact_force_n"),
-            "stage1_peak_contact_force_n": s1.get("peak_contact_force_n"),
-            "wall_s": round(time.perf_counter() - t0, 4), "cpu_s": round(time.process_time() - c0, 4)}
 
 
 def _rank(row: dict):

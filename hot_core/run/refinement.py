@@ -63,7 +63,7 @@ def refine_candidate(task: str, design: dict, settings: dict, progress=None) -> 
     record: the refined Design (evaluation: its stage-2 report, certification, the arm's
     verdict; provenance: the stage-1 design), and whether it is a verified tool."""
     from hot_core.design import Design, verification
-    from hot_core.run.design_run import arm_verification
+    from hot_core.execution import arm_verification
     from hot_core.shape.simulate import refine_design
     t0, c0 = time.perf_counter(), time.process_time()
     stage1 = Design.from_dict(design)

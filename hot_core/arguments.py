@@ -17,6 +17,7 @@ design_argument().
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -131,3 +132,17 @@ def design_argument(spec: str):
 def note(text: str) -> None:
     """A line of progress or commentary: on stderr, so stdout stays the result."""
     print(text, file=sys.stderr, flush=True)
+
+
+def key_values(pairs, flag="--evaluator-option") -> dict:
+    """KEY=VALUE arguments as a dict; VALUE parsed as JSON where it can be (a number, a list)."""
+    out = {}
+    for item in pairs:
+        if "=" not in item:
+            raise ValueError(f"{flag} needs KEY=VALUE, got {item!r}")
+        k, v = item.split("=", 1)
+        try:
+            out[k.strip()] = json.loads(v)
+        except json.JSONDecodeError:
+            out[k.strip()] = v
+    return out
