@@ -48,13 +48,17 @@ scene:
         type: slide
         axis: [0, 0, -1]
         range: [0.0, 0.025]            # reference limit [0, 2.5]
-        # A nail the arm can hammer: 19 N of dry friction is more than the arm's compliant wrist
-        # presses with in this task (18 N, the drive's force_cap below), so a press alone never
-        # drives it (tests/tasks/test_hammer_extract_nail.py), and
-        # a blow within the arm's acceleration drives it: the 1 kg moving mass (drive below) at
-        # 0.25 m/s, a 15 cm stroke at 1 Hz under the drive's envelope, sinks it 0.5-2.5 mm; six
-        # blows drive it past the 2 mm the milestone asks (thresholds.down_depth)
-        frictionloss: 19.0
+        # A nail the arm can hammer: 26 N of dry friction is well above what the arm's compliant
+        # wrist presses with in this task (18 N, the drive's force_cap below), so a press alone
+        # never drives it (tests/tasks/test_hammer_extract_nail.py) and only a blow's momentum
+        # does: the 1 kg moving mass (drive below) at 0.2-0.3 m/s, a 10-15 cm stroke within the
+        # drive's envelope, sinks it about 1 mm; blows drive it past the 2 mm the milestone asks
+        # (thresholds.down_depth). At 19 N, 1 N above the press, a moving nail crept on under
+        # the press for tens of ms after a blow in stage 1's drive, which presses at once, and
+        # not under the arm, whose wrist force rises more slowly after the impact: 5 of 16
+        # stage-1 successes lost under the arm (seed 11: 3.8 mm in stage 1 at 1 ms, 1.8 under
+        # the arm); at 26 N the press adds nothing and the two agree (`hot bench arm-tasks`)
+        frictionloss: 26.0
         damping: 10.0                  # N s/m: further loss while it moves
         # The joint's inertia (the nail with the wood it drags). At 0.01 kg the contact with a
         # 1 kg hammer is soft in force terms (MuJoCo's contact is acceleration-based) and the
