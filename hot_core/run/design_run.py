@@ -708,9 +708,14 @@ class DesignRun:
         if not self.progress:
             return None
         from tqdm import tqdm
+        # A run that stops at its first success ends when it finds one, not at its budget: its bar
+        # counts evaluations against the budget but shows no time remaining (it would be the
+        # budget's, hours where the run may take minutes)
+        fmt = ("{desc}: {n_fmt}/{total_fmt} evaluations (budget) [{elapsed}, {rate_fmt}{postfix}]"
+               if self.settings["stop_on_success"] else None)
         return tqdm(total=self.budget, initial=searcher.evaluations, file=sys.stderr, unit="eval",
                     desc=f"hot design {self.settings['task']}", mininterval=float(self.cfg["progress"]["refresh_s"]),
-                    dynamic_ncols=True, smoothing=0.1)
+                    dynamic_ncols=True, smoothing=0.1, bar_format=fmt)
 
     def _end_bar(self, bar, searcher, status):
         """A run that stops before its budget ends its bar saying why, not at "0% 5/2000" with an ETA."""

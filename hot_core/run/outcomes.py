@@ -43,8 +43,9 @@ CREATE INDEX IF NOT EXISTS outcomes_task ON outcomes (task, digest);
 # result fields that describe one execution of a job, not the evaluation's outcome
 _RUN_FIELDS = ("proposal_id", "worker", "wall_s", "started_at", "finished_at", "cached")
 
-# hot_core's parts above the evaluation: their code does not change what an evaluation returns
-_NOT_EVALUATION = ("run", "search", "commands", "benchmarks", "space", "cli.py")
+# hot_core's parts no evaluation runs (the search, the CLI, stage 2, rendering): their code does
+# not change what an evaluation returns, so a change there keeps the store
+_NOT_EVALUATION = ("run", "search", "commands", "benchmarks", "space", "shape", "cli.py", "arguments.py", "render.py")
 
 
 def default_path() -> Path:
