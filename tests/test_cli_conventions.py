@@ -1,4 +1,4 @@
-"""The conventions every `hot` command follows (hot_core/commands/_args.py, hot --help):
+"""The conventions every `hot` command follows (hot_core/arguments.py, hot --help):
 numbers out of range are refused before any work (exit 2, the argument named, one line);
 outputs never replace an existing file without --force (exit 2, the file untouched); exit 0
 done, 1 the task not achieved, 2 a user error."""
@@ -9,7 +9,14 @@ import pytest
 from hot_core.cli import build_parser, main
 from hot_core.design import Design
 from hot_core.run import DesignRun
-from hot_core.tasks import reference_design
+from hot_core.tasks import load_task, reference_design
+from task_path import TASKS, any_simulated_task, rollout_steps, simulated_tasks, stored_action
+
+TASK = any_simulated_task()      # the cheapest simulated task on the task path
+# the one whose reference tool one optimization step leaves unsolved: the longest rollouts
+UNSOLVED = max((n for n in simulated_tasks() if "reference_tool" in load_task(n).cfg), key=lambda n: (rollout_steps(n), n))
+# a task whose space is too large to sweep exactly (hot space asks for --estimate)
+LARGE = max(TASKS, key=lambda n: (load_task(n).cfg["grammar"]["max_head_links"], n))
 
 UNTOUCHED = b"an earlier result\n"
 
@@ -29,18 +36,18 @@ def hot(argv, capsys):
 NUMBERS = [
     (["space", "holding", "--estimate", "-5"], "--estimate must be at least 1, got -5"),
     (["space", "holding", "--max-head-links", "0"], "--max-head-links must be at least 1"),
-    (["evaluate", "torque_bolt", "--budget", "0"], "--budget must be at least 1, got 0"),
-    (["evaluate", "torque_bolt", "--budget", "-3"], "--budget must be at least 1, got -3"),
-    (["evaluate", "torque_bolt", "--seed", "-1"], "--seed must be 0 or more"),
+    (["evaluate", TASK, "--budget", "0"], "--budget must be at least 1, got 0"),
+    (["evaluate", TASK, "--budget", "-3"], "--budget must be at least 1, got -3"),
+    (["evaluate", TASK, "--seed", "-1"], "--seed must be 0 or more"),
     (["design", "holding", "--budget", "0"], "--budget must be at least 1"),
     (["design", "holding", "--workers", "-2"], "--workers must be 0 or more"),
     (["design", "holding", "--lag", "0"], "--lag must be at least 1"),
     (["design", "holding", "--timeout", "0"], "--timeout must be a number above 0"),
     (["plot", "runs/x", "--window", "0"], "--window must be at least 1"),
-    (["refine", "torque_bolt", "--budget", "-1"], "--budget must be at least 1, got -1"),
-    (["render", "torque_bolt", "--fps", "0"], "--fps must be at least 1"),
-    (["render", "torque_bolt", "--frames", "-4"], "--frames must be at least 1"),
-    (["render", "torque_bolt", "--size", "0x64"], "--size must be WIDTHxHEIGHT"),
+    (["refine", TASK, "--budget", "-1"], "--budget must be at least 1, got -1"),
+    (["render", TASK, "--fps", "0"], "--fps must be at least 1"),
+    (["render", TASK, "--frames", "-4"], "--frames must be at least 1"),
+    (["render", TASK, "--size", "0x64"], "--size must be WIDTHxHEIGHT"),
     (["echo", "--count", "-1"], "--count must be 0 or more"),
     (["echo", "--timeout", "-0.5"], "--timeout must be a number of 0 or more"),
     (["bench", "search", "toy", "--seeds", "0"], "--seeds must be at least 1"),
@@ -48,7 +55,7 @@ NUMBERS = [
     (["bench", "evaluate", "holding", "--random", "-1"], "--random must be 0 or more"),
     (["bench", "evaluate", "holding", "--budget", "0"], "--budget must be at least 1"),
     (["bench", "arm", "--repeat", "0"], "--repeat must be at least 1"),
-    (["evaluate", "torque_bolt", "--budget", "many"], "--budget must be an integer, got 'many'"),
+    (["evaluate", TASK, "--budget", "many"], "--budget must be an integer, got 'many'"),
 ]
 
 
@@ -63,7 +70,7 @@ def test_a_number_out_of_range_is_one_line_and_exit_2(argv, message, capsys, tmp
 
 def test_the_demo_refuses_a_number_out_of_range_in_its_settings(tmp_path, capsys):
     cfg = tmp_path / "demo.yaml"
-    cfg.write_text("task: torque_bolt\nworkers: 1\nbudget: 0\ncalibration: 2\nseed: 0\n")
+    cfg.write_text(f"task: {TASK}\nworkers: 1\nbudget: 0\ncalibration: 2\nseed: 0\n")
     code, _, err = hot(["demo", "--config", str(cfg), "--out", str(tmp_path / "out")], capsys)
     assert code == 2 and "budget" in err and "must be at least 1, got 0" in err
     assert not (tmp_path / "out").exists()
@@ -85,7 +92,7 @@ def _existing(path):
 
 
 def _stored_design(tmp_path, name="tb.design.json"):
-    d = reference_design("torque_bolt")
+    d = reference_design(TASK)
     path = tmp_path / name
     d.to_json(path)
     return path
@@ -102,11 +109,11 @@ def test_the_default_output_is_beside_the_input_and_never_over_a_file(command, t
 
 
 @pytest.mark.parametrize("argv,flag", [
-    (["evaluate", "torque_bolt", "--out", "{f}"], "--out"),
-    (["refine", "torque_bolt", "--out", "{f}"], "--out"),
-    (["render", "torque_bolt", "--arm", "--out", "{f}"], "--out"),
-    (["export", "torque_bolt", "--stl", "{f}"], "--stl"),
-    (["export", "torque_bolt", "--stl", "{d}/new.stl", "--obj", "{f}"], "--obj"),
+    (["evaluate", TASK, "--out", "{f}"], "--out"),
+    (["refine", TASK, "--out", "{f}"], "--out"),
+    (["render", TASK, "--arm", "--out", "{f}"], "--out"),
+    (["export", TASK, "--stl", "{f}"], "--stl"),
+    (["export", TASK, "--stl", "{d}/new.stl", "--obj", "{f}"], "--obj"),
 ])
 def test_an_output_given_is_never_written_over(argv, flag, tmp_path, capsys):
     target = _existing(tmp_path / ("old.mp4" if "render" in argv else "old.json"))
@@ -118,15 +125,15 @@ def test_an_output_given_is_never_written_over(argv, flag, tmp_path, capsys):
 
 def test_the_reference_tools_default_output_is_under_runs(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    target = _existing(tmp_path / "runs" / "torque_bolt_reference.evaluated.design.json")
-    code, _, err = hot(["evaluate", "torque_bolt"], capsys)
-    assert code == 2 and "runs/torque_bolt_reference.evaluated.design.json exists" in err
+    target = _existing(tmp_path / "runs" / f"{TASK}_reference.evaluated.design.json")
+    code, _, err = hot(["evaluate", TASK], capsys)
+    assert code == 2 and f"runs/{TASK}_reference.evaluated.design.json exists" in err
     assert target.read_bytes() == UNTOUCHED
 
 
 def test_export_writes_over_a_file_with_force(tmp_path, capsys):
     target = _existing(tmp_path / "t.stl")
-    code, _, _ = hot(["export", "torque_bolt", "--stl", str(target), "--force"], capsys)
+    code, _, _ = hot(["export", TASK, "--stl", str(target), "--force"], capsys)
     assert code == 0 and target.read_bytes() != UNTOUCHED and target.stat().st_size > 1000
 
 
@@ -161,21 +168,22 @@ def test_design_refuses_a_folder_that_holds_a_run(tmp_path, capsys):
 # ---------------------------------------------------------------- exit status
 
 def test_evaluate_exits_0_for_a_tool_that_succeeds_and_1_for_one_that_does_not(tmp_path, capsys):
-    code, out, _ = hot(["evaluate", "torque_bolt", "--json", "--out", str(tmp_path / "ok.json")], capsys)
+    code, out, _ = hot(["evaluate", TASK, "--json", "--out", str(tmp_path / "ok.json")], capsys)
     assert code == 0 and json.loads(out)["success"] is True
     # one simulation step of optimization: the tool is not solved
-    code, out, _ = hot(["evaluate", "torque_bolt", "--budget", "1", "--json", "--out", str(tmp_path / "no.json")],
+    code, out, _ = hot(["evaluate", UNSOLVED, "--budget", "1", "--json", "--out", str(tmp_path / "no.json")],
                        capsys)
     assert code == 1 and json.loads(out)["success"] is False
     assert Design.from_json(tmp_path / "no.json").evaluation["success"] is False   # still written
 
 
 def test_evaluate_takes_a_design_file_as_its_positional(tmp_path, capsys):
-    source = _stored_design(tmp_path)
+    source = tmp_path / "tb.design.json"
+    reference_design(UNSOLVED).to_json(source)
     code, out, _ = hot(["evaluate", str(source), "--budget", "1", "--json"], capsys)
     assert code == 1
     written = tmp_path / "tb.evaluated.design.json"
-    assert json.loads(out)["design"] == str(written) and Design.from_json(written).task == "torque_bolt"
+    assert json.loads(out)["design"] == str(written) and Design.from_json(written).task == UNSOLVED
     code, _, err = hot(["evaluate", str(source), "--design", "reference"], capsys)
     assert code == 2 and "not both" in err
 
@@ -194,19 +202,19 @@ def test_user_errors_exit_2(tmp_path, capsys):
             (["evaluate", "no_such_task"], "unknown task 'no_such_task'"),
             (["refine", str(bad)], "not valid JSON"),
             (["render", str(tmp_path / "missing.json")], "no such Design file"),
-            (["export", "torque_bolt", "--stl", str(tmp_path / "t.txt"), "--obj", str(tmp_path / "t.txt")],
+            (["export", TASK, "--stl", str(tmp_path / "t.txt"), "--obj", str(tmp_path / "t.txt")],
              "different files"),
-            (["render", "torque_bolt", "--out", str(tmp_path / "t.avi")], "unsupported format"),
-            (["space", "scoop_balls"], "--estimate")):
+            (["render", TASK, "--out", str(tmp_path / "t.avi")], "unsupported format"),
+            (["space", LARGE], "--estimate")):
         code, _, err = hot(argv, capsys)
         assert code == 2 and message in err, (argv, err)
 
 
 def test_execute_takes_a_task_name_and_names_the_file_in_json_errors(tmp_path, capsys):
-    code, out, _ = hot(["execute", "torque_bolt", "--json"], capsys)
+    code, out, _ = hot(["execute", TASK, "--json"], capsys)
     got = json.loads(out)
-    assert code == 0 and got["design"] == "torque_bolt" and got["task"] == "torque_bolt" and got["scene"] == "task"
-    assert got["milestones"] == got["milestones_total"] == 3
+    assert code == 0 and got["design"] == TASK and got["task"] == TASK and got["scene"] == "task"
+    assert got["milestones"] == got["milestones_total"] == len(load_task(TASK).milestones)
     bad = tmp_path / "bad.json"
     bad.write_text("{not json")
     for spec, message in ((str(bad), "not valid JSON"), (str(tmp_path / "missing.json"), "no such Design file"),
@@ -218,9 +226,8 @@ def test_execute_takes_a_task_name_and_names_the_file_in_json_errors(tmp_path, c
 
 
 def test_refine_writes_beside_its_input_and_reports_the_loss_it_keeps(tmp_path, capsys):
-    from test_render_arm import STORED
-    d = reference_design("torque_bolt")
-    d.action = {"values": STORED["torque_bolt"]["values"]}
+    d = reference_design(TASK)
+    d.action = {"values": stored_action(TASK)}
     source = tmp_path / "tb.design.json"
     d.to_json(source)
     code, out, err = hot(["refine", str(source), "--budget", "2000"], capsys)

@@ -46,11 +46,24 @@ def g3():
 def test_published_small_grammar_counts():
     # the reference implementation's published counts: 1 and 2 head links, one group, the full
     # library, three modes
-    one = count_space(load_task("holding").grammar()).summary()
+    # library, three modes; it keeps tools whose panels meet by a seam line only (one_piece off)
+    one = count_space(load_task("holding").grammar(one_piece=False)).summary()
     assert (one["terminals"], one["nodes"], one["edges"]) == (120, 364, 363)
-    two = count_space(load_task("holding").grammar(max_head_links=2)).summary()
+    two = count_space(load_task("holding").grammar(max_head_links=2, one_piece=False)).summary()
     assert (two["terminals"], two["nodes"], two["edges"]) == (10992, 93436, 112731)
     assert two["dead_nodes"] == 0
+
+
+def test_one_piece_drops_exactly_the_seam_joined_tools():
+    g = load_task("holding").grammar(max_head_links=2)
+    ours = count_space(g).summary()
+    space = Space.for_task("holding", max_head_links=2, one_piece=False)
+    rg = space.grammar
+    handle = rg.initial_state("roll")[3][0][0]
+    n = space.terminal_count()
+    refused = sum(1 for i in range(n) if not rg.one_piece(handle, space.terminal_at(i).state[2]))
+    assert n == count_space(rg).summary()["terminals"] and 0 < refused < n
+    assert n - refused == ours["terminals"]
 
 
 def test_action_labels_match_reference(g3):
@@ -150,19 +163,30 @@ def test_two_orders_one_key(g3):
 
 
 def _brute_force(g, mode="roll"):
-    """All construction sequences, no merging during the walk; dedup by canonical key at the end."""
+    """All construction sequences, no merging during the walk; dedup by canonical key at the end.
+    Counts the productive part only (states from which some terminal is reachable), as the sweep."""
     nodes, terminals = set(), set()
     edges = set()
+    productive = {}
 
-    def walk(state):
-        nodes.add(state)
+    def walk(state) -> bool:
+        if state in productive:
+            return productive[state]
+        live = False
         for _, child in g.transitions(state):
-            edges.add((state, child))
             if child[0] == "T":
                 terminals.add(child)
                 nodes.add(child)
+                ok = True
             else:
-                walk(child)
+                ok = walk(child)
+            if ok:
+                edges.add((state, child))
+                live = True
+        productive[state] = live
+        if live:
+            nodes.add(state)
+        return live
     walk(g.initial_state(mode))
     return len(terminals), len(nodes), len(edges)
 

@@ -10,16 +10,17 @@ import numpy as np
 import pytest
 from processes import ROOT, repo_env
 
-from hot_core.tasks import reference_design
+from task_path import any_simulated_task, stored_design
 
-STORED = json.loads((Path(__file__).parent / "test_tasks_reference_actions.json").read_text())
+from hot_core.tasks import load_task
+
+TASK = any_simulated_task()
 
 
-def stored_torque_bolt(tmp_path) -> Path:
-    d = reference_design("torque_bolt")
-    d.action = {"values": STORED["torque_bolt"]["values"]}
-    path = tmp_path / "tb.design.json"
-    d.to_json(path)
+def stored(tmp_path) -> Path:
+    """The cheapest task's reference tool with its stored action, as a Design file."""
+    path = tmp_path / f"{TASK}.design.json"
+    stored_design(TASK).to_json(path)
     return path
 
 
@@ -36,10 +37,11 @@ def run(args, timeout=110):
 def test_render_arm_gif_of_the_execution(tmp_path):
     import imageio.v2 as imageio
     out = tmp_path / "arm.gif"
-    p = run(["-m", "hot_core.cli", "render", str(stored_torque_bolt(tmp_path)), "--arm", "--out", str(out),
+    p = run(["-m", "hot_core.cli", "render", str(stored(tmp_path)), "--arm", "--out", str(out),
              "--size", "128x64", "--fps", "8", "--json"])
     got = json.loads(p.stdout)
-    assert got["arm"] is True and got["success"] is True and got["milestones"] == got["milestones_total"] == 3
+    assert got["arm"] is True and got["success"] is True
+    assert got["milestones"] == got["milestones_total"] == len(load_task(TASK).milestones)
     assert out.read_bytes()[:6] == b"GIF89a"
     frames = [np.asarray(f)[..., :3].astype(int) for f in imageio.mimread(out)]
     # (the GIF writer merges identical frames, as at the end, where the arm settles, into one)
@@ -47,15 +49,15 @@ def test_render_arm_gif_of_the_execution(tmp_path):
     # the arm moves: most consecutive frames differ, and the last is far from the first
     changed = [np.abs(a - b).mean() > 0.1 for a, b in zip(frames, frames[1:])]
     assert sum(changed) > len(changed) / 2 and np.abs(frames[-1] - frames[0]).mean() > 1.0
-    # the contact view keeps the tool and the bolt in sight (hot_core.render.visible_fraction)
+    # the contact view keeps the tool and the scene's moving parts in sight (hot_core.render.visible_fraction)
     views = got["views"]
-    assert set(views) == {"arm", "contact"} and views["contact"]["lookat"] == [0.215, 0.0, 0.0]
+    assert set(views) == {"arm", "contact"} and views["contact"]["lookat"] == load_task(TASK).cfg["render"]["lookat"]
     assert views["contact"]["in_sight"] > 0.5 and views["arm"]["in_sight"] > 0.3
 
 
 @pytest.mark.timeout(120)
 def test_the_demo_leaves_a_video_of_the_arm(tmp_path):
-    design = stored_torque_bolt(tmp_path)
+    design = stored(tmp_path)
     p = run(["-c", "import sys; from hot_core.design import Design; from hot_core.commands.demo import render_arm; "
                    "print(render_arm(Design.from_json(sys.argv[1]), sys.argv[2]))", str(design), str(tmp_path)],
             timeout=115)
@@ -69,7 +71,7 @@ def test_the_demo_leaves_a_video_of_the_arm(tmp_path):
 def test_recording_the_execution_for_a_render_changes_no_result(tmp_path):
     from hot_core.design import Design
     from hot_core.execution.task_scene import execute_in_task
-    design = Design.from_json(stored_torque_bolt(tmp_path))
+    design = Design.from_json(stored(tmp_path))
     plain = execute_in_task(None, design)
     watched = execute_in_task(None, design, keep=True, record_interval_s=0.1)
     observer = watched.pop("observer")
