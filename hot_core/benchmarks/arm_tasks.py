@@ -19,17 +19,40 @@ import sys
 from collections import Counter
 from concurrent.futures import ProcessPoolExecutor
 
+from hot_core.arguments import positive_int
+
 def register(sub):
     p = sub.add_parser("arm-tasks", help="success kept under RM75-B execution in the task scene, over seeds")
     p.add_argument("--tasks", nargs="+", default=None, metavar="TASK",
                    help="tasks to run (default: every task with a reference tool on the task path)")
-    p.add_argument("--seeds", type=int, default=6, help="stage-1 seeds per task (0 .. N-1)")
-    p.add_argument("--workers", type=int, default=2, help="processes (one case each)")
+    p.add_argument("--seeds", type=positive_int, default=6, help="stage-1 seeds per task (0 .. N-1)")
+    p.add_argument("--workers", type=positive_int, default=2, help="processes (one case each)")
     p.add_argument("--also-at", nargs="+", default=[], metavar="STEP", type=_step,
                    help="execute every stage-1 success again at these steps (sim, certify or seconds, "
                         "config/arm.yaml task_scene.timestep): is the arm's verdict the same at each?")
+    p.add_argument("--also-accel", nargs="+", default=[], metavar="SCALE", type=_scale,
+                   help="execute every stage-1 success again with the arm's joint acceleration and jerk limits "
+                        "scaled (config/arm.yaml joints: [EST] figures), e.g. 0.5: does the verdict hold?")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
+
+
+def _scale(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        v = -1.0
+    if not v > 0:
+        raise argparse.ArgumentTypeError(f"a scale is a positive number, not {text!r}")
+    return v
+
+
+def accel_scaled(cfg, scale: float):
+    """The arm's config with its joint acceleration and jerk limits times `scale`."""
+    j = cfg.raw["joints"]
+    return cfg.with_overrides({"joints": {
+        "acceleration_limit_rad_s2": [float(a) * scale for a in j["acceleration_limit_rad_s2"]],
+        "jerk_limit_rad_s3": [float(a) * scale for a in j["jerk_limit_rad_s3"]]}})
 
 
 def _step(text: str):
@@ -42,7 +65,7 @@ def _step(text: str):
         raise argparse.ArgumentTypeError(f"a step is sim, certify or seconds, not {text!r}") from None
 
 
-def one_case(task: str, seed: int, also_at: tuple = ()) -> dict:
+def one_case(task: str, seed: int, also_at: tuple = (), also_accel: tuple = ()) -> dict:
     from hot_core.evaluate import evaluate
     from hot_core.execution.task_scene import execute_in_task
     from hot_core.tasks import load_task
@@ -83,6 +106,17 @@ def one_case(task: str, seed: int, also_at: tuple = ()) -> dict:
             other = execute_in_task(task, d, cfg=base.with_overrides({"task_scene": {"timestep": step}}))
             row["also_at"][str(step)] = {"timestep_s": other.get("timestep_s"), "success": bool(other.get("success")),
                                          "reasons": list(other.get("reasons") or [])}
+    if also_accel:
+        # the same action under an arm whose [EST] acceleration and jerk limits are scaled: stage 1's
+        # envelope stays the 1x arm's, so a lower limit makes the arm slower than the design
+        from hot_core.arm.config import load_arm_config
+        base = load_arm_config()
+        row["also_accel"] = {}
+        for scale in also_accel:
+            other = execute_in_task(task, d, cfg=accel_scaled(base, scale))
+            row["also_accel"][f"{scale:g}"] = {"success": bool(other.get("success")),
+                                               "time_stretch": other.get("time_stretch"),
+                                               "reasons": list(other.get("reasons") or [])}
     return row
 
 
@@ -131,7 +165,10 @@ def _summary(task: str, rows: list) -> dict:
             "median_arm_setpoint_error_max_m": med("arm_setpoint_error_max_m"),
             "median_tool_path_error_rms_m": med("tool_path_error_rms_m"),
             "max_tool_path_error_m": top("tool_path_error_max_m"),
-            "failures": dict(why), "also_at": also}
+            "failures": dict(why), "also_at": also,
+            "also_accel": {k: {"kept": sum(1 for r in ideal if r.get("also_accel", {}).get(k, {}).get("success")),
+                               "of": sum(1 for r in ideal if k in r.get("also_accel", {}))}
+                           for k in sorted({k for r in ideal for k in r.get("also_accel", {})})} or None}
 
 
 def run(args):
@@ -153,7 +190,7 @@ def run(args):
     # never fork: the parent may hold rclpy or MuJoCo threads (a forked child then crashed importing matplotlib)
     import multiprocessing
     with ProcessPoolExecutor(max_workers=max(1, args.workers), mp_context=multiprocessing.get_context("forkserver")) as pool:
-        futures = [pool.submit(one_case, t, s, tuple(args.also_at)) for t, s in cases]
+        futures = [pool.submit(one_case, t, s, tuple(args.also_at), tuple(args.also_accel)) for t, s in cases]
         for i, f in enumerate(futures, 1):
             r = f.result()
             rows.append(r)
@@ -185,4 +222,6 @@ def run(args):
             steps = ", ".join(f"{x * 1e3:g} ms" for x in a["steps"])
             print(f"{'':<20}   kept at every step ({steps} too): {a['kept_at_every_step']}; "
                   f"verdict flips on seeds {a['flipped_seeds'] or 'none'}")
+        for k, v in (s.get("also_accel") or {}).items():
+            print(f"{'':<20}   at {k}x the arm's acceleration and jerk: kept {v['kept']} of {v['of']}")
     return 0

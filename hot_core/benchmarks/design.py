@@ -26,6 +26,7 @@ import sys
 import time
 from pathlib import Path
 
+from hot_core.arguments import non_negative_int, positive_int
 from hot_core.search import METHODS
 from hot_core.search.config import search_config
 
@@ -36,14 +37,14 @@ def register(sub):
     p.add_argument("task", help="task name (config/tasks/<task>.yaml)")
     p.add_argument("--methods", default=",".join(cfg["methods"]),
                    help=f"comma-separated, from {', '.join(METHODS)} (random: from the measured density)")
-    p.add_argument("--seeds", type=int, default=int(cfg["seeds"]), help="design runs per method (seeds 0..K-1)")
-    p.add_argument("--seed-offset", type=int, default=0)
-    p.add_argument("--budget", type=int, default=int(cfg["budget"]), help="evaluations per run before it gives up")
-    p.add_argument("--calibration", type=int, default=int(cfg["calibration"]),
+    p.add_argument("--seeds", type=positive_int, default=int(cfg["seeds"]), help="design runs per method (seeds 0..K-1)")
+    p.add_argument("--seed-offset", type=non_negative_int, default=0)
+    p.add_argument("--budget", type=positive_int, default=int(cfg["budget"]), help="evaluations per run before it gives up")
+    p.add_argument("--calibration", type=non_negative_int, default=int(cfg["calibration"]),
                    help="uniform random evaluations that open every run")
-    p.add_argument("--density", type=int, default=int(cfg["density"]), metavar="N",
+    p.add_argument("--density", type=non_negative_int, default=int(cfg["density"]), metavar="N",
                    help="uniform draws that measure random search's success density (0: skip)")
-    p.add_argument("--workers", type=int, default=None, help="workers per run (default: config/run.yaml)")
+    p.add_argument("--workers", type=non_negative_int, default=None, help="workers per run (default: config/run.yaml)")
     p.add_argument("--grammar", action="append", default=[], metavar="KEY=VALUE",
                    help="override a task grammar limit for a smaller space, e.g. max_head_links=2 (repeatable)")
     p.add_argument("--out", default=None, metavar="DIR", help="where the runs live (default: bench/design-TASK)")
