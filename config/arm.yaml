@@ -4,8 +4,7 @@
 # hot_core.arm.config converts them once on load.
 #
 # Sources:
-#   [RM]  RealMan RM75-B published specifications (datasheet and URDF), as
-#         collected in shared/reference/platform_notes.md "RealMan RM75-B".
+#   [RM]  RealMan RM75-B published specifications (datasheet and URDF).
 #   [EST] our own estimate; the reasoning is written next to the number.
 version: 1
 
@@ -159,7 +158,7 @@ timing:
   deviation_probe_m: 0.06
 
 execution:
-  timestep_s: 0.002                 # the task scenes' step (DESIGN: contact tuned at 2 ms)
+  timestep_s: 0.002                 # the task scenes' step (their contact parameters are tuned at 2 ms)
   settle_s: 0.2                     # hold the last set-point this long before measuring the end
   # Computed-torque feed-forward (mj_inverse of the plan on the arm and tool
   # alone) plus joint PD, clipped at the effort limits. The PD is what resists
@@ -175,7 +174,7 @@ execution:
   # through the compliant wrist), where PD alone would yield kp^-1 of the load torque
   # (33 N at the tool: 7 mm). 50 ms time constant, slow against the PD loop.
   integral_rate_per_s: 20.0
-  tracking_rms_tolerance_m: 0.002   # issue 7 target (goal 0.001)
+  tracking_rms_tolerance_m: 0.002   # the tolerance a success needs (the aim is 0.001)
   tracking_max_tolerance_m: 0.005
   velocity_violation_tolerance: 1.0e-6   # fraction over a published limit that counts as a violation
 
@@ -211,7 +210,7 @@ compliant_wrist:
   # rigidly. Stage 1 holds the tool with a compliant, force-limited drive
   # (hot_core/sim: config/tasks/*.yaml `drive`); a stiff arm pressing the same
   # path into a table or a nail met 94-217 N where the drive met at most 40 N
-  # (README, issue 7). The wrist gives the arm the drive's compliance: three
+  # (README "Arm execution"). The wrist gives the arm the drive's compliance: three
   # slides along the handle frame and one hinge about the drive's rotation axis,
   # each a servo at zero with this stiffness (kp), damping (kv), force limit and
   # armature: the hinge's is a rotor on it; the slides' is the unit's moving mass
@@ -274,8 +273,8 @@ compliant_wrist:
   # of 13 lost to tracking), and at 25 N / 5 N m it kept 13 of 15 but a single cube then sweeps
   # both balls in (tests/test_degenerate_tools.py), so neither is taken; with the raw set-points
   # (setpoints) all 13 keep the task and 11 the tracking tolerance, 13 with force_limit_max
-  # above: SweepBalls used setpoints (ninth session; since the tenth the filtered set-points and,
-  # since the eleventh, its limits in the drive's frame: config/tasks/sweep_balls.yaml).
+  # above. SweepBalls follows the filtered set-points, with its slide limits in the drive's frame
+  # (config/tasks/sweep_balls.yaml says why).
   # ScoopBalls keeps 15 of 15 with tool_path (15 with filtered_setpoints).
   # A task's YAML may also place the slides' force limits in its drive's frame (arm:
   # {wrist_limits: task_frame}; default wrist, along the slides, which roll with joint 7):

@@ -1,11 +1,11 @@
 # Stage 2: cage deformation of head primitives, validity filters, refinement
 # schedule and mesh export. SI units (metres) unless a key says otherwise.
 # "normalized" means divided by the primitive's longest full side (its
-# reference length), as the reference implementation does (hot_facts 6.1).
+# reference length), as the reference implementation does.
 version: 1
 
 validity:
-  # Largest displacement of any cage corner, normalized (hot_facts 6.2).
+  # Largest displacement of any cage corner, normalized (the reference implementation's bound).
   max_normalized_displacement: 0.125
   # Planarity of connected faces: distance of a corner from the plane of the
   # other three, normalized (reference constraint tolerance 1e-8).

@@ -269,8 +269,8 @@ def _head_problem(tg, bodies, i, q, tol) -> str:
 
 
 def _butt_joint(lib, child: str, parent: str) -> bool:
-    """The grammar joins these two edge to edge (hot_facts 1.4, edge-corner butt joint: a panel on
-    a panel's edge), so the child touches its parent along a seam line, not a face."""
+    """The grammar joins these two edge to edge (the reference implementation's edge-corner butt
+    joint: a panel on a panel's edge), so the child touches its parent along a seam line, not a face."""
     profiles = {p.edge_profile for p in lib.assets[parent].out_docks if p.edge_profile}
     return any(p.edge_profile in profiles for p in lib.assets[child].in_docks if p.edge_profile)
 

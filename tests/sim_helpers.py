@@ -54,7 +54,7 @@ def replayed_handle(task, values):
 
 
 def kept_under_arm(task, design):
-    """Issue 7's bar for a reference tool's stored success: the RM75-B, executing it in the task
+    """The bar for a reference tool's stored success under the arm: the RM75-B, executing it in the task
     scene, keeps every milestone within the tracking and limit bars."""
     from hot_core.execution.task_scene import execute_in_task
     r = execute_in_task(task, design)

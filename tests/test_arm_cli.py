@@ -89,7 +89,7 @@ def test_bench_arm_tasks_json(capsys):
     assert row["ideal_success"] is True
     assert s["kept_under_arm"] == int(bool(row["success"]))
     assert row["limit_violations"] == 0 and row["arm_scene_overlaps"] == 0
-    # the tool meets the scene through the compliant wrist: no harder than in stage 1 (issue 12)
+    # the tool meets the scene through the compliant wrist: no harder than in stage 1 (the 1.5x bar)
     assert row["stage1_peak_force_n"] > 0 and row["arm_peak_force_n"] <= 1.5 * row["stage1_peak_force_n"]
     assert s["max_force_ratio"] == row["force_ratio"]
     (again,) = row["also_at"].values()

@@ -19,7 +19,7 @@ def circle_report():
 def test_reachable_path_is_tracked_within_a_millimetre(circle_report):
     r = circle_report
     assert r.success, r.reasons
-    assert r.tracking_rms_m <= 1e-3          # issue target 2 mm, goal 1 mm
+    assert r.tracking_rms_m <= 1e-3          # the tolerance is 2 mm, the aim 1 mm
     assert r.tracking_max_m <= 2e-3
     assert r.orientation_max_rad < np.radians(0.5)
     assert r.n_points == 401

@@ -1,4 +1,4 @@
-"""Arm-verified successes (issue 12): in a design run a stage-1 success counts only once
+"""Arm-verified successes: in a design run a stage-1 success counts only once
 the arm has executed it in its task scene; one the arm loses is stored with its reason,
 the searcher sees no success, and the search goes on."""
 import json

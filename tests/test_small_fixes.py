@@ -1,4 +1,4 @@
-"""Small things a user trips on (issue 13), each checked where it is decided."""
+"""Small things a user trips on, each checked where it is decided."""
 import json
 import numpy as np
 import pytest

@@ -4,7 +4,7 @@ reference action in stage 1's model, on every simulated task on the task path; w
 friction solver matters in the arm's combined model too (the bolt task's seated bolt: its own
 test in tests/tasks/). At 100 noslip iterations the arm's model was not converged: the bolt
 task's jaw wedged deeper on the bolt head once the turn slowed and the peak contact force under
-the arm read 1.32x stage 1's on this action, 1.13x at 300 or more iterations (README, issue 12)."""
+the arm read 1.32x stage 1's on this action, 1.13x at 300 or more iterations (README "What the simulator promised")."""
 import numpy as np
 import pytest
 from sim_helpers import tighter

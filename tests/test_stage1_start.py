@@ -1,4 +1,4 @@
-"""Stage 1's start (issue 11's ablation): 'kinematic' begins each stage at the task's IK target
+"""Stage 1's start (an ablation option): 'kinematic' begins each stage at the task's IK target
 or scripted guess, 'zero' at holding the previous pose; the Design records which."""
 import numpy as np
 import pytest

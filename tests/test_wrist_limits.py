@@ -1,4 +1,4 @@
-"""The compliant wrist's force limits may lie in the task drive's frame (issue 12): the drive's
+"""The compliant wrist's force limits may lie in the task drive's frame: the drive's
 slides hang in the task's root frame and do not roll, the wrist's slides roll with joint 7. A
 task that asks for it (arm.wrist_limits: task_frame) gets the drive's force box on the arm."""
 import dataclasses
@@ -86,7 +86,7 @@ def test_the_arm_carries_the_weight_the_wrist_springs_are_preloaded_for():
     the arm behind them carries that weight, as it carries a real compliance unit: held still,
     each joint pushes what the plan's rigid model (tool and moving mass) needs, and the wrist
     does not sag. MuJoCo's body gravcomp on the tool would have lifted the weight off the arm's
-    joints as well (the tenth session's model: 5.9 N m less at joint 2 here, 2.9 at joint 6)."""
+    joints as well (a model that used it had 5.9 N m less at joint 2 here, 2.9 at joint 6)."""
     from hot_core.arm.execute import feedforward, run_servo, servo_commands
     cfg = load_arm_config()
     wrist = Wrist.from_config(cfg)

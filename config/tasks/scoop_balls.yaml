@@ -145,7 +145,7 @@ search:
   terminal_estimate: {terminals: 167118755, stderr: 1125580, source: "hot space scoop_balls --estimate 400000 --estimator superset --seed 1 --json"}
 render: {lookat: [0.13, 0.065, -0.06], distance: 0.26, azimuth: 130.0, elevation: -30.0}   # hot render's offscreen camera (metres, degrees)
 
-# ---- reference tool (hot_facts.md section 4), in the Design structure format ----
+# ---- reference tool (the reference implementation's), in the Design structure format ----
 # read by hot_core.design.reference_design; checked by hot_core.validate on load
 # open box scoop: a base panel on the end cap and three panels butt-joined on its edges
 # (the side walls meet the base along a seam line; the floor's faces hold them)

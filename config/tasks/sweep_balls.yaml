@@ -57,7 +57,7 @@ mount:
 # compliant_wrist.force_limit_max: 25 N per slide, 5 N m). At 40 N / 10 N m the wrist, capped,
 # pressed the panel with less than stage 1 had, and the arm lost three of 29 stage-1 successes
 # of seeds 0-31 (a sweep falling short, a ball still rolling, joint 5 saturated at 10 N m with
-# 10 mm of tracking lost); at the wrist's numbers it keeps all 29 (README, issue 12).
+# 10 mm of tracking lost); at the wrist's numbers it keeps all 29 (README "What the simulator promised").
 drive:
   slide: {armature: 1.0, kp: 1600.0, kv: 80.0, force_limit: 25.0}
   hinge: {armature: 0.05, kp: 80.0, kv: 4.0, force_limit: 5.0}
@@ -74,7 +74,7 @@ action:
   # of the tool swings it, and the elbow (joint 4) carries that swing. At 5 rad/s^2 and
   # 100 rad/s^3 the elbow needed 22 rad/s^2 and 290 rad/s^3 (7.5 and 75 allowed) and the arm
   # followed 1.19x slower (median of seeds 0-15, worst 1.38x), two stage-1 successes lost; at
-  # 2 rad/s^2, 20 rad/s^3: 1.12x, one lost on seeds 0-15 and 16-31 each (README, issue 12).
+  # 2 rad/s^2, 20 rad/s^3: 1.12x, one lost on seeds 0-15 and 16-31 each (README "What the simulator promised").
   envelope: {speed: [0.3, 0.3, 0.3, 2.0], accel: [1.5, 1.5, 1.5, 2.0], jerk: [30.0, 30.0, 30.0, 20.0], smoothing_s: 0.1}
 # What the arm moves the compliant wrist along (config/arm.yaml compliant_wrist.follow): the
 # drive's set-points filtered by its time constant, along which the wrist exerts the drive's
@@ -82,7 +82,7 @@ action:
 # the wrist's moving mass is a mass (hot_core.arm.model.add_tool): before, as armature of the
 # wrist's slides, it pushed the tool with 1 kg times the arm's acceleration, and the raw
 # set-points (kept 29 of 29 of seeds 0-31 then) did better; with the mass, the raw set-points
-# kept 11 of 14 of seeds 0-15, the filtered ones 14 of 14 (README, issue 12). The wrist's
+# kept 11 of 14 of seeds 0-15, the filtered ones 14 of 14 (README "What the simulator promised"). The wrist's
 # limits lie in the drive's frame (wrist_limits: task_frame, as TorqueBolt's): the drive's own
 # force law, capped at what the arm's wrist joints hold (config/arm.yaml
 # compliant_wrist.force_limit_max, a magnitude).
@@ -142,7 +142,7 @@ search:
   bins_per_stage: [2, 0, 0]    # the reference implementation's fixed progress bins for SweepBalls
 render: {lookat: [0.08, 0.0, -0.04], distance: 0.32, azimuth: 120.0, elevation: -35.0}   # hot render's offscreen camera (metres, degrees)
 
-# ---- reference tool (hot_facts.md section 4), in the Design structure format ----
+# ---- reference tool (the reference implementation's), in the Design structure format ----
 # read by hot_core.design.reference_design; checked by hot_core.validate on load
 # one panel on the handle's end cap, facing 1
 reference_tool:

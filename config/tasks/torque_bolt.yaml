@@ -33,7 +33,7 @@ sim:
   contact_solimp: [0.95, 0.99, 0.0005, 0.5, 2.0]
   # PLA on steel, dry: 0.4, the middle of published values (about 0.3-0.5; the reference's 2.5 is a
   # penalty-model value). 0.8 made the two-prong jaw a self-locking wedge on the bolt head under
-  # the arm's slower turn: 1.6 kN of pinch against 69 N in stage 1 (0.3: 177 N; README, issue 12).
+  # the arm's slower turn: 1.6 kN of pinch against 69 N in stage 1 (0.3: 177 N; README "What the simulator promised").
   tool_friction: [0.4, 0.005, 0.0001]
   tool_priority: 1            # tool-scene contacts use tool_friction (scene geoms default to 1.0)
   max_speed: 500.0            # any joint faster than this (m/s or rad/s): the run diverged
@@ -154,7 +154,7 @@ optimizer:
   # Executed at the certification step (config/arm.yaml task_scene.timestep) the arm seats the
   # jaw later than at 2 ms (seed 1: 1.48 mm from the head's centre at 2 ms, 2.29 at 1 ms, 2.46 at
   # 0.5 ms; 2 allowed). An engage margin of 0.9 mm kept it (15 of 15 on seeds 0-15) but not on
-  # seeds 16-31 (11 of 13 kept against 13 of 14 at 0.5 mm): not taken (README, issue 12)
+  # seeds 16-31 (11 of 13 kept against 13 of 14 at 0.5 mm): not taken (README "What the simulator promised")
   gate_margin: {turn_angle_deg: 15.0, align_distance: -0.0005, engage_distance: -0.0005, final_pose_error: -0.0005}
   # ... and a margin in time: the engage gate must hold over the stage's last 50 ms. Seed 1's jaw
   # rested on the head's rim until 50 ms before the knot and was still sliding on (1.0 mm short
@@ -180,7 +180,7 @@ oracle:
   progress_scale: 0.02    # progress falls from 1 to 0 over this distance
 render: {lookat: [0.215, 0.0, 0.0], distance: 0.14, azimuth: 150.0, elevation: -20.0}   # hot render's offscreen camera (metres, degrees)
 
-# ---- reference tool (hot_facts.md section 4), in the Design structure format ----
+# ---- reference tool (the reference implementation's), in the Design structure format ----
 # read by hot_core.design.reference_design; checked by hot_core.validate on load
 # two-prong wrench: a cube on the end cap, two small cuboids on its far face at +-7 mm
 reference_tool:

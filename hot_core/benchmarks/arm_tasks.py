@@ -5,7 +5,7 @@ For each task and seed: stage 1 optimizes the reference tool's action (the
 task's own optimizer and seed), and a successful action is executed by the arm
 in the task scene (hot_core.execution.task_scene.execute_in_task). Reported per task:
 how many actions succeeded in simulation, how many of those kept success under
-the arm (the rate the issue asks about), and the medians of the arm's time
+the arm (the rate this bench is for), and the medians of the arm's time
 stretch, tracking error and planning time, with the reasons of the failures, and
 the peak tool-scene contact force under the arm against stage 1's: the net force
 (what the hand holding the tool pushes the scene with) averaged over

@@ -2,8 +2,8 @@
 
     execute_in_task(task, design, **kw) -> dict
 
-One MuJoCo model holds both: the arm (hot_core.arm.model, with the tool
-rigidly in its gripper) and the task scene exactly as the simulation layer
+One MuJoCo model holds both: the arm (hot_core.arm.model, the tool in its
+gripper behind the compliant wrist) and the task scene exactly as the simulation layer
 builds it (hot_core.sim.scene.build_spec: ground, static geoms, bolt, nails,
 balls, water), with the sim's 4-DOF tool drive and its tool body deleted and
 the remaining scene attached (MjSpec.attach) at the task world's origin under

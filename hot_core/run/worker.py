@@ -71,7 +71,7 @@ def normalize(job: dict, raw, wall_s: float, started: float) -> dict:
     for k in RESULT_FIELDS + ("action", "trajectory", "details", "optimizer", "certified"):
         if k in d:
             out[k] = d[k]
-    # A NaN is never evidence: the searcher must not learn from it (DESIGN.md, invalid is not failure).
+    # A NaN is never evidence: the searcher must not learn from it (an invalid evaluation is not a failure).
     loss = d.get("loss")
     if loss is not None and isinstance(loss, float) and math.isnan(loss):
         return invalid_result(job, "evaluator returned a NaN loss", wall_s, who, started)

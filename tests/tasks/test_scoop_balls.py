@@ -33,8 +33,9 @@ SCOOP = [S_BACK, S_SIDE_M, S_SIDE_P, S_FLOOR]
 
 
 def test_the_reference_keeps_its_success_under_the_arm_at_close_to_its_own_timing():
-    """Issue 7's bar; with its drive envelope the arm follows at close to the design's timing
-    (without one: 1.6-2x slower, and 3.4x in its lift)."""
+    """The arm keeps every milestone within its tracking and limit bars; with its drive envelope
+    the arm follows at close to the design's timing (without one: 1.6-2x slower, and 3.4x in
+    its lift)."""
     r = kept_under_arm(TASK, stored_design(TASK))
     assert r["time_stretch"] < 1.5
 

@@ -26,8 +26,9 @@ def sweep():
 
 
 def test_the_reference_keeps_its_success_under_the_arm_at_close_to_its_own_timing():
-    """Issue 7's bar; and with its drive envelope (action.envelope) the arm follows the designed
-    motion at close to the design's own timing, not several times slower."""
+    """The arm keeps every milestone within its tracking and limit bars; and with its drive envelope
+    (action.envelope) the arm follows the designed motion at close to the design's own timing,
+    not several times slower."""
     r = kept_under_arm(TASK, stored_design(TASK))
     assert r["time_stretch"] < 2.0
 

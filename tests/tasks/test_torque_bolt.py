@@ -97,7 +97,7 @@ def test_the_turning_bolt_meets_its_full_dry_friction_while_the_tool_turns_it():
     """While the reference jaw turns the bolt (the stored action), the seat's friction is the
     configured frictionloss, not a fraction of it: with 10 noslip iterations the coupled
     jaw-bolt contacts left it under-resolved (median 0.137 of 0.2 N m), so stage 1 met an
-    easier bolt than the arm's model did (issue 12)."""
+    easier bolt than the arm's model did."""
     out, tr, sim, tk = replay(TASK, reference_design(TASK), stored_action(TASK))
     assert out.success
     m, d = sim.m, mujoco.MjData(sim.m)
@@ -180,7 +180,7 @@ def _without_restarts():
 
 
 def test_a_stalled_engage_search_starts_again_and_passes():
-    """A stalled stage-1 search starts again (optimizer.cma.restarts, issue 12's 15-of-16 bar): started
+    """A stalled stage-1 search starts again (optimizer.cma.restarts, for the 15-of-16 bar): started
     again from the stage's first guess with another seed it passes and the action succeeds."""
     again = evaluate(TASK, reference_design(TASK), seed=SEED)
     assert again.success, again.reason
@@ -212,9 +212,9 @@ def test_the_arm_model_is_converged_where_the_bolt_friction_is_a_threshold(monke
         assert abs(ft - f) <= 0.05 * f, (key, f, ft)
     angle = [r["outcome"]["details"]["bolt_angle_deg"] for r in (shipped, tight)]
     assert abs(angle[0] - angle[1]) < 0.5, angle
-    # and converged, the arm meets the bolt as hard as stage 1 did (within the issue's 1.5x, on the
+    # and converged, the arm meets the bolt as hard as stage 1 did (within the 1.5x bar, on the
     # net force; the normal sums count the jaw's squeeze and the collider's contact points, and reach
-    # 1.7x on this action: README, issue 12)
+    # 1.7x on this action: README "What the simulator promised")
     assert shipped["force_ratio"] <= 1.5, shipped["force_ratio"]
 
 
@@ -294,7 +294,7 @@ def test_torque_reference_succeeds_under_arm_execution(torque):
 
 
 def test_the_torque_tool_meets_the_bolt_no_harder_than_in_stage_1(torque):
-    """The tool meets the bolt through the wrist's compliance, no harder than in stage 1 (issue 12's 1.5x bar)."""
+    """The tool meets the bolt through the wrist's compliance, no harder than in stage 1 (the 1.5x bar)."""
     assert 0 < torque["under_arm"]["peak_contact_force_n"] <= 1.5 * torque["stage1"]["peak_contact_force_n"]
 
 
