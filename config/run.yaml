@@ -4,7 +4,7 @@
 version: 1
 defaults:
   method: bass2              # searcher (hot_core.search.METHODS)
-  budget: 2000               # evaluations, calibration included (issue 5 goal)
+  budget: 2000               # evaluations, calibration included
   calibration: 200           # calibration evaluations (uniform random terminals);
                              # search.yaml's 9800 is the paper's 140-worker figure
   backend: local             # serial | local | ray

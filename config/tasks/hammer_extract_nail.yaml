@@ -25,9 +25,9 @@ sim:
   cone: elliptic
   impratio: 1.0
   # dry friction as a threshold (nail joints and contacts), not a damper. 10 iterations were not
-  # enough where the tool presses on a nail (issue 12): a steady push on the nail alone is a clean
-  # 60 N threshold at 10 or 100, but the stored "strike" optimized at 10 was a 0.19 m/s press that
-  # sank the down-nail 21 mm with at most the drive's 40 N (at 100: 0 mm; with the stiffest soft
+  # enough where the tool presses on a nail: a steady push on the nail alone is a clean
+  # threshold at 10 or 100, but with a nail of 60 N and a drive of 40 N a strike optimized at 10
+  # was a 0.19 m/s press that sank the down-nail 21 mm (at 100: 0 mm; with the stiffest soft
   # friction and no noslip: 1 mm). At 100 the nail goes down only under a real impact.
   noslip_iterations: 100
   contact_solref: [0.004, 1.0]
@@ -158,15 +158,16 @@ thresholds:
   contact_distance: 0.012                   # the hammer marker this close to the cap top while touching it
   # Reference 1.6 - 0.01 goal tolerance (16 mm); here 2 mm: what the arm's blows, within its
   # [EST] acceleration and its wrist joints' 10 N m, drive a nail its compliant wrist cannot press
-  # in (nail_down above) in six blows, the optimizer's gate asking 1.5 mm more (the arm's blows
-  # drove it 65-85 % as deep as stage 1's). 16 mm would take about fifteen blows.
+  # in (nail_down above) in a few blows, the optimizer's gate asking 1.5 mm more (a gate asking
+  # 3 mm more kept 8 of 14 stage-1 successes under the arm, against 13 of 15). 16 mm would take
+  # about fifteen blows.
   down_depth: 0.002
   down_target: 0.0045
   credit_share: 0.9                         # of the down-nail's descent made after a hammer-group part, and no other part, last touched it
   # the nail_down stage's first guess: blows every strike_period knots, the set-point raised
   # strike_lift above where the tool rests on the cap, then strike_press below it (the drive pushes)
-  # (the press 5 cm below the cap: the drive, at its 25 N, pushes on through the slide, and the
-  # gripper carried along the set-points stays clear of the ground)
+  # (the press 5 cm below the cap: the drive, at its 18 N cap, pushes on through the slide, and
+  # the gripper carried along the set-points stays clear of the ground)
   strike_lift: 0.10
   strike_press: 0.05
   strike_period: 4
@@ -250,7 +251,7 @@ search:
   terminal_estimate: {terminals: 92415514, stderr: 912533, source: "hot space hammer_extract_nail --estimate 150000 --estimator superset --seed 1 --json"}
 render: {lookat: [0.17, -0.04, -0.04], distance: 0.38, azimuth: 150.0, elevation: -25.0}   # hot render's offscreen camera (metres, degrees)
 
-# ---- reference tool (hot_facts.md section 4), in the Design structure format ----
+# ---- reference tool, in the Design structure format ----
 # read by hot_core.design.reference_design; checked by hot_core.validate on load
 # a cube hammer head on the handle's -X side, and a claw: a cube on +X with two small cuboids
 reference_tool:

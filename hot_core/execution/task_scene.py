@@ -636,7 +636,7 @@ def mount_figures(cfg: ArmConfig, report, under_arm: dict) -> dict:
     stroke = float(cfg.raw["compliant_wrist"].get("stroke_m", float("inf")))
     return {"kind": "compliant", **head,
             "stiffness_n_per_m": w["slide"]["kp"], "damping_n_s_per_m": w["slide"]["kv"],
-            "force_cap_n": w.get("force_cap") or w["slide"]["force_limit"], "stroke_m": stroke,
+            "force_cap_n": min(w.get("force_cap") or np.inf, w["slide"]["force_limit"]), "stroke_m": stroke,
             "deflection_max_m": w["deflection_max_m"], "beyond_stroke": bool(w["deflection_max_m"] > stroke),
             "time_at_force_cap_s": w["saturated_steps"] * report.timestep_s,
             "share_at_force_cap": w["saturated_share"]}
