@@ -132,3 +132,20 @@ def test_replay_oracle_reads_a_design_run_store(tmp_path):
             (r["milestones"], r["progress"], bool(r["success"]), bool(r["valid"]), bool(r["feasible"]))
     unseen = next(t for k, t in by_id.items() if k not in o.records)
     assert not o(unseen).valid                    # not in the record: invalid (config/search.yaml)
+
+
+def test_bench_search_runs_on_a_real_tasks_geometric_oracle(capsys):
+    """`hot bench search TASK --oracle geometric` on a task of the task path (the one with an
+    oracle and the smallest grammar), not only on the toy space."""
+    from hot_core.cli import main
+    from hot_core.tasks import load_task
+    from task_path import TASKS
+    with_oracle = [n for n in TASKS if "oracle" in load_task(n).cfg]
+    if not with_oracle:
+        pytest.skip("no task with a geometric oracle on the task path")
+    task = min(with_oracle, key=lambda n: (load_task(n).cfg["grammar"]["max_head_links"], n))
+    capsys.readouterr()
+    assert main(["bench", "search", task, "--oracle", "geometric", "--methods", "random,pooled", "--seeds", "1",
+                 "--budget", "60", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["task"] == task and set(out["methods"]) == {"random", "pooled"}

@@ -106,7 +106,8 @@ def main(args) -> int:
         raise ValueError(f"unknown method(s) {bad}; choose from {', '.join(METHODS)}")
     t0 = time.time()
     space = _space(args.task)
-    task = None if args.task == "toy" else args.task
+    from hot_core.tasks import load_task
+    task = None if args.task == "toy" else load_task(args.task)
     stages = stages_for(task, search_config())
     swept = getattr(space, "sweepable", True)
     T = space.terminal_count() if swept else None
@@ -230,8 +231,9 @@ def proposal_cost(args) -> int:
     cfg = search_config()["bench"]["proposal_cost"]
     n_props, n_pending = int(cfg["proposals"]), int(cfg["pending"])
     methods = [m.strip() for m in args.methods.split(",") if m.strip()] if args.methods_given else list(cfg["methods"])
+    from hot_core.tasks import load_task
     task = args.task
-    stages = stages_for(task, search_config())
+    stages = stages_for(None if task == "toy" else load_task(task), search_config())
     out = {"task": task, "calibration_budget": args.calibration_budget, "proposals": n_props, "methods": {}}
     for m in methods:
         for pend in (0, n_pending):
