@@ -158,7 +158,7 @@ def check_structure(s, where, key="structure"):
 def structure_geometry(structure: dict, lib) -> ToolGeometry:
     """Place every link exactly as the grammar does and return metres in the handle frame."""
     from hot_core.grammar import IDENTITY, ROT_MUL, ROTATIONS, _abs_half, _place, _rotate
-    from hot_core.library import FACE_AXIS, face_frame
+    from hot_core.library import face_frame
 
     handle = lib.handle
     placed = [(handle, IDENTITY, (0, 0, 0))]

@@ -29,7 +29,7 @@ def test_a_one_step_contact_dropout_does_not_make_a_peak():
     """A soft contact that lets go for one step comes back at twice its force the next, the
     impulse unchanged: the single-step peak doubles, the 10 ms window (5 steps) reads at most
     one step's excess spread over it."""
-    from hot_core.execution.task_scene import force_figures
+    from hot_core.execution.figures import force_figures
     steady = np.full(200, 22.0)
     chatter = steady.copy()
     chatter[100], chatter[101] = 0.0, 44.0
@@ -125,7 +125,7 @@ def test_the_wrist_moved_along_the_filtered_set_points_exerts_the_drives_force()
     """setpoint_series: a relative spring-damper (the wrist) whose base follows w, with
     w + (kv/kp) w' = s, pushes the tool with kp (s - x) - kv x', the sim drive's force."""
     from hot_core.arm.config import load_arm_config
-    from hot_core.execution.task_scene import setpoint_series, task_wrist
+    from hot_core.execution.wrist import setpoint_series, task_wrist
     task = TASK
     d = stored_design(task)
     _, tr, sim, tk = replay(task, d, d.action["values"])
@@ -155,7 +155,7 @@ def test_the_execution_step_is_the_certification_step_unless_configured_otherwis
     import copy
     from hot_core.arm.config import load_arm_config
     from hot_core.errors import ConfigError
-    from hot_core.execution.task_scene import execution_timestep
+    from hot_core.execution.wrist import execution_timestep
     cfg = load_arm_config()
     task_cfg = load_task(TASK).config()
     assert execution_timestep(cfg, task_cfg) == task_cfg["sim"]["certify_timesteps"][0]
@@ -179,7 +179,7 @@ def test_the_wrist_never_pushes_harder_than_the_arm_holds():
     from hot_core.arm.config import load_arm_config
     from hot_core.arm.model import Wrist
     from hot_core.errors import ConfigError
-    from hot_core.execution.task_scene import task_wrist
+    from hot_core.execution.wrist import task_wrist
     name = any_simulated_task()
     cfg = load_arm_config()
     cap = cfg.raw["compliant_wrist"]["force_limit_max"]

@@ -1,5 +1,4 @@
 """A_2 against a brute-force two-step expectation on small frontiers."""
-import itertools
 
 import numpy as np
 import pytest

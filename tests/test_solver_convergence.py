@@ -12,7 +12,8 @@ from task_path import TASKS, need_simulated, stored_action
 
 from hot_core.tasks import reference_design
 from hot_core.evaluate import replay
-from hot_core.execution.task_scene import drive_poses, stage1_figures
+from hot_core.execution.figures import stage1_figures
+from hot_core.execution.wrist import drive_poses
 
 
 

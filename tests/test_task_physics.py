@@ -2,7 +2,6 @@
 tests/tasks/test_NAME.py): a tool-scene contact uses the friction the config states, and the
 optimizer's settings are checked. On every simulated task on the task path."""
 import mujoco
-import numpy as np
 import pytest
 
 from task_path import TASKS, any_simulated_task, need_simulated

@@ -10,11 +10,6 @@ import pytest
 from hot_core.arm.config import load_arm_config
 from hot_core.arm.execute import _wrist_servo
 from hot_core.arm.model import ArmIndex, Wrist, build_arm_spec
-from hot_core.tasks import reference_design
-from hot_core.errors import ConfigError
-from hot_core.execution.task_scene import task_wrist
-from hot_core.sim.scene import build_model
-from hot_core.tasks import load_task
 
 
 def _pressed(limit_frame, roll):

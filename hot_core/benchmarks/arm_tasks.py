@@ -56,7 +56,7 @@ def accel_scaled(cfg, scale: float):
 
 
 def _step(text: str):
-    from hot_core.execution.task_scene import TIMESTEPS
+    from hot_core.execution.wrist import TIMESTEPS
     if text in TIMESTEPS:
         return text
     try:
@@ -180,7 +180,7 @@ def run(args):
     if args.also_at:
         # a step no task can execute at is refused before any stage 1 runs
         from hot_core.arm.config import load_arm_config
-        from hot_core.execution.task_scene import execution_timestep
+        from hot_core.execution.wrist import execution_timestep
         base = load_arm_config()
         for step in args.also_at:
             for t in args.tasks:

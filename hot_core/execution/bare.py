@@ -24,7 +24,8 @@ def execute_in_scene(trajectory, task: str, *, base_pose=None, base_z: float | N
     from hot_core.arm.config import load_arm_config
     from hot_core.arm.plan import plan_trajectory
     from hot_core.design import structure_geometry
-    from hot_core.execution.task_scene import SCENE_PREFIX, SceneMerge, execution_timestep
+    from hot_core.execution.task_scene import SCENE_PREFIX, SceneMerge
+    from hot_core.execution.wrist import execution_timestep
     from hot_core.library import load_library
     from hot_core.tasks import load_task
     cfg = cfg or load_arm_config()

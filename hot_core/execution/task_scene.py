@@ -76,7 +76,6 @@ Numbers are in config/arm.yaml, section task_scene.
 from __future__ import annotations
 
 import copy
-import dataclasses
 import time
 
 import mujoco
@@ -90,13 +89,15 @@ from hot_core.arm.execute import execute_plan
 from hot_core.arm.model import HANDLE_SITE, PREFIX, Wrist
 from hot_core.arm.plan import plan_trajectory
 from hot_core.errors import ConfigError
-from hot_core.rotations import quat_conj, quat_mul, quat_rotate_inv, twist_angle
-from hot_core.sim.scene import drive_filtered
+from hot_core.rotations import quat_conj, quat_mul, twist_angle
+from hot_core.execution.figures import (_ratio, _tool_deviation, force_figures, mount_figures, stage1_figures,
+                                        tool_contact_forces)
+from hot_core.execution.wrist import (TOOL_JOINTS, drive_poses, execution_timestep, follow_mode, setpoint_series,
+                                      task_wrist)
 
 SCENE_PREFIX = "scene/"
 # the reason execute_plan gives when the observer's summary says the task failed
 TASK_REASON = "task not achieved under arm execution"
-TOOL_JOINTS = ("tool_x", "tool_y", "tool_z", "tool_rot")
 # joint type -> (qpos, qvel) sizes, keyed by the integer model.jnt_type holds
 _SIZES = {int(mujoco.mjtJoint.mjJNT_FREE): (7, 6), int(mujoco.mjtJoint.mjJNT_BALL): (4, 3),
           int(mujoco.mjtJoint.mjJNT_SLIDE): (1, 1), int(mujoco.mjtJoint.mjJNT_HINGE): (1, 1)}
@@ -169,194 +170,10 @@ def _ideal(task, design, settings, budget_steps, seed):
     return trajectory, ideal, tk, sim, tr
 
 
-# ---------------------------------------------------------------- the wrist: the drive's compliance on the arm
-
-def task_wrist(cfg: ArmConfig, sim_model: mujoco.MjModel, task_cfg: dict, path=None) -> Wrist | None:
-    """The compliant wrist for a task: config/arm.yaml compliant_wrist, with the
-    task drive's numbers (match_task_drive) and its hinge axis, which the sim
-    drive holds fixed in the tool's (handle) frame. path: the task file, for errors."""
-    tool = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_BODY, "tool")
-    hinge = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_JOINT, TOOL_JOINTS[3])
-    axis = quat_rotate_inv(sim_model.body_quat[tool], sim_model.jnt_axis[hinge])
-    wrist = Wrist.from_config(cfg, drive=task_cfg.get("drive"), hinge_axis=axis)
-    limits = (task_cfg.get("arm") or {}).get("wrist_limits", "wrist")
-    if limits not in WRIST_LIMITS:
-        raise ConfigError(path or task_cfg.get("name", "task"), "arm.wrist_limits",
-                          f"must be one of {', '.join(WRIST_LIMITS)}, got {limits!r}")
-    if wrist is not None and limits == "task_frame":
-        # the drive's slides hang in the task's root frame: the wrist's force limits lie there too
-        root = mujoco.mj_name2id(sim_model, mujoco.mjtObj.mjOBJ_BODY, "tool_root")
-        wrist = dataclasses.replace(wrist, limit_frame=tuple(float(v) for v in sim_model.body_quat[root]))
-    return wrist
-
-
-# arm.wrist_limits in a task's YAML: where the compliant wrist's per-axis slide force limits
-# lie. wrist: along its slides, which roll with the flange (joint 7). task_frame: along the
-# task drive's slides, which do not roll; with the roll turned 0.2-0.4 rad during Hammer's
-# strike the two boxes push differently once saturated, and the arm's tool slid past the cap.
-WRIST_LIMITS = ("wrist", "task_frame")
-
-
-def drive_poses(sim_model: mujoco.MjModel, coords: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The sim tool drive's coordinates (N, 4) -> handle poses (N, 3), (N, 4) in the
-    task world: the forward chain drive_coordinates inverts."""
-    m = sim_model
-    d = mujoco.MjData(m)
-    adr = [m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in TOOL_JOINTS]
-    tool = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool")
-    pos, quat = np.empty((len(coords), 3)), np.empty((len(coords), 4))
-    for k, c in enumerate(np.asarray(coords, float)):
-        d.qpos[adr] = c
-        mujoco.mj_kinematics(m, d)
-        pos[k], quat[k] = d.xpos[tool], d.xquat[tool]
-    return pos, quat
-
-
-def setpoint_series(tr, wrist: Wrist | None, dt: float, prefilter: bool, tool_qpos=None,
-                    clip: bool = False, force: bool = False, tool_qvel=None) -> tuple[np.ndarray, np.ndarray]:
-    """(drive set-points s_k, the wrist's path w_k), k = 0 .. N (state times k dt).
-
-    Stage 1's drive pushes the tool with kp (s - x) - kv x' (damping against the
-    world). The wrist is a spring-damper relative to the arm: moved along w
-    with kp w + kv w' = kp s (s filtered by the time constant kv / kp) it
-    exerts kp (w - x) + kv (w' - x') = kp (s - x) - kv x', the same force."""
-    ctrl = np.asarray(tr.ctrl[0], float)
-    s = np.vstack([ctrl, ctrl[-1:]])
-    if force and tool_qpos is not None:
-        # the wrist's undeflected handle where the drive's force in stage 1 puts it,
-        # counted from where the tool was: kp (w - x) = the drive's (force-limited) force
-        q = np.asarray(tr.qpos[0][:, tool_qpos], float)
-        x = np.vstack([s[:1], q])
-        v = np.vstack([np.zeros((1, 4)), np.asarray(tr.qvel[0][:, tool_qvel], float)])
-        kp = np.array([wrist.slide["kp"]] * 3 + [wrist.hinge["kp"]])
-        kv = np.array([wrist.slide["kv"]] * 3 + [wrist.hinge["kv"]])
-        lim = np.array([wrist.slide["force_limit"]] * 3 + [wrist.hinge["force_limit"]])
-        f = np.clip(kp * (s - x) - kv * v, -lim, lim)
-        return s, x + f / kp
-    if wrist is None or not prefilter:
-        return s, s.copy()
-    tau = np.array([wrist.slide["kv"] / wrist.slide["kp"]] * 3 + [wrist.hinge["kv"] / wrist.hinge["kp"]])
-    # dt: the step, or the execution times of the states (the arm's own, slower pacing)
-    w = drive_filtered(s, tau, np.diff(dt) if np.ndim(dt) else float(dt))
-    if clip and tool_qpos is not None:
-        # beyond force_limit / kp from the tool the drive is saturated: a set-point
-        # further away asks for no more force, only for a longer reach of the arm
-        x = np.vstack([s[:1], np.asarray(tr.qpos[0][:, tool_qpos], float)])
-        lim = np.array([wrist.slide["force_limit"] / wrist.slide["kp"]] * 3
-                       + [wrist.hinge["force_limit"] / wrist.hinge["kp"]])
-        w = x + np.clip(w - x, -lim, lim)
-    return s, w
-
-
-FOLLOW_MODES = ("tool_path", "filtered_setpoints", "clipped_setpoints", "drive_force", "setpoints")
-
-
-def follow_mode(cfg: ArmConfig, task, task_cfg: dict) -> str:
-    """What the arm moves the wrist along (setpoint_series): the task's own choice
-    (its YAML's arm.follow), else config/arm.yaml compliant_wrist.follow."""
-    own = (task_cfg.get("arm") or {}).get("follow")
-    mode = str(own if own is not None else (cfg.raw.get("compliant_wrist") or {}).get("follow", "tool_path"))
-    if mode not in FOLLOW_MODES:
-        where = (task.path, "arm.follow") if own is not None else (cfg.path, "compliant_wrist.follow")
-        raise ConfigError(where[0], where[1], f"must be one of {', '.join(FOLLOW_MODES)}, got {mode!r}")
-    return mode
-
-
-TIMESTEPS = ("certify", "sim")
-
-
-def execution_timestep(cfg: ArmConfig, task_cfg: dict) -> float:
-    """The step the arm executes a design in its task scene at (config/arm.yaml
-    task_scene.timestep): the task's first certification step (sim.certify_timesteps), at which a
-    stage-1 success is re-simulated before it counts, its optimization step (sim.timestep),
-    or a number of seconds (a finer step to probe a verdict with, `hot bench arm-tasks
-    --also-at`). A success the arm keeps only at the coarser step is not one: the bolt task's
-    seed 1 had its jaw 1.48 mm from the head's centre at the end of engage at 2 ms, 2.29 mm
-    at 1 ms and 2.46 mm at 0.5 ms (the milestone asks 2 mm)."""
-    which = cfg.raw["task_scene"].get("timestep", "certify")
-    sim = task_cfg["sim"]
-    if which in TIMESTEPS:
-        return float((sim.get("certify_timesteps") or [sim["timestep"]])[0] if which == "certify" else sim["timestep"])
-    if isinstance(which, (int, float)) and not isinstance(which, bool) and 1e-5 <= which <= float(sim["timestep"]):
-        return float(which)
-    raise ConfigError(cfg.path, "task_scene.timestep",
-                      f"must be one of {', '.join(TIMESTEPS)} or seconds in [1e-5, the task's sim.timestep], got {which!r}")
-
-
 def _path(sim, coords, every):
     pos, quat = drive_poses(sim.m, coords[::every])
     t = np.arange(len(coords))[::every] * sim.dt
     return {"t": [round(float(x), 6) for x in t], "position": pos.tolist(), "quaternion": quat.tolist()}
-
-
-def tool_contact_forces(model: mujoco.MjModel, data: mujoco.MjData, tool_body: int,
-                        _f=np.zeros(6)) -> tuple[float, float]:
-    """(net, normal sum) of the contacts between the tool and anything else, in N.
-
-    net: the magnitude of the summed contact forces on the tool, normal and friction, in
-    the world frame -- what the scene pushes the tool with and the hand holding it pushes
-    back, what a force sensor at the wrist reads. normal sum: the normal forces of the
-    contact points added up. It also counts a squeeze the tool puts on one body from two
-    sides (a wrench's prongs on a bolt head), and it depends on how many points the
-    collider makes for one face (box on box: one to four): the bolt task's jaw read 103, 205
-    and 233 N on three consecutive steps as its prongs went from three contact points to
-    four and five, with the net force steady."""
-    net = np.zeros(3)
-    total = 0.0
-    for i in range(data.ncon):
-        c = data.contact[i]
-        b1, b2 = model.geom_bodyid[c.geom[0]], model.geom_bodyid[c.geom[1]]
-        if (b1 == tool_body) != (b2 == tool_body) and c.efc_address >= 0:
-            mujoco.mj_contactForce(model, data, i, _f)
-            total += _f[0]
-            # the contact frame's rows are its normal and tangents in the world; the force
-            # acts on geom[1] and, opposite, on geom[0]
-            world = c.frame.reshape(3, 3).T @ _f[:3]
-            net += world if b2 == tool_body else -world
-    return float(np.linalg.norm(net)), float(total)
-
-
-def force_figures(net: np.ndarray, normal: np.ndarray, dt: float, window_s: float,
-                  until_step: int | None = None) -> dict:
-    """Peak contact forces of per-step series (tool_contact_forces): the net force averaged
-    over window_s (config/arm.yaml task_scene.force_window_s) and its time, the same up to
-    step until_step (the design's own path), and the single-step peaks of the net force
-    and of the normal sum."""
-    net, normal = np.asarray(net, float), np.asarray(normal, float)
-    w = max(1, int(round(window_s / dt)))
-    mean = np.convolve(net, np.ones(w) / w, mode="valid") if len(net) >= w else np.array([net.mean(initial=0.0)])
-    at = int(np.argmax(mean))
-    out = {"peak_contact_force_n": float(mean[at]), "peak_contact_force_t_s": (at + w / 2) * dt,
-           "peak_contact_force_step_n": float(net.max(initial=0.0)),
-           "peak_normal_force_sum_n": float(normal.max(initial=0.0)), "force_window_s": w * dt}
-    if until_step is not None:
-        out["peak_contact_force_in_path_n"] = float(mean[:max(1, until_step - w + 2)].max())
-    return out
-
-
-def stage1_figures(sim, tr, s_pos: np.ndarray, window_s: float) -> dict:
-    """Peak tool-scene contact force (net, and the normal sum: tool_contact_forces) and the
-    tool's deviation from the drive's set-point path in stage 1 (the replayed action), for
-    comparison with the arm's execution."""
-    m = sim.m
-    d = mujoco.MjData(m)
-    tool = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "tool")
-    qpos, qvel, ctrl = tr.qpos[0], tr.qvel[0], tr.ctrl[0]
-    net, normal = np.zeros(len(ctrl)), np.zeros(len(ctrl))
-    for k in range(len(ctrl)):
-        if k == 0:
-            from hot_core.sim.rollout import STATE_SPEC
-            mujoco.mj_setState(m, d, sim.state0, STATE_SPEC)
-        else:
-            d.qpos[:], d.qvel[:] = qpos[k - 1], qvel[k - 1]
-        d.ctrl[:] = ctrl[k]
-        mujoco.mj_forward(m, d)
-        net[k], normal[k] = tool_contact_forces(m, d, tool)
-    hp = sim.b.handle_pos_sensor
-    x = tr.sensor[0, :, hp:hp + 3]           # row k: the state at k dt
-    err = np.linalg.norm(x - s_pos[:len(x)], axis=1)
-    return {**force_figures(net, normal, sim.dt, window_s),
-            "setpoint_error_rms_m": float(np.sqrt(np.mean(err ** 2))), "setpoint_error_max_m": float(err.max())}
 
 
 # ---------------------------------------------------------------- the combined model
@@ -603,13 +420,6 @@ class TaskObserver:
                 "knot_times_executed_s": [round(float(x), 4) for x in t_exec]}
 
 
-def _ratio(under_arm: dict, stage1: dict | None, arm_key: str, s1_key: str) -> float | None:
-    """under_arm[arm_key] over stage1[s1_key], None without a stage-1 force to compare with."""
-    if not stage1 or stage1[s1_key] <= 1e-9:
-        return None
-    return under_arm[arm_key] / stage1[s1_key]
-
-
 def _jsonable(d):
     if isinstance(d, dict):
         return {k: _jsonable(v) for k, v in d.items()}
@@ -620,47 +430,6 @@ def _jsonable(d):
     if isinstance(d, np.ndarray):
         return d.tolist()
     return d
-
-
-def mount_figures(cfg: ArmConfig, report, under_arm: dict) -> dict:
-    """The execution's headline about the tool, not the arm: how far the tool strayed from the
-    design's tool path, and what the compliant mount between gripper and tool did (how far it
-    deflected against its stroke, how long it pushed at its force cap). The arm's joint
-    tracking says how well the arm followed its plan; these say how well the tool followed the
-    design, and what a real mount must take (docs/arm.md)."""
-    w = report.wrist
-    head = {"tool_path_error_rms_m": under_arm.get("tool_path_error_rms_m"),
-            "tool_path_error_max_m": under_arm.get("tool_path_error_max_m")}
-    if w is None:
-        return {"kind": "rigid", **head}
-    stroke = float(cfg.raw["compliant_wrist"].get("stroke_m", float("inf")))
-    return {"kind": "compliant", **head,
-            "stiffness_n_per_m": w["slide"]["kp"], "damping_n_s_per_m": w["slide"]["kv"],
-            "force_cap_n": min(w.get("force_cap") or np.inf, w["slide"]["force_limit"]), "stroke_m": stroke,
-            "deflection_max_m": w["deflection_max_m"], "beyond_stroke": bool(w["deflection_max_m"] > stroke),
-            "time_at_force_cap_s": w["saturated_steps"] * report.timestep_s,
-            "share_at_force_cap": w["saturated_share"]}
-
-
-def _tool_deviation(report, plan, trajectory, s_pos, sim) -> dict:
-    """Where the tool went under the arm, at the execution instants the plan maps the
-    design's times to: against the tool's path in stage 1 (the design's trajectory)
-    and against the drive's set-points (the quantity stage1_figures reports)."""
-    ex = report.executed
-    dt = report.timestep_s
-    tp = ex["tool_position"]
-
-    def at(t_nominal):
-        t_exec = np.interp(t_nominal, plan.path_t, plan.timed.times)
-        return tp[np.clip(np.round(t_exec / dt).astype(int), 0, len(tp) - 1)]
-
-    t = np.asarray(trajectory["t"], float) - float(trajectory["t"][0])
-    e = np.linalg.norm(at(t) - np.asarray(trajectory["position"], float), axis=1)
-    out = {"tool_path_error_rms_m": float(np.sqrt(np.mean(e ** 2))), "tool_path_error_max_m": float(e.max())}
-    if s_pos is not None:
-        es = np.linalg.norm(at(np.arange(len(s_pos)) * sim.dt) - s_pos, axis=1)
-        out.update(setpoint_error_rms_m=float(np.sqrt(np.mean(es ** 2))), setpoint_error_max_m=float(es.max()))
-    return out
 
 
 # ---------------------------------------------------------------- the entry point

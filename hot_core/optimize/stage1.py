@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import cma
 import numpy as np
 
-from hot_core.sim.rollout import SimulationInvalid, Simulator
+from hot_core.sim.rollout import Simulator
 from hot_core.tasks.base import Rules
 
 BIG = 1e12

@@ -14,7 +14,6 @@ shank) uses its own.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 
 import mujoco
 import numpy as np

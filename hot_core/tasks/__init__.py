@@ -30,7 +30,7 @@ from pathlib import Path
 
 import yaml
 
-from hot_core import task_dirs, task_names, task_yaml_path  # noqa: F401 (task_names: re-exported)
+from hot_core import task_dirs, task_names, task_yaml_path  # noqa: F401 (task_dirs, task_names: re-exported)
 from hot_core.errors import ConfigError
 
 _LOADED: dict = {}   # resolved path -> (mtime_ns, Task)

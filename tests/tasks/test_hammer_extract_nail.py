@@ -8,7 +8,6 @@ import dataclasses
 import json
 from pathlib import Path
 
-import mujoco
 import numpy as np
 import pytest
 import trimesh
@@ -20,7 +19,7 @@ from hot_core.cli import main
 from hot_core.design import Design
 from hot_core.errors import ConfigError
 from hot_core.evaluate import _setup, replay
-from hot_core.execution.task_scene import setpoint_series, task_wrist
+from hot_core.execution.wrist import setpoint_series, task_wrist
 from hot_core.sim.scene import build_model, drive_filtered
 from hot_core.space import Space
 from hot_core.tasks import load_task, reference_design

@@ -302,7 +302,7 @@ def test_the_net_contact_force_is_what_the_scene_pushes_the_tool_with():
     """tool_contact_forces' net force is the tool body's external force (MuJoCo's own
     cfrc_ext after mj_rnePostConstraint), in stage 1's model along the stored action;
     the normal sum also counts the jaw's squeeze on the bolt head, so it reads more."""
-    from hot_core.execution.task_scene import tool_contact_forces
+    from hot_core.execution.figures import tool_contact_forces
     task = "torque_bolt"
     _, tr, sim, _ = replay(task, reference_design(task), np.asarray(stored_action(task)))
     m, d = sim.m, mujoco.MjData(sim.m)
