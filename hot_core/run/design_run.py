@@ -330,93 +330,10 @@ class DesignRun:
         store.close()
         return summary
 
-    # -- stage 2 (hot_core.run.refinement) --------------------------------------------
+    # -- stage 2 ------------------------------------------------------------------------
     def _stage2(self) -> dict:
-        """The best verified successes refined, certified and executed by the arm; the best
-        verified refined tool written as refined_design.json / .stl. Each finished step is
-        stored, so a resumed run skips it."""
-        from hot_core.run import refinement as R
-        cfg, store, task = self.cfg["stage2"], self.store, self.settings["task"]
-        t0 = time.monotonic()
-        cands = R.verified_successes(store)
-        if not cands:
-            return {"status": "no verified success to refine", "refined": []}
-        scores = store.stage2("robustness")
-        if len(cands) > cfg["keep"]:
-            for i, r in enumerate(cands):
-                if r["proposal_id"] not in scores and not self._stop.is_set():
-                    self._status("stage2", f"stage 2: robustness of success {i + 1}/{len(cands)} (evaluation "
-                                           f"{r['eval_index']}): stage 1 again at seeds {cfg['robustness_seeds']}")
-                    scores[r["proposal_id"]] = R.robustness(task, r["design"], cfg["robustness_seeds"],
-                                                            self.settings["evaluation_seed"])
-                    store.put_stage2(r["proposal_id"], "robustness", scores[r["proposal_id"]])
-        chosen = R.rank(cands, scores)[:cfg["keep"]]
-        done = store.stage2("refined")
-        for i, r in enumerate(chosen):
-            pid = r["proposal_id"]
-            if pid in done:
-                continue
-            if self._stop.is_set():
-                break
-            label = f"stage 2: refining success {i + 1}/{len(chosen)} (evaluation {r['eval_index']})"
-            self._status("stage2", f"{label}: shape and action, then certification and the arm",
-                         proposal_id=pid, eval_index=r["eval_index"])
-            bar = self._stage2_bar(label)
-
-            def progress(rec, bar=bar, pid=pid):
-                if rec.get("step") == "arm":
-                    self._status("stage2", "stage 2: the arm executes the refined tool in its task scene",
-                                 proposal_id=pid)
-                    return
-                if bar is not None:
-                    bar.update(1)
-                    bar.set_postfix_str(f"loss {rec.get('loss', float('nan')):.4g} "
-                                        f"{'accepted' if rec.get('accepted') else 'rejected'}", refresh=False)
-                if self.on_status is not None:
-                    self.on_status(dict(task=task, phase="stage2", status="running", budget=self.budget,
-                                        message=f"{label}: rollout {rec.get('proposal')}, loss {rec.get('loss')}",
-                                        proposal_id=pid, accepted=bool(rec.get("accepted"))))
-            try:
-                rec = R.refine_candidate(task, r["design"], cfg, progress=progress)
-            except ValueError as exc:           # nothing to refine (no head primitive, a stage-1 replay that fails)
-                rec = {"design": None, "verified": False, "why_not": str(exc), "report": None, "arm": None}
-            finally:
-                if bar is not None:
-                    bar.close()
-            rec["proposal_id"], rec["eval_index"] = pid, r["eval_index"]
-            store.put_stage2(pid, "refined", rec)
-            done[pid] = rec
-            rep = rec["report"] or {}
-            self._status("stage2", f"{label}: " + (
-                f"loss {rep.get('loss_before'):.4g} -> {rep.get('loss_after'):.4g} "
-                f"({rep.get('loss_change_percent'):+.2f} %), DR {rep.get('dr_percent'):.2f} %, "
-                + ("verified (certified, kept by the arm)" if rec["verified"] else f"not kept: {rec['why_not']}")
-                if rep else f"not refined: {rec['why_not']}"), proposal_id=pid, verified=rec["verified"])
-        refined = [done[r["proposal_id"]] for r in chosen if r["proposal_id"] in done]
-        good = [x for x in refined if x["verified"]]
-        out = {"status": "finished" if len(refined) == len(chosen) else "stopped", "candidates": len(cands),
-               "refined": [{k: x.get(k) for k in ("proposal_id", "eval_index", "verified", "why_not", "report")}
-                           for x in refined],
-               "robustness": {str(k): v for k, v in scores.items()}, "wall_seconds": round(time.monotonic() - t0, 3)}
-        if good:
-            best = min(good, key=lambda x: x["report"]["loss_after"])
-            out["tool"] = R.write_refined(self.out_dir, best)
-            out["tool"].update(proposal_id=best["proposal_id"], loss_before=best["report"]["loss_before"],
-                               loss_after=best["report"]["loss_after"],
-                               loss_change_percent=best["report"]["loss_change_percent"],
-                               dr_percent=best["report"]["dr_percent"], arm=best["arm"])
-            if self.on_refined is not None:
-                self.on_refined(best["design"])
-        return out
-
-    def _stage2_bar(self, label: str):
-        if not self.progress:
-            return None
-        from tqdm import tqdm
-        from hot_core.shape.config import load_shape_settings
-        return tqdm(total=load_shape_settings().refine.max_rollouts, file=sys.stderr, unit="rollout",
-                    desc=label.replace("stage 2: ", "stage 2 "), mininterval=float(self.cfg["progress"]["refresh_s"]),
-                    dynamic_ncols=True)
+        from hot_core.run.refinement import run_stage2
+        return run_stage2(self)
 
     # -- reproducible order ---------------------------------------------------------
     # The searcher is deterministic given the order of its calls (hot_core.search). With
